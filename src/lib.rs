@@ -1,0 +1,11 @@
+//! gaitd: the walking model, gait format and cyclic genetic algorithm of Parker et al. for primitive
+//! legged robots, and the shells (daemon, IPC, robot link) around them.
+//!
+//! The modules `body`, `activation`, `capabilities`, `model` and `gait` form the sans-IO core:
+//! no threads, clocks, files, sockets or IPC.
+
+pub mod activation;
+pub mod body;
+pub mod capabilities;
+pub mod gait;
+pub mod model;

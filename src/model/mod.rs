@@ -1,0 +1,643 @@
+//! The walking model: per-leg automata built from measured capabilities, the stance table, and the
+//! move-by-move evaluation of the paper's section 4.4 (steps 1-6) in exact fixed-point arithmetic.
+//!
+//! Scores are integers ("ticks"): lengths are held in milli-units (quanta) and every per-move score
+//! is scaled by 840 000 ticks per quantum, so that the mean over any number of grounded legs (840 is
+//! divisible by 1..=8) and every documented weight give whole ticks. Sums are then exact and
+//! independent of their order, which lets the evaluator skip repeated cycles without changing a
+//! single result. docs/model.md states the model in full.
+
+pub mod automaton;
+pub mod stance;
+
+use crate::activation::Activation;
+use crate::body::{BodyPlan, MAX_LEGS};
+use crate::capabilities::{Capabilities, QUANTA_PER_UNIT, to_quanta};
+use automaton::Axis;
+pub use stance::StanceInfo;
+
+/// Moves per fitness evaluation (section 5: average forward movement per move after 100 moves).
+pub const MOVES_PER_EVALUATION: u32 = 100;
+
+/// Ticks per quantum: a multiple of every grounded-leg count (1..=8) and of the per-mille weights'
+/// denominator, so means and weighted deductions are exact integers.
+pub const TICKS_PER_QUANTUM: i64 = 840_000;
+
+/// Ticks per model unit of forward movement.
+pub const TICKS_PER_UNIT: i64 = TICKS_PER_QUANTUM * QUANTA_PER_UNIT;
+
+/// The deductions of step 5, in milli-units per move (and per mille for the asymmetry ratio).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Weights {
+    /// Deducted per unit of |sum of bank indicators| of the grounded legs.
+    pub bank_milli: i64,
+    /// Deducted per unit of |sum of pitch indicators| of the grounded legs.
+    pub pitch_milli: i64,
+    /// Deducted when no diagonally opposite pair is grounded.
+    pub missing_pair_milli: i64,
+    /// Per mille of |mean backward movement of grounded right legs - that of grounded left legs|.
+    pub asymmetry_permille: i64,
+}
+
+impl Weights {
+    /// The documented defaults. Six legs carry no balanced-pair deduction: a hexapod's diagonal pairs
+    /// pass through the centre of gravity, so no minimal (three-leg) stable stance can hold one.
+    pub const fn defaults(plan: BodyPlan) -> Weights {
+        Weights {
+            bank_milli: 500,
+            pitch_milli: 250,
+            missing_pair_milli: match plan {
+                BodyPlan::Six => 0,
+                BodyPlan::Eight => 500,
+            },
+            asymmetry_permille: 500,
+        }
+    }
+}
+
+/// Why a model could not be built.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ModelError {
+    #[error(
+        "leg {leg} {axis} axis reaches more than {max} distinct positions (its extent is too fine for \
+         its rate); use a rate of at least 1/7 of the extent",
+        max = automaton::MAX_AXIS_POSITIONS
+    )]
+    TooFineGrained { leg: usize, axis: &'static str },
+}
+
+/// One entry of a leg's transition table: packed so that a move touches 8 bytes per leg.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+struct Transition {
+    /// Row (index of the `[Transition; 4]` block) of the next state; top bit: grounded after the
+    /// vertical movement.
+    next_row_grounded: u32,
+    /// Backward movement of the foot in quanta if grounded, else 0.
+    grounded_displacement: i32,
+}
+
+const GROUNDED_BIT: u32 = 1 << 31;
+
+/// Per-stance numbers the hot loop needs; zero multipliers for an unstable stance give it score 0.
+#[derive(Copy, Clone, Debug, Default)]
+struct StanceScore {
+    forward_multiplier: i64,
+    right_multiplier: i64,
+    left_multiplier: i64,
+    balance_ticks: i64,
+    /// Vertical-actuator bits of legs that are grounded and have an airborne neighbour: a neighbour
+    /// inhibitor on such a leg stops it lifting.
+    blocked_lift_bits: u16,
+}
+
+/// The whole robot's state: the table row of every leg.
+pub type RobotState = [u32; MAX_LEGS];
+
+/// The walking model of one robot with one set of capabilities.
+#[derive(Clone, Debug)]
+pub struct Model {
+    plan: BodyPlan,
+    capabilities: Capabilities,
+    weights: Weights,
+    vertical: Vec<Axis>,
+    horizontal: Vec<Axis>,
+    /// First row of each leg's block in `transitions`.
+    leg_base_row: [u32; MAX_LEGS],
+    transitions: Vec<Transition>,
+    stances: Vec<StanceInfo>,
+    stance_scores: Vec<StanceScore>,
+    initial: RobotState,
+    initial_stance: u16,
+}
+
+/// The result of an evaluation: exact total score over a number of moves.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Evaluation {
+    pub moves: u32,
+    pub total_ticks: i64,
+}
+
+impl Evaluation {
+    /// Average forward movement per move, in model units (the paper's fitness).
+    pub fn fitness(&self) -> f64 {
+        if self.moves == 0 {
+            return 0.0;
+        }
+        self.total_ticks as f64 / (self.moves as f64 * TICKS_PER_UNIT as f64)
+    }
+}
+
+/// Ticks to model units.
+pub fn ticks_to_units(ticks: i64) -> f64 {
+    ticks as f64 / TICKS_PER_UNIT as f64
+}
+
+/// One move as the trace shows it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct MoveTrace {
+    pub index: u32,
+    /// The activation requested by the gait.
+    pub requested: Activation,
+    /// The activation applied after neighbour inhibition (equal to `requested` without inhibitors).
+    pub applied: Activation,
+    /// Height of each foot after the move (u above the ground).
+    pub up: Vec<f64>,
+    /// How far back each foot is after the move (u from fully forward).
+    pub back: Vec<f64>,
+    pub stance: u16,
+    pub stable: bool,
+    pub margin: f64,
+    /// Mean backward movement of the grounded feet (0 when unstable).
+    pub forward: f64,
+    pub balance_deduction: f64,
+    pub asymmetry_deduction: f64,
+    pub score: f64,
+}
+
+impl Model {
+    pub fn new(capabilities: &Capabilities) -> Result<Model, ModelError> {
+        Model::with_weights(capabilities, Weights::defaults(capabilities.plan()))
+    }
+
+    pub fn with_weights(
+        capabilities: &Capabilities,
+        weights: Weights,
+    ) -> Result<Model, ModelError> {
+        let plan = capabilities.plan();
+        let mut vertical = Vec::with_capacity(plan.legs());
+        let mut horizontal = Vec::with_capacity(plan.legs());
+        for (leg, caps) in capabilities.legs().iter().enumerate() {
+            let v = Axis::build(
+                to_quanta(caps.max_down),
+                to_quanta(caps.max_up),
+                to_quanta(caps.vertical_rate),
+            )
+            .map_err(|_| ModelError::TooFineGrained {
+                leg,
+                axis: "vertical",
+            })?;
+            let h = Axis::build(0, to_quanta(caps.max_back), to_quanta(caps.horizontal_rate))
+                .map_err(|_| ModelError::TooFineGrained {
+                    leg,
+                    axis: "horizontal",
+                })?;
+            vertical.push(v);
+            horizontal.push(h);
+        }
+
+        let mut leg_base_row = [0u32; MAX_LEGS];
+        let mut transitions = Vec::new();
+        for leg in 0..plan.legs() {
+            leg_base_row[leg] = (transitions.len() / 4) as u32;
+            let (v_axis, h_axis) = (&vertical[leg], &horizontal[leg]);
+            let h_len = h_axis.len();
+            for state in 0..v_axis.len() * h_len {
+                let (v, h) = (state / h_len, state % h_len);
+                for action in 0..4 {
+                    let v_next = v_axis.next[v][action & 1] as usize;
+                    let h_next = h_axis.next[h][action >> 1] as usize;
+                    // Step 3: a foot at or below ground level after the vertical move is grounded.
+                    let grounded = v_axis.positions[v_next] <= 0;
+                    let displacement = h_axis.positions[h_next] - h_axis.positions[h];
+                    let row = leg_base_row[leg] + (v_next * h_len + h_next) as u32;
+                    transitions.push(Transition {
+                        next_row_grounded: row | if grounded { GROUNDED_BIT } else { 0 },
+                        grounded_displacement: if grounded { displacement as i32 } else { 0 },
+                    });
+                }
+            }
+        }
+
+        let stances = StanceInfo::table(plan);
+        let stance_scores = stances
+            .iter()
+            .map(|s| {
+                let mut blocked_lift_bits = 0u16;
+                for leg in 0..plan.legs() {
+                    let grounded = s.mask >> leg & 1 == 1;
+                    let airborne_neighbour = plan.adjacent_legs(leg) & !s.mask != 0;
+                    if grounded && airborne_neighbour {
+                        blocked_lift_bits |= 1 << (2 * leg);
+                    }
+                }
+                if !s.stable {
+                    return StanceScore {
+                        blocked_lift_bits,
+                        ..StanceScore::default()
+                    };
+                }
+                let balance_milli = weights.bank_milli * s.bank.unsigned_abs() as i64
+                    + weights.pitch_milli * s.pitch.unsigned_abs() as i64
+                    + if s.balanced_pair {
+                        0
+                    } else {
+                        weights.missing_pair_milli
+                    };
+                StanceScore {
+                    forward_multiplier: TICKS_PER_QUANTUM / s.grounded as i64,
+                    right_multiplier: weights.asymmetry_permille * (840 / s.right as i64),
+                    left_multiplier: weights.asymmetry_permille * (840 / s.left as i64),
+                    balance_ticks: balance_milli * TICKS_PER_QUANTUM,
+                    blocked_lift_bits,
+                }
+            })
+            .collect();
+
+        let mut initial = [0u32; MAX_LEGS];
+        let mut initial_stance = 0u16;
+        for leg in 0..plan.legs() {
+            initial[leg] = leg_base_row[leg];
+            if vertical[leg].positions[0] <= 0 {
+                initial_stance |= 1 << leg;
+            }
+        }
+
+        Ok(Model {
+            plan,
+            capabilities: capabilities.clone(),
+            weights,
+            vertical,
+            horizontal,
+            leg_base_row,
+            transitions,
+            stances,
+            stance_scores,
+            initial,
+            initial_stance,
+        })
+    }
+
+    pub fn plan(&self) -> BodyPlan {
+        self.plan
+    }
+
+    pub fn capabilities(&self) -> &Capabilities {
+        &self.capabilities
+    }
+
+    pub fn weights(&self) -> Weights {
+        self.weights
+    }
+
+    pub fn stance(&self, mask: u16) -> &StanceInfo {
+        &self.stances[mask as usize]
+    }
+
+    pub fn stances(&self) -> &[StanceInfo] {
+        &self.stances
+    }
+
+    /// The relaxed state every evaluation starts from: legs fully down and fully forward.
+    pub fn initial_state(&self) -> RobotState {
+        self.initial
+    }
+
+    /// Grounded legs in the relaxed state.
+    pub fn initial_stance(&self) -> u16 {
+        self.initial_stance
+    }
+
+    /// Number of states of one leg (vertical positions times horizontal positions).
+    pub fn leg_states(&self, leg: usize) -> usize {
+        self.vertical[leg].len() * self.horizontal[leg].len()
+    }
+
+    /// Index of a leg's state within its own automaton (0 = relaxed).
+    pub fn leg_state_index(&self, leg: usize, state: &RobotState) -> usize {
+        (state[leg] - self.leg_base_row[leg]) as usize
+    }
+
+    /// Builds a robot state from per-leg state indices.
+    pub fn state_from_indices(&self, indices: &[usize]) -> RobotState {
+        let mut state = [0u32; MAX_LEGS];
+        for (leg, &index) in indices.iter().enumerate() {
+            state[leg] = self.leg_base_row[leg] + index as u32;
+        }
+        state
+    }
+
+    /// Foot height and back position of a leg in a state, in model units.
+    pub fn leg_position(&self, leg: usize, state: &RobotState) -> (f64, f64) {
+        let index = self.leg_state_index(leg, state);
+        let h_len = self.horizontal[leg].len();
+        (
+            self.vertical[leg].units(index / h_len),
+            self.horizontal[leg].units(index % h_len),
+        )
+    }
+
+    /// Grounded legs in a state (feet at or below the ground).
+    pub fn stance_of(&self, state: &RobotState) -> u16 {
+        let mut stance = 0u16;
+        for leg in 0..self.plan.legs() {
+            let index = self.leg_state_index(leg, state);
+            let v = index / self.horizontal[leg].len();
+            if self.vertical[leg].positions[v] <= 0 {
+                stance |= 1 << leg;
+            }
+        }
+        stance
+    }
+
+    /// Converts a leg mask of neighbour inhibitors to the vertical-actuator bits they guard.
+    pub fn inhibitor_bits(&self, neighbour_inhibitors: u16) -> u16 {
+        let mut bits = 0u16;
+        for leg in 0..self.plan.legs() {
+            if neighbour_inhibitors >> leg & 1 == 1 {
+                bits |= 1 << (2 * leg);
+            }
+        }
+        bits
+    }
+
+    /// The activation actually applied given the current stance: a guarded leg that is grounded
+    /// with an airborne neighbour is not allowed to lift (its vertical bit is cleared).
+    #[inline(always)]
+    pub fn apply_inhibitors(
+        &self,
+        activation: Activation,
+        stance: u16,
+        inhibitor_bits: u16,
+    ) -> Activation {
+        let blocked = self.stance_scores[stance as usize].blocked_lift_bits & inhibitor_bits;
+        Activation(activation.0 & !blocked)
+    }
+
+    /// One move (steps 1-5): updates `state` and `stance`, returns the move's score in ticks.
+    #[inline(always)]
+    pub fn step(
+        &self,
+        state: &mut RobotState,
+        stance: &mut u16,
+        activation: Activation,
+        inhibitor_bits: u16,
+    ) -> i64 {
+        match self.plan {
+            BodyPlan::Six => self.step_n::<6>(state, stance, activation, inhibitor_bits),
+            BodyPlan::Eight => self.step_n::<8>(state, stance, activation, inhibitor_bits),
+        }
+    }
+
+    #[inline(always)]
+    fn step_n<const LEGS: usize>(
+        &self,
+        state: &mut RobotState,
+        stance: &mut u16,
+        activation: Activation,
+        inhibitor_bits: u16,
+    ) -> i64 {
+        let word = self.apply_inhibitors(activation, *stance, inhibitor_bits).0 as usize;
+        let mut new_stance = 0u16;
+        let mut right_sum = 0i64;
+        let mut left_sum = 0i64;
+        let transitions = &self.transitions[..];
+        for leg in 0..LEGS {
+            let action = (word >> (2 * leg)) & 3;
+            let entry = transitions[(state[leg] as usize) * 4 + action];
+            state[leg] = entry.next_row_grounded & !GROUNDED_BIT;
+            new_stance |= ((entry.next_row_grounded >> 31) as u16) << leg;
+            if leg % 2 == 0 {
+                right_sum += entry.grounded_displacement as i64;
+            } else {
+                left_sum += entry.grounded_displacement as i64;
+            }
+        }
+        *stance = new_stance;
+        let score = &self.stance_scores[new_stance as usize];
+        let asymmetry =
+            (right_sum * score.right_multiplier - left_sum * score.left_multiplier).abs();
+        let scored =
+            (right_sum + left_sum) * score.forward_multiplier - asymmetry - score.balance_ticks;
+        // An unstable stance has all multipliers zero, so it scores exactly 0.
+        scored
+    }
+
+    /// Runs a sequence of activations from a state, returning the summed score.
+    #[inline]
+    fn run(
+        &self,
+        state: &mut RobotState,
+        stance: &mut u16,
+        sequence: &[Activation],
+        inhibitor_bits: u16,
+    ) -> i64 {
+        let mut total = 0i64;
+        for &activation in sequence {
+            total += self.step(state, stance, activation, inhibitor_bits);
+        }
+        total
+    }
+
+    /// Fitness of a primitive gait: the start section once, then the iterative section repeated
+    /// until `moves` activations in total, from the relaxed state. `neighbour_inhibitors` is a leg
+    /// mask (eight-legged chromosomes' inhibitors; 0 for none).
+    ///
+    /// Once the state at the start of an iterative pass repeats, the rest is whole repetitions of
+    /// the same passes; exact integer scores let those be added by multiplication.
+    pub fn evaluate_sections(
+        &self,
+        start: &[Activation],
+        iterative: &[Activation],
+        moves: u32,
+        neighbour_inhibitors: u16,
+    ) -> Evaluation {
+        const MAX_REMEMBERED_PASSES: usize = 128;
+        let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
+        let mut state = self.initial;
+        let mut stance = self.initial_stance;
+        let moves_total = moves as usize;
+        let head = start.len().min(moves_total);
+        let mut total = self.run(&mut state, &mut stance, &start[..head], inhibitor_bits);
+        let mut done = head;
+        if done == moves_total || iterative.is_empty() {
+            return Evaluation {
+                moves: done as u32,
+                total_ticks: total,
+            };
+        }
+        let mut seen_states = [[0u32; MAX_LEGS]; MAX_REMEMBERED_PASSES];
+        let mut seen_at = [(0usize, 0i64); MAX_REMEMBERED_PASSES];
+        let mut seen = 0usize;
+        while done < moves_total {
+            if let Some(previous) = seen_states[..seen].iter().position(|s| *s == state) {
+                let (moves_then, total_then) = seen_at[previous];
+                let period_moves = done - moves_then;
+                let period_ticks = total - total_then;
+                let repeats = (moves_total - done) / period_moves;
+                total += repeats as i64 * period_ticks;
+                done += repeats * period_moves;
+                while done < moves_total {
+                    let n = iterative.len().min(moves_total - done);
+                    total += self.run(&mut state, &mut stance, &iterative[..n], inhibitor_bits);
+                    done += n;
+                }
+                break;
+            }
+            if seen < MAX_REMEMBERED_PASSES {
+                seen_states[seen] = state;
+                seen_at[seen] = (done, total);
+                seen += 1;
+            }
+            let n = iterative.len().min(moves_total - done);
+            total += self.run(&mut state, &mut stance, &iterative[..n], inhibitor_bits);
+            done += n;
+        }
+        Evaluation {
+            moves: moves_total as u32,
+            total_ticks: total,
+        }
+    }
+
+    /// The same evaluation, move by move with no shortcuts: the reference the fast path must match.
+    pub fn evaluate_naive(
+        &self,
+        start: &[Activation],
+        iterative: &[Activation],
+        moves: u32,
+        neighbour_inhibitors: u16,
+    ) -> Evaluation {
+        let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
+        let mut state = self.initial;
+        let mut stance = self.initial_stance;
+        let mut total = 0i64;
+        let mut done = 0u32;
+        for activation in start
+            .iter()
+            .chain(iterative.iter().cycle())
+            .take(moves as usize)
+        {
+            total += self.step(&mut state, &mut stance, *activation, inhibitor_bits);
+            done += 1;
+        }
+        Evaluation {
+            moves: done,
+            total_ticks: total,
+        }
+    }
+
+    /// Every move in detail (the `--trace` of `gaitd evaluate` and the worked examples).
+    pub fn trace_sections(
+        &self,
+        start: &[Activation],
+        iterative: &[Activation],
+        moves: u32,
+        neighbour_inhibitors: u16,
+    ) -> Vec<MoveTrace> {
+        let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
+        let mut state = self.initial;
+        let mut stance = self.initial_stance;
+        let mut traces = Vec::with_capacity(moves as usize);
+        let sequence = start
+            .iter()
+            .chain(iterative.iter().cycle())
+            .take(moves as usize);
+        for (index, &requested) in sequence.enumerate() {
+            let applied = self.apply_inhibitors(requested, stance, inhibitor_bits);
+            let before = state;
+            let score = self.step(&mut state, &mut stance, requested, inhibitor_bits);
+            let info = &self.stances[stance as usize];
+            let sc = &self.stance_scores[stance as usize];
+            let (mut right_sum, mut left_sum) = (0i64, 0i64);
+            for leg in 0..self.plan.legs() {
+                let entry = self.transitions[before[leg] as usize * 4 + applied.leg_action(leg)];
+                if leg % 2 == 0 {
+                    right_sum += entry.grounded_displacement as i64;
+                } else {
+                    left_sum += entry.grounded_displacement as i64;
+                }
+            }
+            let (up, back): (Vec<f64>, Vec<f64>) = (0..self.plan.legs())
+                .map(|leg| self.leg_position(leg, &state))
+                .unzip();
+            let forward_ticks = (right_sum + left_sum) * sc.forward_multiplier;
+            let asymmetry_ticks =
+                (right_sum * sc.right_multiplier - left_sum * sc.left_multiplier).abs();
+            traces.push(MoveTrace {
+                index: index as u32,
+                requested,
+                applied,
+                up,
+                back,
+                stance,
+                stable: info.stable,
+                margin: info.margin,
+                forward: ticks_to_units(forward_ticks),
+                balance_deduction: ticks_to_units(sc.balance_ticks),
+                asymmetry_deduction: ticks_to_units(asymmetry_ticks),
+                score: ticks_to_units(score),
+            });
+        }
+        traces
+    }
+
+    /// The activations the robot must be sent to behave as the model does with neighbour
+    /// inhibitors, which need the current stance and so cannot live in a primitive controller.
+    /// Returns (start, iterative): the applied activations of the start section and of the passes
+    /// before the pass-boundary state first repeats, then those of the repeating passes. Evaluating
+    /// the result without inhibitors gives the same score as the original with them.
+    pub fn bake_inhibitors(
+        &self,
+        start: &[Activation],
+        iterative: &[Activation],
+        neighbour_inhibitors: u16,
+    ) -> (Vec<Activation>, Vec<Activation>) {
+        const MAX_PASSES: usize = 256;
+        let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
+        if inhibitor_bits == 0 || iterative.is_empty() {
+            return (start.to_vec(), iterative.to_vec());
+        }
+        let mut state = self.initial;
+        let mut stance = self.initial_stance;
+        let mut applied_start = Vec::with_capacity(start.len());
+        for &activation in start {
+            applied_start.push(self.apply_inhibitors(activation, stance, inhibitor_bits));
+            self.step(&mut state, &mut stance, activation, inhibitor_bits);
+        }
+        let mut boundaries: Vec<RobotState> = Vec::new();
+        let mut passes: Vec<Vec<Activation>> = Vec::new();
+        loop {
+            if let Some(first_repeat) = boundaries.iter().position(|s| *s == state) {
+                for pass in &passes[..first_repeat] {
+                    applied_start.extend_from_slice(pass);
+                }
+                let cycle: Vec<Activation> = passes[first_repeat..].concat();
+                return (applied_start, cycle);
+            }
+            if passes.len() == MAX_PASSES {
+                // Not reached for any capabilities the model accepts in practice; keep the last pass
+                // as the cycle, exact for every move an evaluation sees.
+                let last = passes.pop().unwrap_or_default();
+                for pass in &passes {
+                    applied_start.extend_from_slice(pass);
+                }
+                return (applied_start, last);
+            }
+            boundaries.push(state);
+            let mut pass = Vec::with_capacity(iterative.len());
+            for &activation in iterative {
+                pass.push(self.apply_inhibitors(activation, stance, inhibitor_bits));
+                self.step(&mut state, &mut stance, activation, inhibitor_bits);
+            }
+            passes.push(pass);
+        }
+    }
+
+    /// Upper bound on any move's score: the largest one-move backward movement of any leg.
+    pub fn per_move_bound_ticks(&self) -> i64 {
+        (0..self.plan.legs())
+            .flat_map(|leg| {
+                let base = self.leg_base_row[leg] as usize * 4;
+                let rows = self.leg_states(leg) * 4;
+                self.transitions[base..base + rows]
+                    .iter()
+                    .map(|t| t.grounded_displacement as i64)
+            })
+            .max()
+            .unwrap_or(0)
+            .max(0)
+            * TICKS_PER_QUANTUM
+    }
+}
+
+#[cfg(test)]
+mod tests;

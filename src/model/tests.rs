@@ -1,0 +1,154 @@
+//! Worked examples of docs/model.md and the invariants of the evaluator.
+
+use super::*;
+use crate::capabilities::{LegCapabilities, LegPatch, LegSelector};
+use crate::gait::{Gait, reference};
+
+fn model(plan: BodyPlan) -> Model {
+    Model::new(&Capabilities::defaults(plan)).unwrap()
+}
+
+fn fitness(model: &Model, gait: &Gait) -> f64 {
+    model
+        .evaluate_sections(gait.start(), gait.iterative(), MOVES_PER_EVALUATION, 0)
+        .fitness()
+}
+
+#[test]
+fn worked_example_tripod_six_legs() {
+    let six = model(BodyPlan::Six);
+    let gait = reference::tripod();
+    let trace = six.trace_sections(gait.start(), gait.iterative(), 4, 0);
+    // Move 1: legs 1, 2, 5 push from 0 to 10; legs 0, 3, 4 rise to 10 and stay forward.
+    assert_eq!(trace[0].stance, 0b10_0110);
+    assert_eq!(trace[0].up, vec![10.0, 0.0, 0.0, 10.0, 10.0, 0.0]);
+    assert_eq!(trace[0].back, vec![0.0, 10.0, 10.0, 0.0, 0.0, 10.0]);
+    assert_eq!(trace[0].forward, 10.0);
+    assert_eq!(trace[0].balance_deduction, 0.5);
+    assert_eq!(trace[0].asymmetry_deduction, 0.0);
+    assert_eq!(trace[0].score, 9.5);
+    assert!((trace[0].margin - 1.0 / 5f64.sqrt()).abs() < 1e-12);
+    // Move 2: the same stance finishes the stroke.
+    assert_eq!(trace[1].back, vec![0.0, 20.0, 20.0, 0.0, 0.0, 20.0]);
+    assert_eq!(trace[1].score, 9.5);
+    // Move 3: the other tripod lowers and pushes; the first swings forward in the air.
+    assert_eq!(trace[2].stance, 0b01_1001);
+    assert_eq!(trace[2].up, vec![0.0, 10.0, 10.0, 0.0, 0.0, 10.0]);
+    assert_eq!(trace[2].back, vec![10.0, 10.0, 10.0, 10.0, 10.0, 10.0]);
+    assert_eq!(trace[2].score, 9.5);
+    assert_eq!(trace[3].back, vec![20.0, 0.0, 0.0, 20.0, 20.0, 0.0]);
+    assert_eq!(fitness(&six, &gait), 9.5);
+}
+
+#[test]
+fn worked_example_quadripod_eight_legs() {
+    let eight = model(BodyPlan::Eight);
+    let gait = reference::quadripod();
+    let trace = eight.trace_sections(gait.start(), gait.iterative(), 4, 0);
+    assert_eq!(trace[0].stance, 0b1001_1001);
+    assert_eq!(trace[0].forward, 10.0);
+    assert_eq!(trace[0].balance_deduction, 0.0);
+    assert_eq!(trace[0].score, 10.0);
+    assert_eq!(trace[2].stance, 0b0110_0110);
+    assert_eq!(fitness(&eight, &gait), 10.0);
+    assert_eq!(eight.per_move_bound_ticks(), 10 * TICKS_PER_UNIT);
+}
+
+#[test]
+fn paper_two_activation_tripod_is_as_fast() {
+    let six = model(BodyPlan::Six);
+    let gait = Gait::parse("-1\n100101101001\n011010010110\n").unwrap();
+    assert_eq!(fitness(&six, &gait), 9.5);
+}
+
+#[test]
+fn wave_is_slower_than_quadripod() {
+    let eight = model(BodyPlan::Eight);
+    let wave = fitness(&eight, &reference::wave());
+    // Fixed actuator rates cannot spread a stroke over a long stance phase, so grounded legs stall
+    // at the end of their stroke and the one-leg-at-a-time wave drags: see docs/model.md.
+    assert!(
+        wave < fitness(&eight, &reference::quadripod()),
+        "wave {wave}"
+    );
+}
+
+#[test]
+fn fast_evaluation_matches_naive_on_many_gaits() {
+    // A small deterministic generator keeps this test free of the CGA.
+    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    for plan in BodyPlan::ALL {
+        let mut caps = Capabilities::defaults(plan);
+        for variant in 0..3 {
+            let m = Model::new(&caps).unwrap();
+            for _ in 0..300 {
+                let start: Vec<Activation> = (0..next() % 4)
+                    .map(|_| Activation(next() as u16 & plan.activation_mask()))
+                    .collect();
+                let iterative: Vec<Activation> = (0..1 + next() % 9)
+                    .map(|_| Activation(next() as u16 & plan.activation_mask()))
+                    .collect();
+                let inhibitors = if plan == BodyPlan::Eight {
+                    next() as u16 & 0xff
+                } else {
+                    0
+                };
+                let fast = m.evaluate_sections(&start, &iterative, 100, inhibitors);
+                let naive = m.evaluate_naive(&start, &iterative, 100, inhibitors);
+                assert_eq!(fast, naive, "{plan:?} variant {variant}");
+                let trace_total: f64 = m
+                    .trace_sections(&start, &iterative, 100, inhibitors)
+                    .iter()
+                    .map(|t| t.score)
+                    .sum();
+                assert!((trace_total - naive.fitness() * 100.0).abs() < 1e-6);
+                let (baked_start, baked_cycle) = m.bake_inhibitors(&start, &iterative, inhibitors);
+                assert_eq!(m.evaluate_naive(&baked_start, &baked_cycle, 100, 0), naive);
+            }
+            let patch = LegPatch {
+                max_back: Some(13.5 + variant as f64),
+                horizontal_rate: Some(6.0),
+                vertical_rate: Some(4.0),
+                ..LegPatch::default()
+            };
+            caps = caps.patched(LegSelector::One(variant), &patch).unwrap();
+        }
+    }
+}
+
+#[test]
+fn disabled_leg_never_grounds() {
+    let caps = Capabilities::defaults(BodyPlan::Six)
+        .patched(
+            LegSelector::One(0),
+            &LegPatch::from_full(&LegCapabilities::disabled()),
+        )
+        .unwrap();
+    let m = Model::new(&caps).unwrap();
+    let trace = m.trace_sections(&[], reference::tripod().iterative(), 8, 0);
+    assert!(trace.iter().all(|t| t.stance & 1 == 0));
+    // Without leg 0 the {0, 3, 4} tripod is unstable, so half the moves make no progress.
+    assert!(fitness(&m, &reference::tripod()) < 5.0);
+}
+
+#[test]
+fn neighbour_inhibitor_blocks_lift_next_to_airborne_leg() {
+    let eight = model(BodyPlan::Eight);
+    let all_down = eight.initial_stance();
+    assert_eq!(all_down, 0xff);
+    let lift_0_and_1 = Activation::from_legs(&[(true, false), (true, false)]);
+    // All down: nobody is blocked.
+    assert_eq!(
+        eight.apply_inhibitors(lift_0_and_1, all_down, eight.inhibitor_bits(0b11)),
+        lift_0_and_1
+    );
+    // Leg 1 already up: leg 0 (inhibited) may not lift, leg 1 keeps its command.
+    let applied = eight.apply_inhibitors(lift_0_and_1, 0xff & !0b10, eight.inhibitor_bits(0b11));
+    assert!(!applied.lifts(0) && applied.lifts(1));
+}
