@@ -8,4 +8,6 @@ pub mod activation;
 pub mod body;
 pub mod capabilities;
 pub mod gait;
+pub mod guard;
 pub mod model;
+pub mod published;

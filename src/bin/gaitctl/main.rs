@@ -1,0 +1,2 @@
+//! `gaitctl`: the client of a running gaitd (status, gait, watch, measure, capabilities).
+fn main() {}

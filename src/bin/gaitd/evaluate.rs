@@ -1,0 +1,115 @@
+//! `gaitd evaluate`: the fitness of a gait file, and with `--trace` every move in detail.
+
+use anyhow::{Context, Result};
+use gaitd::capabilities::Capabilities;
+use gaitd::gait::{Gait, classify};
+use gaitd::model::{MOVES_PER_EVALUATION, Model};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Gait file: the paper's Figure 4 text, or JSON.
+    gait: PathBuf,
+    /// Capability file (TOML); defaults to the embedded capabilities for the gait's body plan.
+    #[arg(long)]
+    capabilities: Option<PathBuf>,
+    /// Print every move: grounded legs, margin, forward movement, deductions.
+    #[arg(long)]
+    trace: bool,
+    /// Machine-readable output.
+    #[arg(long)]
+    json: bool,
+    /// Moves to evaluate.
+    #[arg(long, default_value_t = MOVES_PER_EVALUATION)]
+    moves: u32,
+}
+
+pub fn load_capabilities(
+    path: Option<&PathBuf>,
+    plan: gaitd::body::BodyPlan,
+) -> Result<Capabilities> {
+    match path {
+        None => Ok(Capabilities::defaults(plan)),
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading capability file {}", path.display()))?;
+            let caps = Capabilities::from_toml(&text)
+                .with_context(|| format!("in capability file {}", path.display()))?;
+            anyhow::ensure!(
+                caps.plan() == plan,
+                "capability file {} is for {} legs, the gait for {}",
+                path.display(),
+                caps.plan().legs(),
+                plan.legs()
+            );
+            Ok(caps)
+        }
+    }
+}
+
+pub fn run(args: Args) -> Result<ExitCode> {
+    let text = std::fs::read_to_string(&args.gait)
+        .with_context(|| format!("reading gait file {}", args.gait.display()))?;
+    let gait =
+        Gait::parse_any(&text).with_context(|| format!("in gait file {}", args.gait.display()))?;
+    let caps = load_capabilities(args.capabilities.as_ref(), gait.plan())?;
+    let model = Model::new(&caps).context("building the model")?;
+    let evaluation = model.evaluate_sections(gait.start(), gait.iterative(), args.moves, 0);
+    let class = classify(&model, &gait, 0);
+    let trace = args
+        .trace
+        .then(|| model.trace_sections(gait.start(), gait.iterative(), args.moves, 0));
+    if args.json {
+        let report = serde_json::json!({
+            "legs": gait.plan().legs(),
+            "moves": evaluation.moves,
+            "fitness": evaluation.fitness(),
+            "class": class.to_string(),
+            "trace": trace,
+        });
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    if let Some(trace) = trace {
+        let plan = gait.plan();
+        println!(
+            "{:>4}  {:<width$}  {:<legs$}  {:>6}  {:>8}  {:>8}  {:>9}  {:>8}",
+            "move",
+            "applied",
+            "ground",
+            "margin",
+            "forward",
+            "balance",
+            "asymmetry",
+            "score",
+            width = plan.activation_bits() as usize,
+            legs = plan.legs()
+        );
+        for m in &trace {
+            let ground: String = (0..plan.legs())
+                .map(|l| if m.stance >> l & 1 == 1 { '#' } else { '.' })
+                .collect();
+            println!(
+                "{:>4}  {}  {}  {:>6.3}  {:>8.3}  {:>8.3}  {:>9.3}  {:>8.3}{}",
+                m.index + 1,
+                m.applied.to_compact(plan),
+                ground,
+                m.margin,
+                m.forward,
+                m.balance_deduction,
+                m.asymmetry_deduction,
+                m.score,
+                if m.stable { "" } else { "  unstable" }
+            );
+        }
+    }
+    println!(
+        "fitness {:.6} over {} moves ({}-legged, {})",
+        evaluation.fitness(),
+        evaluation.moves,
+        gait.plan().legs(),
+        class
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,98 @@
+//! What the daemon publishes, as domain types: the active gait with its provenance, and the status
+//! report. The IPC layer converts these to and from its wire payloads.
+
+use crate::activation::Activation;
+use crate::gait::Gait;
+use serde::{Deserialize, Serialize};
+
+/// One gene of a chromosome as published: an activation and its repetitions.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct GeneRecord {
+    pub activation: Activation,
+    pub repetitions: u8,
+}
+
+/// Which chromosome representation produced a gait.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ChromosomeKind {
+    /// Coordinators, inhibitors, start genes and iterative genes with repetitions.
+    Fixed,
+    /// A plain activation list (every repetition 1, no coordinators or inhibitors).
+    Variable,
+}
+
+/// The chromosome a gait came from, representation-neutral, for publication and checkpoints.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct ChromosomeRecord {
+    pub kind: ChromosomeKind,
+    /// Six legs: 12-bit pair coordinators; eight legs: 32-bit coordinators.
+    pub coordinators: u32,
+    /// Six legs: 15-bit pair inhibitors; eight legs: 8-bit neighbour inhibitors.
+    pub inhibitors: u32,
+    pub start: Vec<GeneRecord>,
+    pub iterative: Vec<GeneRecord>,
+}
+
+/// The gait the robot is walking, with where it came from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PublishedGait {
+    /// Version of the model (capabilities) the fitness was computed on; starts at 1.
+    pub model_version: u64,
+    /// CGA generation whose best individual this is.
+    pub generation: u64,
+    /// Fitness on that model (average forward movement per move, u).
+    pub fitness: f64,
+    pub gait: Gait,
+    pub chromosome: ChromosomeRecord,
+    /// When it was published, nanoseconds since the Unix epoch (supplied by the daemon's clock).
+    pub published_unix_ns: u64,
+}
+
+/// State of the robot output.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DriverState {
+    /// Not yet opened.
+    #[default]
+    Starting,
+    /// Open and accepting writes.
+    Connected,
+    /// The device is missing or failed; retrying with backoff.
+    Reconnecting,
+    /// Stopped after relax-all.
+    Stopped,
+}
+
+/// Counters of the streaming thread.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StreamerStats {
+    pub ticks_sent: u64,
+    pub late_ticks: u64,
+    pub missed_ticks: u64,
+    pub lateness_p50_us: u32,
+    pub lateness_p99_us: u32,
+    pub lateness_max_us: u32,
+    pub write_errors: u64,
+    pub guard_trips: u64,
+    pub gait_switches: u64,
+    pub driver_state: DriverState,
+}
+
+/// The daemon's status report (about 1 Hz and on change).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DaemonStatus {
+    pub generation: u64,
+    pub generations_per_second: f64,
+    pub best_fitness: f64,
+    pub mean_fitness: f64,
+    pub model_version: u64,
+    /// Generation and fitness of the gait being streamed (0, 0 before the first).
+    pub active_gait_generation: u64,
+    pub active_gait_fitness: f64,
+    pub active_gait_model_version: u64,
+    pub streamer: StreamerStats,
+    pub uptime_ms: u64,
+    /// Name of the configured driver (`sim`, `serial`, ...).
+    pub driver: String,
+}
