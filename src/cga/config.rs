@@ -11,6 +11,10 @@ use serde::{Deserialize, Serialize};
 /// Largest repetition count a fixed-length gene holds (its 8-bit repetitions integer).
 pub const MAX_REPETITIONS: u8 = u8::MAX;
 
+/// Repetitions of a randomly made gene are drawn from `0..=` this (docs/cga.md, "Repetitions": a
+/// random gene held for up to 255 moves would play one activation for most of an evaluation).
+pub const DEFAULT_INITIAL_MAX_REPETITIONS: u8 = 7;
+
 /// Most genes a fixed-length section may have: every gene at 255 repetitions must still fit the
 /// controller's list (`MAX_SECTION_LEN`).
 pub const MAX_SECTION_GENES: usize = MAX_SECTION_LEN / MAX_REPETITIONS as usize;
@@ -44,6 +48,40 @@ pub enum SelectionScheme {
     /// Probability proportional to fitness minus the population's worst fitness (fitness
     /// windowing), which keeps selection pressure when every fitness is close to the optimum.
     WindowedRoulette,
+}
+
+/// A named starting point for a configuration.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// The paper's operators only (`CgaConfig::default()`).
+    Paper,
+    /// The paper's operators plus the improvements of docs/cga.md (`CgaConfig::improved()`).
+    Improved,
+}
+
+impl std::str::FromStr for Preset {
+    type Err = CgaError;
+    fn from_str(text: &str) -> Result<Preset, CgaError> {
+        match text {
+            "paper" => Ok(Preset::Paper),
+            "improved" => Ok(Preset::Improved),
+            other => Err(CgaError::InvalidSetting {
+                field: "preset",
+                value: other.to_string(),
+                expected: "\"paper\" or \"improved\"",
+            }),
+        }
+    }
+}
+
+impl Preset {
+    pub fn config(self) -> CgaConfig {
+        match self {
+            Preset::Paper => CgaConfig::default(),
+            Preset::Improved => CgaConfig::improved(),
+        }
+    }
 }
 
 /// The raw configuration, as read from TOML or built in code.
@@ -185,6 +223,9 @@ pub struct DfsConfig {
 pub struct StagnationConfig {
     /// Generations without improvement of the best that trigger the immigration; 0 = never.
     pub generations: u64,
+    /// Improvements of the population's best smaller than this fraction of the model's per-move
+    /// bound do not count as progress (slow creeping in a poor basin still ends the attempt).
+    pub min_gain: f64,
     /// Replace the whole population and restart the temperature schedule (a new attempt; the best
     /// so far stays the engine's best), instead of replacing `immigrant_fraction` of it.
     pub restart: bool,
@@ -214,7 +255,7 @@ impl Default for CgaConfig {
             moves: MOVES_PER_EVALUATION,
             start_genes: 1,
             iterative_genes: 12,
-            initial_max_repetitions: MAX_REPETITIONS,
+            initial_max_repetitions: DEFAULT_INITIAL_MAX_REPETITIONS,
             elitism: true,
             selection: SelectionScheme::Roulette,
             coordinators: true,
@@ -248,8 +289,8 @@ impl Default for MutationConfig {
         MutationConfig {
             gene_replace: true,
             gene_mutate: true,
-            replace_rate: 0.02,
-            mutate_rate: 0.06,
+            replace_rate: 0.04,
+            mutate_rate: 0.12,
             repetition_step: false,
             leg_shift_rate: 0.0,
         }
@@ -307,6 +348,7 @@ impl Default for StagnationConfig {
     fn default() -> Self {
         StagnationConfig {
             generations: 0,
+            min_gain: 0.0,
             restart: true,
             immigrant_fraction: 0.5,
         }
@@ -410,6 +452,7 @@ pub struct DfsSettings {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StagnationSettings {
     pub generations: u64,
+    pub min_gain: f64,
     pub restart: bool,
     pub immigrant_fraction: Probability,
 }
@@ -505,9 +548,68 @@ fn within(
 }
 
 impl CgaConfig {
-    /// Parses a TOML table of CGA settings (the fields of `CgaConfig`).
+    /// The paper's operators with the improvements that reach the targets of docs/results.md:
+    /// leg shift and leg swap mutation, the DFS extended to task genes (leg commands, repetitions,
+    /// leg shifts and swaps) and always applied to the elite, repetitions mutated by one step,
+    /// restarts after 200 generations without progress, and gentler mutation rates.
+    pub fn improved() -> CgaConfig {
+        let mut config = CgaConfig::default();
+        config.mutation.repetition_step = true;
+        config.mutation.mutate_rate = 0.01;
+        config.mutation.replace_rate = 0.0033;
+        config.mutation.leg_shift_rate = 1.0;
+        config.dfs.task_genes = true;
+        config.dfs.elite = true;
+        config.dfs.leg_shift = true;
+        config.stagnation.generations = 200;
+        config
+    }
+
+    /// Parses a TOML table of CGA settings (the fields of `CgaConfig`, every one optional). An
+    /// optional `preset = "paper" | "improved"` picks the values the table's fields override
+    /// (default: the paper's).
     pub fn from_toml(text: &str) -> Result<CgaConfig, CgaError> {
-        toml::from_str(text).map_err(|e| CgaError::Config(e.to_string()))
+        let (preset, table) = CgaConfig::split_preset(text)?;
+        CgaConfig::overlay(&preset.unwrap_or(Preset::Paper).config(), table)
+    }
+
+    /// A TOML table's `preset`, if it names one, and its other fields.
+    pub fn split_preset(text: &str) -> Result<(Option<Preset>, toml::Table), CgaError> {
+        let mut table: toml::Table =
+            toml::from_str(text).map_err(|e| CgaError::Config(e.to_string()))?;
+        let preset = match table.remove("preset") {
+            None => None,
+            Some(toml::Value::String(name)) => Some(name.parse()?),
+            Some(other) => {
+                return Err(CgaError::InvalidSetting {
+                    field: "preset",
+                    value: other.to_string(),
+                    expected: "\"paper\" or \"improved\"",
+                });
+            }
+        };
+        Ok((preset, table))
+    }
+
+    /// `base` with the fields of `table` replacing its own (tables merge field by field).
+    pub fn overlay(base: &CgaConfig, table: toml::Table) -> Result<CgaConfig, CgaError> {
+        fn merge(into: &mut toml::Table, from: toml::Table) {
+            for (key, value) in from {
+                match (into.get_mut(&key), value) {
+                    (Some(toml::Value::Table(inner)), toml::Value::Table(value)) => {
+                        merge(inner, value)
+                    }
+                    (_, value) => {
+                        into.insert(key, value);
+                    }
+                }
+            }
+        }
+        let mut merged = toml::Table::try_from(base).map_err(|e| CgaError::Config(e.to_string()))?;
+        merge(&mut merged, table);
+        merged
+            .try_into()
+            .map_err(|e: toml::de::Error| CgaError::Config(e.to_string()))
     }
 
     pub fn validate(&self) -> Result<CgaSettings, CgaError> {
@@ -649,6 +751,7 @@ impl CgaConfig {
         };
         let stagnation = StagnationSettings {
             generations: self.stagnation.generations,
+            min_gain: non_negative("stagnation.min_gain", self.stagnation.min_gain)?,
             restart: self.stagnation.restart,
             immigrant_fraction: probability(
                 "stagnation.immigrant_fraction",
@@ -796,5 +899,17 @@ mod tests {
         assert!(!config.dfs.enabled);
         assert_eq!(config.dfs.iterations, 16);
         assert!(CgaConfig::from_toml("populaton = 32\n").is_err());
+        assert!(CgaConfig::from_toml("[dfs]\nelite = 3\n").is_err());
+    }
+
+    #[test]
+    fn presets_are_overlaid_field_by_field() {
+        let improved = CgaConfig::from_toml("preset = \"improved\"\n[dfs]\niterations = 8\n").unwrap();
+        assert_eq!(improved.dfs.iterations, 8);
+        assert!(improved.dfs.task_genes && improved.dfs.elite);
+        assert_eq!(improved.stagnation, CgaConfig::improved().stagnation);
+        assert_eq!(CgaConfig::from_toml("").unwrap(), CgaConfig::default());
+        assert!(CgaConfig::from_toml("preset = \"fast\"\n").is_err());
+        assert!(CgaConfig::improved().validate().is_ok());
     }
 }

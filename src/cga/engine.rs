@@ -83,6 +83,8 @@ pub struct GenerationSummary {
     pub best_changed: bool,
     /// Fitness evaluations this generation took (unchanged individuals are not re-evaluated).
     pub evaluations: u64,
+    /// The population stagnated and was restarted (or received immigrants) after this generation.
+    pub restarted: bool,
 }
 
 /// The best individual found on the current model.
@@ -638,12 +640,16 @@ impl Engine {
         self.generation += 1;
         let improved = self.update_best();
         let population_best = self.population_best();
-        if population_best > self.attempt_best {
+        let gain = (self.settings.stagnation.min_gain
+            * self.model.per_move_bound_ticks() as f64
+            * self.settings.moves as f64) as i64;
+        if population_best > self.attempt_best.saturating_add(gain) {
             self.attempt_best = population_best;
             self.improved_at = self.generation;
         }
         let stall = self.settings.stagnation.generations;
-        if stall > 0 && self.generation - self.improved_at >= stall {
+        let restarted = stall > 0 && self.generation - self.improved_at >= stall;
+        if restarted {
             if self.settings.stagnation.restart {
                 self.restart();
             } else {
@@ -668,6 +674,7 @@ impl Engine {
             temperature,
             best_changed,
             evaluations: self.evaluations - evaluations_before,
+            restarted,
         }
     }
 

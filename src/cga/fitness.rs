@@ -10,57 +10,85 @@ use crate::guard::{ActuatorGuard, GuardLimits};
 use crate::model::{Evaluation, Model};
 use rustc_hash::FxHashMap;
 
-/// The streamer's guard as event times: an actuator contracted without a break since move `s` is
-/// relaxed at moves `s + limit`, `s + 2 * limit + 1`, ... (every `limit + 1`-th move of its run),
-/// exactly as `ActuatorGuard` does, but only rising actuators and due events cost work.
-struct EventGuard<'a> {
-    limits: &'a GuardLimits,
-    /// Move at which each held actuator is next relaxed.
-    due: [u64; crate::guard::ACTUATORS],
-    next_due: u64,
-    /// The previous move's input (after the inhibitors).
-    previous: u16,
+/// Most bit planes a guard counter needs: counts never reach `MAX_SECTION_LEN` (4096) moves.
+const PLANES: usize = 13;
+
+/// The streamer's guard (`ActuatorGuard`) for all sixteen actuators at once: each actuator's count
+/// of consecutive contracted moves is kept in bit-sliced form (plane `k` holds bit `k` of every
+/// count), so one move costs a few word operations whatever the number of held actuators. As in
+/// `ActuatorGuard`, an actuator whose count has reached its limit is relaxed for the move and its
+/// count restarts; a relaxed input clears the count.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+struct SlicedGuard {
+    planes: usize,
+    /// Plane `k` of every actuator's limit (limits above the evaluation's length never bind, so
+    /// they are cut to it and fit the planes).
+    limit: [u16; PLANES],
+    count: [u16; PLANES],
 }
 
-impl EventGuard<'_> {
-    const NEVER: u64 = u64::MAX;
-
-    /// The guarded word at move `t`, and whether the guard relaxed anything.
-    #[inline(always)]
-    fn apply(&mut self, t: u64, input: u16) -> (u16, bool) {
-        let mut word = input;
-        let mut rising = input & !self.previous;
-        self.previous = input;
-        while rising != 0 {
-            let bit = rising.trailing_zeros() as usize;
-            rising &= rising - 1;
-            self.due[bit] = t + self.limits.0[bit] as u64;
-            self.next_due = self.next_due.min(self.due[bit]);
-        }
-        if t < self.next_due {
-            return (word, false);
-        }
-        self.next_due = Self::NEVER;
-        let mut held = input;
-        while held != 0 {
-            let bit = held.trailing_zeros() as usize;
-            held &= held - 1;
-            if self.due[bit] == t {
-                word &= !(1 << bit);
-                self.due[bit] = t + self.limits.0[bit] as u64 + 1;
+impl SlicedGuard {
+    fn new(limits: &GuardLimits, moves: u64) -> SlicedGuard {
+        let cut: Vec<u64> = limits.0.iter().map(|&l| (l as u64).min(moves)).collect();
+        let largest = cut.iter().copied().max().unwrap_or(0);
+        let planes = ((u64::BITS - largest.leading_zeros()) as usize).clamp(1, PLANES);
+        let mut limit = [0u16; PLANES];
+        for (bit, &l) in cut.iter().enumerate() {
+            for (k, plane) in limit.iter_mut().enumerate().take(planes) {
+                *plane |= ((l >> k & 1) as u16) << bit;
             }
-            self.next_due = self.next_due.min(self.due[bit]);
         }
-        (word, word != input)
+        SlicedGuard {
+            planes,
+            limit,
+            count: [0; PLANES],
+        }
+    }
+
+    /// The guarded word for one move's input.
+    #[inline(always)]
+    fn apply(&mut self, input: u16) -> u16 {
+        let mut due = input;
+        for k in 0..self.planes {
+            due &= !(self.count[k] ^ self.limit[k]);
+        }
+        let counting = input & !due;
+        let mut carry = counting;
+        for k in 0..self.planes {
+            let plane = self.count[k] & counting;
+            self.count[k] = plane ^ carry;
+            carry &= plane;
+        }
+        input & !due
+    }
+
+    /// One actuator's count.
+    fn count_of(&self, bit: usize) -> u64 {
+        (0..self.planes).fold(0, |acc, k| acc | ((self.count[k] >> bit & 1) as u64) << k)
+    }
+
+    fn limit_of(&self, bit: usize) -> u64 {
+        (0..self.planes).fold(0, |acc, k| acc | ((self.limit[k] >> bit & 1) as u64) << k)
+    }
+
+    fn set_count(&mut self, bit: usize, value: u64) {
+        for k in 0..self.planes {
+            self.count[k] = (self.count[k] & !(1 << bit)) | (((value >> k & 1) as u16) << bit);
+        }
+    }
+
+    /// Whether the counts of the actuators in `mask` equal those of `other`.
+    fn same_counts(&self, other: &SlicedGuard, mask: u16) -> bool {
+        (0..self.planes).all(|k| (self.count[k] ^ other.count[k]) & mask == 0)
     }
 }
 
 /// `guard::evaluate_guarded` (inhibitors, then the guard, then the model), with repeated cycles
-/// skipped where that is exact. At each iterative pass boundary the robot state, the held actuators
-/// and their due times are noted. When they repeat a boundary of `k` passes ago (the run lengths of
-/// actuators released in between equal, those held throughout only longer) and the guard relaxed
-/// nothing since, the following `k`-pass cycles repeat too, until an actuator held throughout comes
-/// due; whole cycles up to then are added by multiplication, as `Model::evaluate_sections` does.
+/// skipped where that is exact. At each iterative pass boundary the robot state and the guard's
+/// counts are noted. When they repeat a boundary of some passes ago, except for the counts of
+/// actuators contracted throughout (which only grow), and the guard relaxed nothing since, the
+/// following cycles repeat too, until an actuator contracted throughout reaches its limit; whole
+/// cycles up to then are added by multiplication, as `Model::evaluate_sections` does.
 pub fn guarded_ticks(
     model: &Model,
     start: &[Activation],
@@ -69,33 +97,26 @@ pub fn guarded_ticks(
     neighbour_inhibitors: u16,
     limits: &GuardLimits,
 ) -> Evaluation {
-    const ACTUATORS: usize = crate::guard::ACTUATORS;
     const MAX_BOUNDARIES: usize = 64;
     #[derive(Copy, Clone)]
     struct Boundary {
         state: crate::model::RobotState,
-        previous: u16,
-        due: [u64; ACTUATORS],
+        guard: SlicedGuard,
         t: u64,
         total: i64,
-        /// AND of the inputs of the pass that starts here (actuators held throughout it).
+        /// AND of the inputs of the pass that starts here (actuators contracted throughout it).
         pass_held: u16,
     }
     let inhibitor_bits = model.inhibitor_bits(neighbour_inhibitors);
     let mut state = model.initial_state();
     let mut stance = model.initial_stance();
-    let mut guard = EventGuard {
-        limits,
-        due: [EventGuard::NEVER; ACTUATORS],
-        next_due: EventGuard::NEVER,
-        previous: 0,
-    };
     let moves = moves as u64;
+    let mut guard = SlicedGuard::new(limits, moves);
     let mut total = 0i64;
     let mut t = 0u64;
     for &requested in start.iter().take(moves as usize) {
         let input = model.apply_inhibitors(requested, stance, inhibitor_bits).0;
-        let (word, _) = guard.apply(t, input);
+        let word = guard.apply(input);
         total += model.step(&mut state, &mut stance, Activation(word), 0);
         t += 1;
     }
@@ -107,29 +128,25 @@ pub fn guarded_ticks(
     }
     let period = iterative.len() as u64;
     let mut boundaries: Vec<Boundary> = Vec::with_capacity(8);
-    // Actuators held through every pass since the last recorded boundary's (when the record is
-    // full, passes go unrecorded but still count).
+    // Actuators contracted through every pass since the last recorded boundary's (when the record
+    // is full, passes go unrecorded but still count).
     let mut unrecorded_held = u16::MAX;
     while t < moves {
         let mut held_since = unrecorded_held;
         let repeat = boundaries.iter().rposition(|b| {
             held_since &= b.pass_held;
-            b.state == state
-                && b.previous == guard.previous
-                && (0..ACTUATORS)
-                    .filter(|&bit| (guard.previous & !held_since) >> bit & 1 == 1)
-                    .all(|bit| guard.due[bit] - t == b.due[bit] - b.t)
+            b.state == state && guard.same_counts(&b.guard, !held_since)
         });
         if let Some(index) = repeat {
             let b = boundaries[index];
             let held_through = boundaries[index..]
                 .iter()
                 .fold(unrecorded_held, |acc, x| acc & x.pass_held);
-            let released = guard.previous & !held_through;
             let cycle = t - b.t;
-            let horizon = (0..ACTUATORS)
+            // An actuator contracted throughout comes due after `limit - count` more moves.
+            let horizon = (0..crate::guard::ACTUATORS)
                 .filter(|&bit| held_through >> bit & 1 == 1)
-                .map(|bit| guard.due[bit])
+                .map(|bit| t + guard.limit_of(bit) - guard.count_of(bit))
                 .min()
                 .unwrap_or(u64::MAX)
                 .min(moves);
@@ -137,16 +154,12 @@ pub fn guarded_ticks(
             if cycles > 0 {
                 total += cycles as i64 * (total - b.total);
                 t += cycles * cycle;
-                for bit in 0..ACTUATORS {
-                    if released >> bit & 1 == 1 {
-                        guard.due[bit] += cycles * cycle;
+                for bit in 0..crate::guard::ACTUATORS {
+                    if held_through >> bit & 1 == 1 {
+                        let count = guard.count_of(bit) + cycles * cycle;
+                        guard.set_count(bit, count);
                     }
                 }
-                guard.next_due = (0..ACTUATORS)
-                    .filter(|&bit| guard.previous >> bit & 1 == 1)
-                    .map(|bit| guard.due[bit])
-                    .min()
-                    .unwrap_or(EventGuard::NEVER);
                 boundaries.clear();
                 unrecorded_held = u16::MAX;
                 continue;
@@ -156,25 +169,24 @@ pub fn guarded_ticks(
         if record {
             boundaries.push(Boundary {
                 state,
-                previous: guard.previous,
-                due: guard.due,
+                guard,
                 t,
                 total,
                 pass_held: u16::MAX,
             });
         }
-        let mut relaxed_any = false;
+        let mut relaxed_any = 0u16;
         let mut pass_held = u16::MAX;
         let pass = (moves - t).min(period) as usize;
         for &requested in &iterative[..pass] {
             let input = model.apply_inhibitors(requested, stance, inhibitor_bits).0;
             pass_held &= input;
-            let (word, relaxed) = guard.apply(t, input);
-            relaxed_any |= relaxed;
+            let word = guard.apply(input);
+            relaxed_any |= input ^ word;
             total += model.step(&mut state, &mut stance, Activation(word), 0);
             t += 1;
         }
-        if relaxed_any {
+        if relaxed_any != 0 {
             // A relaxation breaks the repetition: only boundaries after it can repeat.
             boundaries.clear();
             unrecorded_held = u16::MAX;
@@ -191,7 +203,7 @@ pub fn guarded_ticks(
 }
 
 /// Most phenotypes the evaluator remembers; the memory is dropped when full.
-const CACHE_CAPACITY: usize = 1 << 15;
+const CACHE_CAPACITY: usize = 1 << 12;
 
 /// How often the evaluator found a phenotype it had scored before.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -224,7 +236,7 @@ impl Evaluator {
             guard,
             scratch: Phenotype::default(),
             key: Vec::new(),
-            cache: FxHashMap::default(),
+            cache: FxHashMap::with_capacity_and_hasher(CACHE_CAPACITY, Default::default()),
             stats: CacheStats::default(),
         }
     }

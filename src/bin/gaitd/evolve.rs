@@ -5,7 +5,7 @@ use crate::evaluate::load_capabilities;
 use anyhow::{Context, Result};
 use gaitd::body::BodyPlan;
 use gaitd::capabilities::Capabilities;
-use gaitd::cga::config::{CgaConfig, CleanupAcceptance, Representation, SelectionScheme};
+use gaitd::cga::config::{CgaConfig, CleanupAcceptance, Preset, Representation, SelectionScheme};
 use gaitd::cga::{BestGait, CgaSettings, Engine};
 use gaitd::gait::{GaitClass, classify, reference};
 use gaitd::model::{Model, ticks_to_units};
@@ -46,6 +46,10 @@ pub struct Args {
     /// CGA configuration file (TOML, the fields of docs/cga.md); flags below override it.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Starting values: `improved` (the default here: the paper's operators and the improvements
+    /// of docs/cga.md) or `paper` (the paper's operators only). Overrides the file's `preset`.
+    #[arg(long)]
+    pub preset: Option<Preset>,
     /// Directory for the best gait, snapshot CSV, learning curve and diagram.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -205,16 +209,21 @@ pub fn quadripod_fitness(model: &Model) -> f64 {
         .fitness()
 }
 
-pub fn load_settings(path: Option<&PathBuf>) -> Result<CgaConfig> {
-    match path {
-        None => Ok(CgaConfig::default()),
+/// The configuration: the preset (the flag, else the file's, else `improved`) with the file's
+/// fields over it.
+pub fn load_settings(path: Option<&PathBuf>, preset: Option<Preset>) -> Result<CgaConfig> {
+    let (file_preset, table) = match path {
+        None => (None, toml::Table::new()),
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading CGA configuration {}", path.display()))?;
-            CgaConfig::from_toml(&text)
-                .with_context(|| format!("in CGA configuration {}", path.display()))
+            CgaConfig::split_preset(&text)
+                .with_context(|| format!("in CGA configuration {}", path.display()))?
         }
-    }
+    };
+    let base = preset.or(file_preset).unwrap_or(Preset::Improved).config();
+    let shown = path.map(|p| p.display().to_string()).unwrap_or_default();
+    CgaConfig::overlay(&base, table).with_context(|| format!("in CGA configuration {shown}"))
 }
 
 fn run_one(batch: &Batch, run: usize, progress: Option<&ProgressBar>) -> RunResult {
@@ -461,7 +470,7 @@ fn write_outputs(dir: &Path, batch: &Batch, results: &[RunResult]) -> Result<()>
 
 /// Builds the batch from the command line.
 pub fn batch_from_args(args: &Args) -> Result<Batch> {
-    let mut config = load_settings(args.config.as_ref())?;
+    let mut config = load_settings(args.config.as_ref(), args.preset)?;
     if let Some(g) = args.generations {
         config.generations = g;
     }
