@@ -605,7 +605,8 @@ impl CgaConfig {
                 }
             }
         }
-        let mut merged = toml::Table::try_from(base).map_err(|e| CgaError::Config(e.to_string()))?;
+        let mut merged =
+            toml::Table::try_from(base).map_err(|e| CgaError::Config(e.to_string()))?;
         merge(&mut merged, table);
         merged
             .try_into()
@@ -827,6 +828,13 @@ impl CgaSettings {
             .expect("the default configuration is valid")
     }
 
+    /// `CgaConfig::improved()`, validated.
+    pub fn improved() -> CgaSettings {
+        CgaConfig::improved()
+            .validate()
+            .expect("the improved configuration is valid")
+    }
+
     pub fn representation(&self) -> Representation {
         self.representation
     }
@@ -904,7 +912,8 @@ mod tests {
 
     #[test]
     fn presets_are_overlaid_field_by_field() {
-        let improved = CgaConfig::from_toml("preset = \"improved\"\n[dfs]\niterations = 8\n").unwrap();
+        let improved =
+            CgaConfig::from_toml("preset = \"improved\"\n[dfs]\niterations = 8\n").unwrap();
         assert_eq!(improved.dfs.iterations, 8);
         assert!(improved.dfs.task_genes && improved.dfs.elite);
         assert_eq!(improved.stagnation, CgaConfig::improved().stagnation);

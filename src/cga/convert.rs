@@ -10,6 +10,7 @@ use super::chromosome::{Chromosome, FixedChromosome, Gene, coordinator_bits, wid
 use crate::activation::Activation;
 use crate::body::BodyPlan;
 use crate::gait::{Gait, GaitError};
+use crate::guard::GuardLimits;
 use crate::model::Model;
 
 /// Bits 0, 2, 4, ...: one per leg at its vertical actuator's position.
@@ -225,18 +226,26 @@ impl Expression {
     }
 
     /// The gait the robot plays: the primitive form, with eight-legged neighbour inhibitors baked
-    /// in so that a primitive controller behaves as the model did.
+    /// in so that a primitive controller behaves as the model did (`fitness::bake_guarded`: as
+    /// `Model::bake_inhibitors`, with the guard's relaxations, which change what the inhibitors
+    /// see, played along). Fails when the result does not fit a controller's list.
     pub fn primitive_gait(
         &self,
         model: &Model,
         chromosome: &Chromosome,
+        limits: &GuardLimits,
     ) -> Result<Gait, GaitError> {
         let phenotype = self.express(chromosome);
-        let (start, iterative) = model.bake_inhibitors(
+        if phenotype.neighbour_inhibitors == 0 {
+            return Gait::new(self.plan, phenotype.start, phenotype.iterative);
+        }
+        let (start, iterative) = super::fitness::bake_guarded(
+            model,
             &phenotype.start,
             &phenotype.iterative,
             phenotype.neighbour_inhibitors,
-        );
+            limits,
+        )?;
         Gait::new(self.plan, start, iterative)
     }
 }
@@ -392,7 +401,9 @@ mod tests {
         let p = expression.express(&chromosome);
         assert_eq!(p.iterative, vec![lift_all, Activation(0)]);
         assert_eq!(p.neighbour_inhibitors, 1);
-        let gait = expression.primitive_gait(&model, &chromosome).unwrap();
+        let gait = expression
+            .primitive_gait(&model, &chromosome, &GuardLimits::default())
+            .unwrap();
         assert_eq!(
             model.evaluate_sections(gait.start(), gait.iterative(), 100, 0),
             model.evaluate_sections(&p.start, &p.iterative, 100, 1)

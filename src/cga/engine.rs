@@ -342,7 +342,11 @@ impl Engine {
                 None => {
                     let fits = self
                         .expression()
-                        .primitive_gait(&self.model, &self.population[index].chromosome)
+                        .primitive_gait(
+                            &self.model,
+                            &self.population[index].chromosome,
+                            &self.settings.guard,
+                        )
                         .is_ok();
                     self.population[index].playable = Some(fits);
                     fits
@@ -359,7 +363,7 @@ impl Engine {
         let chromosome = self.population[index].chromosome.clone();
         let gait = self
             .expression()
-            .primitive_gait(&self.model, &chromosome)
+            .primitive_gait(&self.model, &chromosome, &self.settings.guard)
             .expect("the elite is playable");
         Best {
             chromosome,
@@ -648,7 +652,10 @@ impl Engine {
             self.improved_at = self.generation;
         }
         let stall = self.settings.stagnation.generations;
-        let restarted = stall > 0 && self.generation - self.improved_at >= stall;
+        // A best at the model's per-move bound cannot be improved on; no new attempt is needed.
+        let at_bound =
+            self.best.fitness >= self.model.per_move_bound_ticks() * self.settings.moves as i64;
+        let restarted = stall > 0 && !at_bound && self.generation - self.improved_at >= stall;
         if restarted {
             if self.settings.stagnation.restart {
                 self.restart();
@@ -832,10 +839,11 @@ impl Engine {
             .evaluator
             .evaluate(&engine.model, &best_chromosome)
             .total_ticks;
-        if let Ok(gait) = engine
-            .expression()
-            .primitive_gait(&engine.model, &best_chromosome)
-            && best_fitness >= engine.best.fitness
+        if let Ok(gait) = engine.expression().primitive_gait(
+            &engine.model,
+            &best_chromosome,
+            &engine.settings.guard,
+        ) && best_fitness >= engine.best.fitness
         {
             engine.best = Best {
                 chromosome: best_chromosome,

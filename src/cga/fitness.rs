@@ -6,12 +6,13 @@
 use super::chromosome::Chromosome;
 use super::convert::{Expression, Phenotype};
 use crate::activation::Activation;
-use crate::guard::{ActuatorGuard, GuardLimits};
+use crate::gait::{GaitError, MAX_SECTION_LEN};
+use crate::guard::GuardLimits;
 use crate::model::{Evaluation, Model};
 use rustc_hash::FxHashMap;
 
-/// Most bit planes a guard counter needs: counts never reach `MAX_SECTION_LEN` (4096) moves.
-const PLANES: usize = 13;
+/// Bit planes of a guard counter: enough for any `u16` limit.
+const PLANES: usize = 16;
 
 /// The streamer's guard (`ActuatorGuard`) for all sixteen actuators at once: each actuator's count
 /// of consecutive contracted moves is kept in bit-sliced form (plane `k` holds bit `k` of every
@@ -29,7 +30,7 @@ struct SlicedGuard {
 
 impl SlicedGuard {
     fn new(limits: &GuardLimits, moves: u64) -> SlicedGuard {
-        let cut: Vec<u64> = limits.0.iter().map(|&l| (l as u64).min(moves)).collect();
+        let cut = limits.0.map(|l| (l as u64).min(moves));
         let largest = cut.iter().copied().max().unwrap_or(0);
         let planes = ((u64::BITS - largest.leading_zeros()) as usize).clamp(1, PLANES);
         let mut limit = [0u16; PLANES];
@@ -83,6 +84,64 @@ impl SlicedGuard {
     }
 }
 
+/// The eight-legged primitive gait: the activations the robot must be sent so that, played through
+/// the streamer's guard, it moves as the model scored it. Like `Model::bake_inhibitors`, but the
+/// guard runs inside the simulation, since a relaxation changes the stance the inhibitors see: the
+/// applied (inhibited, then guarded) activations are recorded until the robot state and the
+/// guard's counts at a pass boundary repeat; what came before is the start section, the rest the
+/// cycle. The result never holds an actuator past its limit, so the streamer's guard passes it
+/// unchanged (from a fresh guard, as at a gait's start). Fails if no repetition comes within
+/// `MAX_SECTION_LEN` activations.
+pub fn bake_guarded(
+    model: &Model,
+    start: &[Activation],
+    iterative: &[Activation],
+    neighbour_inhibitors: u16,
+    limits: &GuardLimits,
+) -> Result<(Vec<Activation>, Vec<Activation>), GaitError> {
+    let inhibitor_bits = model.inhibitor_bits(neighbour_inhibitors);
+    let mut guard = SlicedGuard::new(limits, u16::MAX as u64);
+    let mut state = model.initial_state();
+    let mut stance = model.initial_stance();
+    let mut applied = Vec::with_capacity(start.len() + iterative.len());
+    let play = |requested: Activation,
+                state: &mut crate::model::RobotState,
+                stance: &mut u16,
+                guard: &mut SlicedGuard,
+                applied: &mut Vec<Activation>| {
+        let input = model.apply_inhibitors(requested, *stance, inhibitor_bits).0;
+        let word = Activation(guard.apply(input));
+        model.step(state, stance, word, 0);
+        applied.push(word);
+    };
+    for &a in start {
+        play(a, &mut state, &mut stance, &mut guard, &mut applied);
+    }
+    if iterative.is_empty() {
+        return Ok((applied, vec![]));
+    }
+    let mut boundaries: Vec<(crate::model::RobotState, SlicedGuard, usize)> = Vec::new();
+    loop {
+        if let Some(&(_, _, at)) = boundaries
+            .iter()
+            .find(|(s, g, _)| *s == state && *g == guard)
+        {
+            let cycle = applied.split_off(at);
+            return Ok((applied, cycle));
+        }
+        if applied.len() + iterative.len() > 2 * MAX_SECTION_LEN {
+            return Err(GaitError::TooLong {
+                section: "baked",
+                len: applied.len() + iterative.len(),
+            });
+        }
+        boundaries.push((state, guard, applied.len()));
+        for &a in iterative {
+            play(a, &mut state, &mut stance, &mut guard, &mut applied);
+        }
+    }
+}
+
 /// `guard::evaluate_guarded` (inhibitors, then the guard, then the model), with repeated cycles
 /// skipped where that is exact. At each iterative pass boundary the robot state and the guard's
 /// counts are noted. When they repeat a boundary of some passes ago, except for the counts of
@@ -96,6 +155,18 @@ pub fn guarded_ticks(
     moves: u32,
     neighbour_inhibitors: u16,
     limits: &GuardLimits,
+) -> Evaluation {
+    let guard = SlicedGuard::new(limits, moves as u64);
+    guarded_ticks_with(model, start, iterative, moves, neighbour_inhibitors, guard)
+}
+
+fn guarded_ticks_with(
+    model: &Model,
+    start: &[Activation],
+    iterative: &[Activation],
+    moves: u32,
+    neighbour_inhibitors: u16,
+    mut guard: SlicedGuard,
 ) -> Evaluation {
     const MAX_BOUNDARIES: usize = 64;
     #[derive(Copy, Clone)]
@@ -111,7 +182,6 @@ pub fn guarded_ticks(
     let mut state = model.initial_state();
     let mut stance = model.initial_stance();
     let moves = moves as u64;
-    let mut guard = SlicedGuard::new(limits, moves);
     let mut total = 0i64;
     let mut t = 0u64;
     for &requested in start.iter().take(moves as usize) {
@@ -223,6 +293,8 @@ pub struct Evaluator {
     moves: u32,
     guard: GuardLimits,
     scratch: Phenotype,
+    /// The guard at the start of an evaluation (the limits cut to the evaluation's length).
+    fresh_guard: SlicedGuard,
     key: Vec<u16>,
     cache: FxHashMap<Box<[u16]>, Evaluation>,
     stats: CacheStats,
@@ -235,6 +307,7 @@ impl Evaluator {
             moves,
             guard,
             scratch: Phenotype::default(),
+            fresh_guard: SlicedGuard::new(&guard, moves as u64),
             key: Vec::new(),
             cache: FxHashMap::with_capacity_and_hasher(CACHE_CAPACITY, Default::default()),
             stats: CacheStats::default(),
@@ -283,13 +356,13 @@ impl Evaluator {
         let evaluation = if self.guard.tightest() == u16::MAX {
             model.evaluate_sections(&p.start, &p.iterative, self.moves, p.neighbour_inhibitors)
         } else {
-            guarded_ticks(
+            guarded_ticks_with(
                 model,
                 &p.start,
                 &p.iterative,
                 self.moves,
                 p.neighbour_inhibitors,
-                &self.guard,
+                self.fresh_guard,
             )
         };
         if self.cache.len() >= CACHE_CAPACITY {
@@ -379,19 +452,28 @@ impl Evaluator {
             .express_into(chromosome, Some(self.moves as usize), &mut self.scratch);
         let p = &self.scratch;
         let inhibitor_bits = model.inhibitor_bits(p.neighbour_inhibitors);
-        let mut guard = ActuatorGuard::new(self.guard);
+        let mut guard = self.fresh_guard;
         let mut state = model.initial_state();
         let mut stance = model.initial_stance();
-        p.start
-            .iter()
-            .chain(p.iterative.iter().cycle())
-            .take(self.moves as usize)
-            .map(|&requested| {
-                let inhibited = model.apply_inhibitors(requested, stance, inhibitor_bits);
-                let (guarded, _) = guard.apply(inhibited);
-                model.step(&mut state, &mut stance, guarded, 0)
-            })
-            .collect()
+        let moves = self.moves as usize;
+        let mut scores = Vec::with_capacity(moves);
+        let mut play = |requested: Activation| {
+            let input = model.apply_inhibitors(requested, stance, inhibitor_bits).0;
+            let word = guard.apply(input);
+            scores.push(model.step(&mut state, &mut stance, Activation(word), 0));
+        };
+        for &a in p.start.iter().take(moves) {
+            play(a);
+        }
+        let mut left = moves.saturating_sub(p.start.len());
+        while left > 0 && !p.iterative.is_empty() {
+            let n = left.min(p.iterative.len());
+            for &a in &p.iterative[..n] {
+                play(a);
+            }
+            left -= n;
+        }
+        scores
     }
 }
 
@@ -441,10 +523,27 @@ mod tests {
                 None => GuardLimits(limits.try_into().unwrap()),
             };
             let inhibitors = if eight { inhibitors as u16 } else { 0 };
+            let expected = evaluate_guarded(&model, &start, &iterative, moves, inhibitors, &limits);
             prop_assert_eq!(
                 guarded_ticks(&model, &start, &iterative, moves, inhibitors, &limits),
-                evaluate_guarded(&model, &start, &iterative, moves, inhibitors, &limits)
+                expected
             );
+            // The baked form plays the same through the guard alone, and never trips it. (Uneven
+            // limits can make the joint cycle of the guard's counters too long to bake; the
+            // engine's limits are uniform.)
+            if uniform.is_none() {
+                return Ok(());
+            }
+            let (baked_start, baked_cycle) =
+                bake_guarded(&model, &start, &iterative, inhibitors, &limits).unwrap();
+            prop_assert_eq!(
+                evaluate_guarded(&model, &baked_start, &baked_cycle, moves, 0, &limits),
+                expected
+            );
+            let mut guard = crate::guard::ActuatorGuard::new(limits);
+            for a in baked_start.iter().chain(baked_cycle.iter().cycle()).take(1000) {
+                prop_assert_eq!(guard.apply(*a).1, 0);
+            }
         }
     }
 

@@ -474,8 +474,30 @@ impl MutationRates {
     }
 }
 
-fn chance(rng: &mut Pcg64, p: Probability) -> bool {
-    p.get() > 0.0 && rng.random_bool(p.get())
+/// Biased coins for the many small probabilities of mutation, four per 64-bit draw: a coin shows
+/// heads when a 16-bit lane of the draw is below the probability in 65536ths.
+#[derive(Default)]
+struct Coins {
+    lanes: u64,
+    left: u32,
+}
+
+impl Coins {
+    #[inline]
+    fn toss(&mut self, rng: &mut Pcg64, p: Probability) -> bool {
+        let threshold = (p.get() * 65536.0).round() as u64;
+        if threshold == 0 {
+            return false;
+        }
+        if self.left == 0 {
+            self.lanes = rng.random::<u64>();
+            self.left = 4;
+        }
+        let lane = self.lanes & 0xffff;
+        self.lanes >>= 16;
+        self.left -= 1;
+        lane < threshold
+    }
 }
 
 pub fn flip_one_bit(value: u32, bits: u32, rng: &mut Pcg64) -> u32 {
@@ -507,37 +529,38 @@ pub fn mutate_fixed(
     rng: &mut Pcg64,
 ) -> bool {
     let mut changed = false;
+    let mut coins = Coins::default();
     let control = [
         (&mut c.coordinators, coordinator_bits(plan)),
         (&mut c.inhibitors, inhibitor_bits(plan)),
     ];
     for (word, bits) in control {
-        if chance(rng, rates.replace) {
+        if coins.toss(rng, rates.replace) {
             *word = rng.random::<u32>() & width_mask(bits);
             changed = true;
-        } else if chance(rng, rates.mutate) {
+        } else if coins.toss(rng, rates.mutate) {
             *word = flip_one_bit(*word, bits, rng);
             changed = true;
         }
     }
     for gene in c.start.iter_mut().chain(c.iterative.iter_mut()) {
-        if chance(rng, rates.replace) {
+        if coins.toss(rng, rates.replace) {
             *gene = Gene::random(plan, max_repetitions, rng);
             changed = true;
             continue;
         }
-        if chance(rng, rates.mutate) {
+        if coins.toss(rng, rates.mutate) {
             let word = flip_one_bit(gene.activation.0 as u32, plan.activation_bits(), rng);
             gene.activation = Activation(word as u16);
             changed = true;
         }
-        if chance(rng, rates.mutate) {
+        if coins.toss(rng, rates.mutate) {
             let old = gene.repetitions;
             gene.repetitions = mutate_repetitions(old, rates.repetition_step, rng);
             changed |= gene.repetitions != old;
         }
     }
-    if chance(rng, rates.leg_shift) {
+    if coins.toss(rng, rates.leg_shift) {
         let leg = rng.random_range(0..plan.legs());
         changed |= if rng.random_bool(0.5) {
             leg_shift(c, leg, rng.random_bool(0.5))
@@ -556,16 +579,17 @@ pub fn mutate_variable(
     rng: &mut Pcg64,
 ) -> bool {
     let mut changed = false;
+    let mut coins = Coins::default();
     for a in c.start.iter_mut().chain(c.iterative.iter_mut()) {
-        if chance(rng, rates.replace) {
+        if coins.toss(rng, rates.replace) {
             *a = random_activation(plan, rng);
             changed = true;
-        } else if chance(rng, rates.mutate) {
+        } else if coins.toss(rng, rates.mutate) {
             *a = Activation(flip_one_bit(a.0 as u32, plan.activation_bits(), rng) as u16);
             changed = true;
         }
     }
-    if chance(rng, rates.leg_shift) {
+    if coins.toss(rng, rates.leg_shift) {
         let leg = rng.random_range(0..plan.legs());
         if rng.random_bool(0.5) {
             changed |= variable_leg_shift(c, leg, rng.random_bool(0.5));

@@ -1,19 +1,22 @@
-//! Engine-level tests: determinism, snapshot and restore, model changes, convergence.
+//! Engine-level tests: determinism, snapshot and restore, model changes, convergence, and the
+//! published gait playing exactly as scored.
 
 use super::*;
 use crate::body::BodyPlan;
-use crate::capabilities::Capabilities;
+use crate::capabilities::{Capabilities, LegPatch, LegSelector};
+use crate::gait::{GaitClass, classify};
+use crate::guard::evaluate_guarded;
 use crate::model::Model;
 
 fn model(plan: BodyPlan) -> Model {
     Model::new(&Capabilities::defaults(plan)).unwrap()
 }
 
-fn settings(population: usize, generations: u64) -> CgaSettings {
+fn settings(base: CgaConfig, population: usize, generations: u64) -> CgaSettings {
     CgaConfig {
         population,
         generations,
-        ..CgaConfig::default()
+        ..base
     }
     .validate()
     .unwrap()
@@ -22,9 +25,258 @@ fn settings(population: usize, generations: u64) -> CgaSettings {
 #[test]
 fn two_runs_with_one_seed_are_identical() {
     let run = || {
-        let mut engine = Engine::new(settings(32, 60), model(BodyPlan::Eight), 42);
+        let mut engine = Engine::new(
+            settings(CgaConfig::improved(), 32, 60),
+            model(BodyPlan::Eight),
+            42,
+        );
         let summaries: Vec<GenerationSummary> = (0..60).map(|_| engine.step()).collect();
         (summaries, engine.snapshot())
     };
-    assert_eq!(run(), run());
+    let (first, second) = (run(), run());
+    assert_eq!(first, second);
+    // A different seed is a different run.
+    let mut other = Engine::new(
+        settings(CgaConfig::improved(), 32, 60),
+        model(BodyPlan::Eight),
+        43,
+    );
+    (0..60).for_each(|_| {
+        other.step();
+    });
+    assert_ne!(other.snapshot().population, first.1.population);
+}
+
+#[test]
+fn a_seeded_six_legged_run_converges_to_a_tripod() {
+    let six = model(BodyPlan::Six);
+    let mut engine = Engine::new(CgaSettings::improved(), six.clone(), 1);
+    let mut generations = 0;
+    while engine.best().fitness < 9.5 && generations < 400 {
+        engine.step();
+        generations += 1;
+    }
+    let best = engine.best();
+    assert_eq!(best.fitness, 9.5, "after {generations} generations");
+    assert_eq!(classify(&six, &best.gait, 0), GaitClass::Tripod);
+}
+
+#[test]
+fn snapshot_and_restore_continue_bit_identically() {
+    for (plan, base) in [
+        (BodyPlan::Six, CgaConfig::default()),
+        (BodyPlan::Eight, CgaConfig::improved()),
+    ] {
+        let s = settings(base, 24, 80);
+        let mut unbroken = Engine::new(s.clone(), model(plan), 7);
+        let mut first_half = Engine::new(s.clone(), model(plan), 7);
+        for _ in 0..40 {
+            unbroken.step();
+            first_half.step();
+        }
+        // Through JSON, as a checkpoint file would carry it.
+        let json = serde_json::to_string(&first_half.snapshot()).unwrap();
+        let snapshot: EngineSnapshot = serde_json::from_str(&json).unwrap();
+        let mut restored = Engine::restore(snapshot, s.clone(), model(plan)).unwrap();
+        assert_eq!(restored.snapshot(), unbroken.snapshot());
+        for _ in 0..40 {
+            assert_eq!(restored.step(), unbroken.step());
+        }
+        assert_eq!(restored.snapshot(), unbroken.snapshot());
+        assert_eq!(restored.best(), unbroken.best());
+    }
+}
+
+#[test]
+fn restore_refuses_a_snapshot_that_does_not_fit() {
+    let s = settings(CgaConfig::default(), 16, 10);
+    let engine = Engine::new(s.clone(), model(BodyPlan::Six), 1);
+    let snapshot = engine.snapshot();
+    let err = Engine::restore(snapshot.clone(), s.clone(), model(BodyPlan::Eight)).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "snapshot legs is 6, the settings or model have 8"
+    );
+    let bigger = settings(CgaConfig::default(), 17, 10);
+    assert!(matches!(
+        Engine::restore(snapshot.clone(), bigger, model(BodyPlan::Six)),
+        Err(CgaError::SnapshotMismatch {
+            what: "population",
+            ..
+        })
+    ));
+    let mut broken = snapshot;
+    broken.population[3].chromosome.inhibitors = 1 << 20;
+    assert!(matches!(
+        Engine::restore(broken, s, model(BodyPlan::Six)),
+        Err(CgaError::SnapshotChromosome { index: 3, .. })
+    ));
+}
+
+#[test]
+fn the_best_gait_plays_exactly_as_it_was_scored() {
+    for plan in BodyPlan::ALL {
+        let m = model(plan);
+        let s = settings(CgaConfig::improved(), 32, 60);
+        let guard = *s.guard();
+        let mut engine = Engine::new(s, m.clone(), 3);
+        for _ in 0..60 {
+            let summary = engine.step();
+            let best = engine.best();
+            assert_eq!(summary.best_fitness, best.fitness);
+            // The robot plays the primitive gait with no inhibitors of its own, through the guard.
+            let played =
+                evaluate_guarded(&m, best.gait.start(), best.gait.iterative(), 100, 0, &guard);
+            assert_eq!(played.fitness(), best.fitness, "{plan:?}");
+            let record = Chromosome::from_record(plan, &best.record).unwrap();
+            assert!(matches!(record, Chromosome::Fixed(_)));
+        }
+    }
+}
+
+#[test]
+fn the_best_never_gets_worse_on_one_model() {
+    let mut engine = Engine::new(
+        settings(CgaConfig::default(), 32, 100),
+        model(BodyPlan::Six),
+        5,
+    );
+    let mut previous = engine.best().fitness;
+    // The first step reports the initial population's best as new.
+    assert!(engine.step().best_changed);
+    for _ in 0..100 {
+        let before = engine.best().fitness.max(previous);
+        let summary = engine.step();
+        assert!(summary.best_fitness >= before);
+        assert_eq!(summary.best_changed, summary.best_fitness > before);
+        previous = summary.best_fitness;
+    }
+}
+
+#[test]
+fn a_new_model_is_taken_up_by_each_policy() {
+    let plan = BodyPlan::Six;
+    let weak = Capabilities::defaults(plan)
+        .patched(
+            LegSelector::One(0),
+            &LegPatch {
+                max_back: Some(5.0),
+                ..LegPatch::default()
+            },
+        )
+        .unwrap();
+    let weak = Model::new(&weak).unwrap();
+    let s = settings(CgaConfig::improved(), 32, 200);
+    for policy in [
+        AdaptationPolicy::Continue,
+        AdaptationPolicy::RestartRandom,
+        AdaptationPolicy::RandomImmigrants { fraction: 0.25 },
+    ] {
+        let mut engine = Engine::new(s.clone(), model(plan), 11);
+        for _ in 0..30 {
+            engine.step();
+        }
+        let before = engine.snapshot();
+        let cooled = engine.temperature();
+        engine.replace_model(weak.clone(), policy).unwrap();
+        // The population is scored on the new model: the best is the new model's.
+        let best = engine.best();
+        let gait = &best.gait;
+        let on_new = evaluate_guarded(&weak, gait.start(), gait.iterative(), 100, 0, s.guard());
+        assert_eq!(on_new.fitness(), best.fitness, "{policy:?}");
+        assert_eq!(engine.model().capabilities(), weak.capabilities());
+        let after = engine.snapshot();
+        match policy {
+            AdaptationPolicy::Continue => {
+                assert!(engine.temperature() > cooled);
+                let same: Vec<_> = after.population.iter().map(|i| &i.chromosome).collect();
+                let was: Vec<_> = before.population.iter().map(|i| &i.chromosome).collect();
+                assert_eq!(same, was);
+            }
+            AdaptationPolicy::RestartRandom => {
+                assert_eq!(engine.temperature(), s.temperature().initial);
+            }
+            AdaptationPolicy::RandomImmigrants { .. } => {
+                let kept = after
+                    .population
+                    .iter()
+                    .zip(&before.population)
+                    .filter(|(a, b)| a.chromosome == b.chromosome)
+                    .count();
+                assert_eq!(kept, 32 - 8);
+                assert!(engine.temperature() > cooled);
+            }
+        }
+        assert!(
+            engine.step().best_changed,
+            "the first step reports the new best"
+        );
+    }
+    let mut engine = Engine::new(s.clone(), model(plan), 11);
+    assert!(
+        engine
+            .replace_model(model(BodyPlan::Eight), AdaptationPolicy::Continue)
+            .is_err()
+    );
+    assert!(
+        engine
+            .replace_model(
+                weak.clone(),
+                AdaptationPolicy::RandomImmigrants { fraction: 1.5 }
+            )
+            .is_err()
+    );
+}
+
+#[test]
+fn variable_length_populations_evolve_within_their_bounds() {
+    let config = CgaConfig {
+        representation: Representation::Variable,
+        ..CgaConfig::default()
+    };
+    let s = settings(config, 32, 50);
+    let bounds = s.variable.clone();
+    let mut engine = Engine::new(s, model(BodyPlan::Six), 9);
+    for _ in 0..50 {
+        engine.step();
+    }
+    for member in engine.snapshot().population {
+        assert_eq!(
+            member.chromosome.kind,
+            crate::published::ChromosomeKind::Variable
+        );
+        assert!(member.chromosome.start.len() <= bounds.max_start);
+        assert!((1..=bounds.max_iterative).contains(&member.chromosome.iterative.len()));
+    }
+    assert!(engine.best().fitness > 0.0);
+}
+
+#[test]
+fn ablation_switches_reach_the_engine() {
+    // Without coordinators and inhibitors the DFS has nothing to search and evaluates nothing.
+    let config = CgaConfig {
+        coordinators: false,
+        inhibitors: false,
+        ..CgaConfig::default()
+    };
+    let mut engine = Engine::new(settings(config, 16, 5), model(BodyPlan::Six), 2);
+    let before = engine.snapshot();
+    engine.step();
+    for member in &engine.snapshot().population {
+        let chromosome = Chromosome::from_record(BodyPlan::Six, &member.chromosome).unwrap();
+        let expression = Expression {
+            plan: BodyPlan::Six,
+            coordinators: false,
+            inhibitors: false,
+        };
+        // The control genes are ignored in conversion.
+        if let Chromosome::Fixed(mut f) = chromosome.clone() {
+            f.coordinators ^= 0xfff;
+            assert_eq!(
+                expression.express(&Chromosome::Fixed(f)),
+                expression.express(&chromosome)
+            );
+        }
+    }
+    assert_ne!(before.population, engine.snapshot().population);
 }
