@@ -20,6 +20,12 @@ pub struct Args {
     /// Machine-readable output.
     #[arg(long)]
     json: bool,
+    /// Print the footfall diagram (stance filled) of the first moves.
+    #[arg(long)]
+    diagram: bool,
+    /// Write the footfall diagram as SVG to this file.
+    #[arg(long, value_name = "FILE")]
+    svg: Option<PathBuf>,
     /// Moves to evaluate.
     #[arg(long, default_value_t = MOVES_PER_EVALUATION)]
     moves: u32,
@@ -60,6 +66,22 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let trace = args
         .trace
         .then(|| model.trace_sections(gait.start(), gait.iterative(), args.moves, 0));
+    if let Some(path) = &args.svg {
+        let title = format!(
+            "{} ({}-legged, fitness {:.3})",
+            class,
+            gait.plan().legs(),
+            evaluation.fitness()
+        );
+        let svg = gaitd::diagram::to_svg(
+            &model,
+            &gait,
+            gaitd::diagram::default_moves(&gait),
+            0,
+            &title,
+        );
+        std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
+    }
     if args.json {
         let report = serde_json::json!({
             "legs": gait.plan().legs(),
@@ -103,6 +125,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 if m.stable { "" } else { "  unstable" }
             );
         }
+    }
+    if args.diagram {
+        print!(
+            "{}",
+            gaitd::diagram::to_terminal(&model, &gait, gaitd::diagram::default_moves(&gait), 0)
+        );
     }
     println!(
         "fitness {:.6} over {} moves ({}-legged, {})",
