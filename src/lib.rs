@@ -12,3 +12,4 @@ pub mod gait;
 pub mod guard;
 pub mod model;
 pub mod published;
+pub mod state;
