@@ -7,6 +7,7 @@
 pub mod activation;
 pub mod body;
 pub mod capabilities;
+pub mod config;
 pub mod diagram;
 pub mod gait;
 pub mod guard;

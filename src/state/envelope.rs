@@ -19,7 +19,9 @@ pub enum EnvelopeError {
     Truncated { len: usize },
     #[error("checkpoint does not start with the magic \"GAITDCKP\" (found {found:?})")]
     BadMagic { found: [u8; 8] },
-    #[error("checkpoint format version {found} is not supported (this build reads version {FORMAT_VERSION})")]
+    #[error(
+        "checkpoint format version {found} is not supported (this build reads version {FORMAT_VERSION})"
+    )]
     UnsupportedVersion { found: u16 },
     #[error("checkpoint header's reserved field is {found:#06x}, expected 0")]
     ReservedNotZero { found: u16 },
@@ -97,20 +99,35 @@ mod tests {
     #[test]
     fn every_kind_of_damage_is_named() {
         let good = encode(&"gait");
-        assert!(matches!(decode::<String>(&good[..10]), Err(EnvelopeError::Truncated { .. })));
+        assert!(matches!(
+            decode::<String>(&good[..10]),
+            Err(EnvelopeError::Truncated { .. })
+        ));
         let mut bad = good.clone();
         bad[0] = b'X';
-        assert!(matches!(decode::<String>(&bad), Err(EnvelopeError::BadMagic { .. })));
+        assert!(matches!(
+            decode::<String>(&bad),
+            Err(EnvelopeError::BadMagic { .. })
+        ));
         let mut bad = good.clone();
         bad[8] = 2;
-        assert!(matches!(decode::<String>(&bad), Err(EnvelopeError::UnsupportedVersion { found: 2 })));
+        assert!(matches!(
+            decode::<String>(&bad),
+            Err(EnvelopeError::UnsupportedVersion { found: 2 })
+        ));
         let mut bad = good.clone();
         bad.push(b' ');
-        assert!(matches!(decode::<String>(&bad), Err(EnvelopeError::LengthMismatch { .. })));
+        assert!(matches!(
+            decode::<String>(&bad),
+            Err(EnvelopeError::LengthMismatch { .. })
+        ));
         let mut bad = good.clone();
         let last = bad.len() - 2;
         bad[last] ^= 1;
-        assert!(matches!(decode::<String>(&bad), Err(EnvelopeError::ChecksumMismatch { .. })));
+        assert!(matches!(
+            decode::<String>(&bad),
+            Err(EnvelopeError::ChecksumMismatch { .. })
+        ));
     }
 
     proptest! {

@@ -107,7 +107,9 @@ impl StateDir {
             file.sync_all().map_err(error)?;
         }
         fs::rename(&temporary, &target).map_err(error)?;
-        File::open(&self.path).and_then(|dir| dir.sync_all()).map_err(error)?;
+        File::open(&self.path)
+            .and_then(|dir| dir.sync_all())
+            .map_err(error)?;
         Ok(())
     }
 
