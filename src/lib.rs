@@ -12,5 +12,6 @@ pub mod diagram;
 pub mod gait;
 pub mod guard;
 pub mod model;
+pub mod pacing;
 pub mod published;
 pub mod state;
