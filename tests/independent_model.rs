@@ -1,0 +1,353 @@
+//! Checks `gaitd evaluate` against tests/reference_model/model.py, a Python reimplementation written from docs/model.md alone.
+//!
+//! If the two disagree, either the page or the code is wrong: the page claims to be enough to
+//! reproduce every fitness to the last printed digit.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+const PYTHON_MODEL: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/reference_model/model.py"
+);
+
+/// xorshift64*: a fixed, dependency-free generator so the cases are the same on every run.
+struct XorShift(u64);
+
+impl XorShift {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+
+    fn below(&mut self, bound: u64) -> u64 {
+        self.next() % bound
+    }
+
+    /// A word whose bits are 1 with probability `per_mille / 1000`.
+    fn word(&mut self, bits: u32, per_mille: u64) -> u32 {
+        (0..bits)
+            .filter(|_| self.below(1000) < per_mille)
+            .map(|bit| 1 << bit)
+            .sum()
+    }
+}
+
+/// Figure 4 text of one gait; character `i` of a line is bit `i` of the activation word.
+fn figure4(bits: u32, start: &[u32], iterative: &[u32]) -> String {
+    let line = |word: &u32| {
+        (0..bits)
+            .map(|bit| if word >> bit & 1 == 1 { "1" } else { "0" })
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let mut text = String::new();
+    for word in start {
+        text += &line(word);
+        text += "\n";
+    }
+    text += "-1\n";
+    for word in iterative {
+        text += &line(word);
+        text += "\n";
+    }
+    text
+}
+
+/// Word from the paper's string form (character `i` = bit `i`).
+fn word(text: &str) -> u32 {
+    text.chars()
+        .enumerate()
+        .filter(|(_, c)| *c == '1')
+        .map(|(bit, _)| 1 << bit)
+        .sum()
+}
+
+fn gaits(legs: u32, seed: u64, random_count: usize) -> Vec<String> {
+    let bits = 2 * legs;
+    let all_ones = (1u32 << bits) - 1;
+    let mut gaits = Vec::new();
+    if legs == 6 {
+        let (a, b) = (word("100101101001"), word("011010010110"));
+        gaits.push(figure4(bits, &[], &[a, a, b, b]));
+        gaits.push(figure4(bits, &[], &[a, b]));
+        gaits.push(figure4(bits, &[a, a, a], &[b]));
+    } else {
+        let (a, b) = (word("0110100101101001"), word("1001011010010110"));
+        gaits.push(figure4(bits, &[], &[a, a, b, b]));
+        gaits.push(figure4(bits, &[], &[a, b]));
+        gaits.push(figure4(bits, &[b], &[a, a, a, b]));
+    }
+    gaits.push(figure4(bits, &[], &[0]));
+    gaits.push(figure4(bits, &[], &[all_ones]));
+    gaits.push(figure4(bits, &[all_ones, all_ones], &[0]));
+    gaits.push(figure4(bits, &[0], &[all_ones, 0]));
+    // Only the horizontal bits, only the vertical bits.
+    let horizontal: u32 = (0..legs).map(|leg| 1 << (2 * leg + 1)).sum();
+    gaits.push(figure4(bits, &[], &[horizontal, 0]));
+    gaits.push(figure4(bits, &[], &[all_ones ^ horizontal, horizontal]));
+
+    let mut rng = XorShift(seed);
+    for _ in 0..random_count {
+        // Vary the density so that stances from "all down" to "all up" all occur.
+        let per_mille = [150, 300, 500, 700, 850][rng.below(5) as usize];
+        let start: Vec<u32> = (0..rng.below(4))
+            .map(|_| rng.word(bits, per_mille))
+            .collect();
+        let iterative: Vec<u32> = (0..1 + rng.below(12))
+            .map(|_| rng.word(bits, per_mille))
+            .collect();
+        gaits.push(figure4(bits, &start, &iterative));
+    }
+    gaits
+}
+
+/// Capability files (None = the binary's embedded defaults), each evaluated over some number of moves.
+fn capability_groups(legs: u32) -> Vec<(Option<String>, u32)> {
+    let last = legs - 1;
+    vec![
+        (None, 100),
+        (None, 2),
+        (
+            Some(format!(
+                "legs = {legs}\n[all]\nmax_up = 10\nmax_down = 0\nmax_back = 20\n"
+            )),
+            37,
+        ),
+        // One leg disabled: lowered as far as it goes it is still in the air.
+        (
+            Some(format!(
+                "legs = {legs}\n[leg.3]\nmax_down = 10\nmax_up = 10\n"
+            )),
+            100,
+        ),
+        // Fractional lengths and rates, with quanta that do not divide evenly.
+        (
+            Some(format!(
+                "legs = {legs}\n[all]\nmax_back = 3.5\nhorizontal_rate = 1.2\n"
+            )),
+            100,
+        ),
+        (
+            Some(format!(
+                "legs = {legs}\n[all]\nmax_back = 7.25\nhorizontal_rate = 2.1\n\
+                 [leg.0]\nhorizontal_rate = 3.3\n[leg.{last}]\nmax_back = 5.0005\nhorizontal_rate = 1.0005\n"
+            )),
+            100,
+        ),
+        // Different vertical rates and heights: partial lifts, feet below the ground line.
+        (
+            Some(format!(
+                "legs = {legs}\n[all]\nvertical_rate = 4\nmax_down = -2\n\
+                 [leg.1]\nvertical_rate = 3.3\nmax_up = 7\n[leg.2]\nvertical_rate = 12.5\n\
+                 [leg.4]\nmax_up = 2.5\nvertical_rate = 1.25\nmax_down = -1.25\nhorizontal_rate = 6\n"
+            )),
+            100,
+        ),
+        (
+            Some(format!(
+                "legs = {legs}\n[all]\nvertical_rate = 0.7\nmax_up = 1.4\nmax_down = -0.7\n\
+                 horizontal_rate = 4.5\nmax_back = 9\n[leg.5]\nmax_down = 0.5\nmax_up = 1\n"
+            )),
+            100,
+        ),
+    ]
+}
+
+struct Case {
+    gait: PathBuf,
+    capabilities: Option<PathBuf>,
+    moves: u32,
+}
+
+fn binary_fitness(case: &Case) -> f64 {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_gaitd"));
+    command
+        .arg("evaluate")
+        .arg(&case.gait)
+        .arg("--json")
+        .arg("--moves")
+        .arg(case.moves.to_string());
+    if let Some(capabilities) = &case.capabilities {
+        command.arg("--capabilities").arg(capabilities);
+    }
+    let output = command.output().expect("running gaitd evaluate");
+    assert!(
+        output.status.success(),
+        "gaitd evaluate {} failed: {}",
+        case.gait.display(),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&output.stdout).expect("gaitd evaluate --json output");
+    json["fitness"]
+        .as_f64()
+        .expect("a numeric \"fitness\" field")
+}
+
+/// Starts one Python run for all gaits sharing capabilities and move count.
+fn spawn_python(gaits: &[PathBuf], capabilities: Option<&Path>, moves: u32) -> Child {
+    let mut command = Command::new("python3");
+    command
+        .arg(PYTHON_MODEL)
+        .args(gaits)
+        .arg("--json")
+        .arg("--moves")
+        .arg(moves.to_string());
+    if let Some(capabilities) = capabilities {
+        command.arg("--capabilities").arg(capabilities);
+    }
+    command
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starting python3")
+}
+
+/// The six-decimal string and the exact value model.py computed for each gait, in order.
+fn python_results(child: Child, expected: usize) -> Vec<(String, f64)> {
+    let output = child.wait_with_output().expect("waiting for python3");
+    assert!(
+        output.status.success(),
+        "model.py failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let results: Vec<(String, f64)> = String::from_utf8(output.stdout)
+        .expect("UTF-8 from model.py")
+        .lines()
+        .map(|line| {
+            let json: serde_json::Value =
+                serde_json::from_str(line).expect("a JSON line from model.py");
+            let printed = json["fitness_6"].as_str().expect("fitness_6").to_owned();
+            (printed, json["fitness"].as_f64().expect("fitness"))
+        })
+        .collect();
+    assert_eq!(results.len(), expected, "model.py answered for every gait");
+    results
+}
+
+fn python_available() -> bool {
+    Command::new("python3")
+        .arg("--version")
+        .output()
+        .is_ok_and(|output| output.status.success())
+}
+
+#[test]
+fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
+    if !python_available() {
+        let ci = std::env::var("CI").is_ok_and(|value| value == "true");
+        assert!(
+            !ci,
+            "python3 is not on PATH; CI must have it to check docs/model.md against gaitd"
+        );
+        eprintln!("skipping: python3 is not on PATH (set up Python 3.11+ to run this check)");
+        return;
+    }
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let mut groups = Vec::new();
+    for (legs, seed) in [(6u32, 0x9e37_79b9_7f4a_7c15u64), (8, 0xd1b5_4a32_d192_ed03)] {
+        let gait_paths: Vec<PathBuf> = gaits(legs, seed, 120)
+            .iter()
+            .enumerate()
+            .map(|(index, text)| {
+                let path = dir.path().join(format!("gait{legs}_{index:03}.txt"));
+                std::fs::write(&path, text).expect("writing a gait file");
+                path
+            })
+            .collect();
+        for (index, (capabilities, moves)) in capability_groups(legs).into_iter().enumerate() {
+            let capabilities_path = capabilities.map(|text| {
+                let path = dir.path().join(format!("capabilities{legs}_{index}.toml"));
+                std::fs::write(&path, text).expect("writing a capability file");
+                path
+            });
+            groups.push((gait_paths.clone(), capabilities_path, moves));
+        }
+    }
+
+    // The Python runs work while the binary runs below do.
+    let pythons: Vec<Child> = groups
+        .iter()
+        .map(|(gait_paths, capabilities, moves)| {
+            spawn_python(gait_paths, capabilities.as_deref(), *moves)
+        })
+        .collect();
+    let cases: Vec<Case> = groups
+        .iter()
+        .flat_map(|(gait_paths, capabilities, moves)| {
+            gait_paths.iter().map(|gait| Case {
+                gait: gait.clone(),
+                capabilities: capabilities.clone(),
+                moves: *moves,
+            })
+        })
+        .collect();
+    let workers = std::thread::available_parallelism()
+        .map_or(2, |n| n.get())
+        .min(4);
+    let chunk = cases.len().div_ceil(workers);
+    let from_binary: Vec<f64> = std::thread::scope(|scope| {
+        let handles: Vec<_> = cases
+            .chunks(chunk)
+            .map(|part| scope.spawn(move || part.iter().map(binary_fitness).collect::<Vec<_>>()))
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|handle| handle.join().expect("worker thread"))
+            .collect()
+    });
+    let from_python: Vec<(String, f64)> = pythons
+        .into_iter()
+        .zip(&groups)
+        .flat_map(|(child, (gait_paths, _, _))| python_results(child, gait_paths.len()))
+        .collect();
+
+    let mut disagreements = Vec::new();
+    let mut bit_exact = 0;
+    let mut distinct = std::collections::BTreeSet::new();
+    for ((case, binary), (python_printed, python_exact)) in
+        cases.iter().zip(&from_binary).zip(&from_python)
+    {
+        let binary_printed = format!("{binary:.6}");
+        distinct.insert(binary_printed.clone());
+        if binary.to_bits() == python_exact.to_bits() {
+            bit_exact += 1;
+        }
+        if &binary_printed != python_printed {
+            disagreements.push(format!(
+                "{} (capabilities {:?}, {} moves): gaitd {binary_printed}, model.py {python_printed}\n{}",
+                case.gait.display(),
+                case.capabilities.as_ref().map(|path| std::fs::read_to_string(path).unwrap_or_default()),
+                case.moves,
+                std::fs::read_to_string(&case.gait).unwrap_or_default(),
+            ));
+        }
+    }
+    eprintln!(
+        "{} cases, {} distinct fitness values, {bit_exact} bit-identical doubles",
+        cases.len(),
+        distinct.len()
+    );
+    // Guard against a generator that produces only trivial gaits: the comparison would prove nothing.
+    assert!(
+        distinct.len() > 100,
+        "only {} distinct fitness values",
+        distinct.len()
+    );
+    assert!(
+        disagreements.is_empty(),
+        "{} of {} cases disagree (compare with `gaitd evaluate GAIT --trace --json` and \
+         `model.py GAIT --trace --json`):\n{}",
+        disagreements.len(),
+        cases.len(),
+        disagreements
+            .iter()
+            .take(5)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+}

@@ -1,0 +1,373 @@
+#!/usr/bin/env python3
+"""Independent reimplementation of the gaitd walking model, written from docs/model.md alone.
+
+It exists to check that the page is complete and exact: tests/independent_model.rs runs it
+next to `gaitd evaluate` on many gaits and capability files and compares the fitness.
+Standard library only (Python 3.11+); all arithmetic on lengths and scores is exact.
+
+Usage: model.py GAIT_FILE... [--capabilities FILE] [--moves N] [--json] [--trace]
+With one gait file it prints `fitness X` (six decimals); with several, one line per file,
+`PATH<TAB>fitness X`, or one JSON object per line with --json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tomllib
+from dataclasses import dataclass
+from fractions import Fraction
+from functools import lru_cache
+
+# docs/model.md section 3: defaults, in model units (u).
+CAPABILITY_FIELDS = ("max_up", "max_down", "max_back", "vertical_rate", "horizontal_rate")
+DEFAULTS = {"max_up": 10, "max_down": 0, "max_back": 20, "vertical_rate": 10, "horizontal_rate": 10}
+QUANTA_PER_UNIT = 1000
+# Section 4: 840000 x score (in quanta) is a whole number of ticks.
+TICKS_PER_QUANTUM = 840000
+
+
+class ModelError(Exception):
+    pass
+
+
+# ---------------------------------------------------------------- gait (Figure 4 text)
+
+
+@dataclass(frozen=True)
+class Gait:
+    legs: int
+    start: list[int]
+    iterative: list[int]
+
+
+def parse_activation(line: str, line_number: int) -> tuple[int, int]:
+    """One Figure 4 line: 2n characters 0/1, spaces optional; character i is bit i."""
+    tokens = line.split()
+    bits = "".join(tokens)
+    if any(c not in "01" for c in bits):
+        raise ModelError(f"line {line_number}: activation {line!r} contains something other than 0/1")
+    if len(bits) not in (12, 16):
+        raise ModelError(f"line {line_number}: activation has {len(bits)} bits, expected 12 or 16")
+    word = sum(1 << i for i, c in enumerate(bits) if c == "1")
+    return len(bits) // 2, word
+
+
+def parse_gait(text: str) -> Gait:
+    start: list[int] = []
+    iterative: list[int] = []
+    section = start
+    separators = 0
+    legs = None
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line:
+            continue
+        if line == "-1":
+            separators += 1
+            if separators > 1:
+                raise ModelError(f"line {number}: a second -1 separator")
+            section = iterative
+            continue
+        line_legs, word = parse_activation(line, number)
+        if legs is not None and line_legs != legs:
+            raise ModelError(f"line {number}: {line_legs} legs, earlier lines had {legs}")
+        legs = line_legs
+        section.append(word)
+    if separators == 0:
+        raise ModelError("no -1 line between the start and the iterative section")
+    if not iterative:
+        raise ModelError("the iterative section is empty")
+    return Gait(legs, start, iterative)
+
+
+# ---------------------------------------------------------------- capabilities
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg's capabilities in quanta (section 3, fixed point)."""
+
+    max_up: int
+    max_down: int
+    max_back: int
+    vertical_rate: int
+    horizontal_rate: int
+
+
+def round_half_away(value: Fraction) -> int:
+    magnitude = math.floor(abs(value) + Fraction(1, 2))
+    return magnitude if value >= 0 else -magnitude
+
+
+def to_quanta(value: float) -> int:
+    # The page says "rounded to the nearest milli-unit (round half away from zero)". Whether
+    # that rounds the exact double, the decimal text, or the double product value * 1000 is
+    # not said; gaitd rounds the double product (1.0005 -> 1001, 4.0005 -> 4000), so do that.
+    return round_half_away(Fraction(float(value) * QUANTA_PER_UNIT))
+
+
+def validate(leg: int, values: dict[str, float]) -> None:
+    for field in CAPABILITY_FIELDS:
+        v = values[field]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ModelError(f"leg {leg} {field} is {v!r}, expected a number")
+        if not math.isfinite(v):
+            raise ModelError(f"leg {leg} {field} is {v}, expected a finite number")
+        if abs(v) > 1000:
+            raise ModelError(f"leg {leg} {field} is {v}, expected at most 1000 in magnitude")
+    for field in ("max_back", "vertical_rate", "horizontal_rate"):
+        if values[field] < 0:
+            raise ModelError(f"leg {leg} {field} is {values[field]}, expected at least 0")
+    if values["max_down"] > values["max_up"]:
+        raise ModelError(f"leg {leg} max_down {values['max_down']} is above max_up {values['max_up']}")
+
+
+def legs_from_values(per_leg: list[dict[str, float]]) -> list[Leg]:
+    result = []
+    for leg, values in enumerate(per_leg):
+        validate(leg, values)
+        result.append(Leg(**{f: to_quanta(values[f]) for f in CAPABILITY_FIELDS}))
+    return result
+
+
+def default_capabilities(legs: int) -> list[Leg]:
+    return legs_from_values([dict(DEFAULTS) for _ in range(legs)])
+
+
+def parse_capabilities(text: str, gait_legs: int) -> list[Leg]:
+    raw = tomllib.loads(text)
+    unknown = set(raw) - {"legs", "all", "leg"}
+    if unknown:
+        raise ModelError(f"unknown keys {sorted(unknown)}")
+    legs = raw.get("legs")
+    if legs not in (6, 8):
+        raise ModelError(f"legs is {legs!r}, expected 6 or 8")
+    if legs != gait_legs:
+        raise ModelError(f"capability file is for {legs} legs, the gait for {gait_legs}")
+
+    def fields(table: dict, where: str) -> dict:
+        bad = set(table) - set(CAPABILITY_FIELDS)
+        if bad:
+            raise ModelError(f"[{where}]: unknown fields {sorted(bad)}")
+        return table
+
+    common = fields(raw.get("all", {}), "all")
+    per_leg = [dict(DEFAULTS, **common) for _ in range(legs)]
+    for key, table in raw.get("leg", {}).items():
+        if not key.isdigit() or int(key) >= legs:
+            raise ModelError(f"unknown leg {key}: a {legs}-legged robot has legs 0 to {legs - 1}")
+        per_leg[int(key)].update(fields(table, f"leg.{key}"))
+    return legs_from_values(per_leg)
+
+
+# ---------------------------------------------------------------- body plan and stances
+
+
+def foot(leg: int, legs: int) -> tuple[int, int]:
+    """Nominal foot position in half body-units (section 1)."""
+    segments = legs // 2
+    s = leg // 2
+    return (2 if leg % 2 == 0 else -2, (segments - 1) - 2 * s)
+
+
+def bank(leg: int) -> int:
+    return 1 if leg % 2 == 0 else -1
+
+
+def pitch(leg: int, legs: int) -> int:
+    y = foot(leg, legs)[1]
+    return y // 2 if legs == 6 else y
+
+
+def cross(o: tuple[int, int], a: tuple[int, int], b: tuple[int, int]) -> int:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def convex_hull(points: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """Andrew's monotone chain, counter-clockwise, collinear points dropped."""
+    pts = sorted(set(points))
+    if len(pts) < 3:
+        return pts
+    lower: list[tuple[int, int]] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list[tuple[int, int]] = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return lower[:-1] + upper[:-1]
+
+
+@dataclass(frozen=True)
+class StanceFacts:
+    stable: bool
+    margin: float  # body units, 0 when unstable
+    bank_sum: int
+    pitch_sum: int
+    balanced_pair: bool
+
+
+@lru_cache(maxsize=None)
+def stance_facts(stance: int, legs: int) -> StanceFacts:
+    grounded = [leg for leg in range(legs) if stance >> leg & 1]
+    hull = convex_hull([foot(leg, legs) for leg in grounded])
+    origin = (0, 0)
+    stable = len(hull) >= 3 and all(
+        cross(hull[i], hull[(i + 1) % len(hull)], origin) > 0 for i in range(len(hull))
+    )
+    margin = 0.0
+    if stable:
+        margin = min(
+            cross(a, b, origin) / math.hypot(b[0] - a[0], b[1] - a[1]) / 2
+            for a, b in zip(hull, hull[1:] + hull[:1])
+        )
+    balanced = any(stance >> leg & 1 and stance >> (legs - 1 - leg) & 1 for leg in range(legs))
+    return StanceFacts(
+        stable,
+        margin,
+        sum(bank(leg) for leg in grounded),
+        sum(pitch(leg, legs) for leg in grounded),
+        balanced,
+    )
+
+
+# ---------------------------------------------------------------- the walk
+
+
+def exact_div(numerator: int, denominator: int) -> int:
+    quotient, remainder = divmod(numerator, denominator)
+    if remainder:
+        raise AssertionError(f"{numerator} / {denominator} is not a whole number of ticks")
+    return quotient
+
+
+def evaluate(gait: Gait, caps: list[Leg], moves: int = 100, trace: bool = False) -> dict:
+    legs = gait.legs
+    up = [c.max_down for c in caps]
+    back = [0 for _ in caps]
+    total_ticks = 0
+    records = []
+    # Bank 500, pitch 250, missing pair 500 (eight legs) / 0 (six): in u x 1/1000, i.e. quanta.
+    missing_pair_quanta = 500 if legs == 8 else 0
+    for index in range(moves):
+        if index < len(gait.start):
+            word = gait.start[index]
+        else:
+            word = gait.iterative[(index - len(gait.start)) % len(gait.iterative)]
+        # Step 1 (inhibition) does not apply: Figure 4 text carries no inhibitor mask.
+        for leg, c in enumerate(caps):
+            if word >> (2 * leg) & 1:
+                up[leg] = min(up[leg] + c.vertical_rate, c.max_up)
+            else:
+                up[leg] = max(up[leg] - c.vertical_rate, c.max_down)
+        stance = sum(1 << leg for leg in range(legs) if up[leg] <= 0)
+        displacement = []
+        for leg, c in enumerate(caps):
+            if word >> (2 * leg + 1) & 1:
+                new = min(back[leg] + c.horizontal_rate, c.max_back)
+            else:
+                new = max(back[leg] - c.horizontal_rate, 0)
+            displacement.append(new - back[leg] if stance >> leg & 1 else 0)
+            back[leg] = new
+        facts = stance_facts(stance, legs)
+        # Scores in ticks (840000 per quantum), kept as exact integers: every division below
+        # must leave no remainder, which is the page's claim that 840 is divisible by g, r, f.
+        forward = balance = asymmetry = 0
+        if facts.stable:
+            right = [leg for leg in range(legs) if stance >> leg & 1 and leg % 2 == 0]
+            left = [leg for leg in range(legs) if stance >> leg & 1 and leg % 2 == 1]
+            d_right = sum(displacement[leg] for leg in right)
+            d_left = sum(displacement[leg] for leg in left)
+            forward = exact_div(TICKS_PER_QUANTUM * (d_right + d_left), len(right) + len(left))
+            balance = TICKS_PER_QUANTUM * (
+                500 * abs(facts.bank_sum)
+                + 250 * abs(facts.pitch_sum)
+                + (0 if facts.balanced_pair else missing_pair_quanta)
+            )
+            # A stable stance has feet on both sides (feet all on x = +2 or all on x = -2
+            # cannot surround the origin), so r and f are never 0 here.
+            half = TICKS_PER_QUANTUM // 2
+            asymmetry = abs(exact_div(half * d_right, len(right)) - exact_div(half * d_left, len(left)))
+        ticks = forward - balance - asymmetry
+        total_ticks += ticks
+        if trace:
+            q = QUANTA_PER_UNIT
+            records.append(
+                {
+                    "index": index,
+                    "applied": word,
+                    "stance": stance,
+                    "stable": facts.stable,
+                    "margin": facts.margin,
+                    "up": [u / q for u in up],
+                    "back": [b / q for b in back],
+                    "forward": forward / (q * TICKS_PER_QUANTUM),
+                    "balance_deduction": balance / (q * TICKS_PER_QUANTUM),
+                    "asymmetry_deduction": asymmetry / (q * TICKS_PER_QUANTUM),
+                    "score": ticks / (q * TICKS_PER_QUANTUM),
+                }
+            )
+    denominator = moves * TICKS_PER_QUANTUM * QUANTA_PER_UNIT
+    # Python's int / int is the correctly rounded quotient, as is one IEEE-754 division of
+    # two integers that are exact doubles.
+    fitness = total_ticks / denominator
+    return {
+        "fitness": fitness,
+        "fitness_6": f"{fitness:.6f}",
+        "ticks": total_ticks,
+        "legs": legs,
+        "moves": moves,
+        "trace": records if trace else None,
+    }
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("gaits", nargs="+", metavar="GAIT_FILE")
+    parser.add_argument("--capabilities", metavar="FILE")
+    parser.add_argument("--moves", type=int, default=100)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--trace", action="store_true")
+    args = parser.parse_args(argv)
+    if args.moves < 1:
+        parser.error(f"--moves is {args.moves}, expected at least 1")
+    caps_text = None
+    if args.capabilities:
+        with open(args.capabilities, encoding="utf-8") as f:
+            caps_text = f.read()
+    status = 0
+    caps_by_legs: dict[int, list[Leg]] = {}
+    for path in args.gaits:
+        try:
+            with open(path, encoding="utf-8") as f:
+                gait = parse_gait(f.read())
+            if gait.legs not in caps_by_legs:
+                caps_by_legs[gait.legs] = (
+                    parse_capabilities(caps_text, gait.legs)
+                    if caps_text is not None
+                    else default_capabilities(gait.legs)
+                )
+            caps = caps_by_legs[gait.legs]
+            result = evaluate(gait, caps, args.moves, args.trace)
+        except (ModelError, tomllib.TOMLDecodeError, OSError) as error:
+            print(f"model.py: {path}: {error}", file=sys.stderr)
+            status = 1
+            continue
+        result["gait"] = path
+        if args.json:
+            print(json.dumps(result))
+        elif len(args.gaits) == 1:
+            print(f"fitness {result['fitness_6']}")
+        else:
+            print(f"{path}\tfitness {result['fitness_6']}")
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
