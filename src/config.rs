@@ -219,16 +219,15 @@ impl Settings {
             ));
         }
         let max_generations_per_second = match raw.learner.max_generations_per_second {
-            None => None,
-            Some(cap) if cap == 0.0 => None,
-            Some(cap) if cap.is_finite() && cap > 0.0 => Some(cap),
-            Some(cap) => {
+            Some(cap) if !(cap.is_finite() && cap >= 0.0) => {
                 return Err(invalid(
                     "learner.max_generations_per_second",
                     cap,
                     "expected a positive number, or 0 for no cap",
                 ));
             }
+            Some(cap) => Some(cap).filter(|&c| c > 0.0),
+            None => None,
         };
         let fraction = raw.learner.immigrant_fraction.unwrap_or(0.25);
         if !(fraction.is_finite() && fraction > 0.0 && fraction < 1.0) {

@@ -40,18 +40,22 @@ fn display_order(plan: BodyPlan) -> Vec<usize> {
     left.chain(right).collect()
 }
 
+/// Whether move `index` (0-based) is the first of a pass of the iterative section.
+fn pass_begins(gait: &Gait, index: usize) -> bool {
+    index
+        .checked_sub(gait.start().len())
+        .is_some_and(|into_cycle| into_cycle.is_multiple_of(gait.iterative().len()))
+}
+
 /// The terminal chart: `█` stance (foot on the ground), `·` swing; `|` marks where each pass of
 /// the iterative section begins.
 pub fn to_terminal(model: &Model, gait: &Gait, moves: u32, neighbour_inhibitors: u16) -> String {
     let columns = stance_columns(model, gait, moves, neighbour_inhibitors);
     let plan = gait.plan();
-    let boundary = |index: usize| -> bool {
-        index >= gait.start().len() && (index - gait.start().len()) % gait.iterative().len() == 0
-    };
     let mut text = String::new();
     let mut ruler = String::from("          ");
     for index in 0..columns.len() {
-        if boundary(index) {
+        if pass_begins(gait, index) {
             ruler.push('|');
         }
         let move_number = index + 1;
@@ -66,7 +70,7 @@ pub fn to_terminal(model: &Model, gait: &Gait, moves: u32, neighbour_inhibitors:
     for leg in display_order(plan) {
         let mut row = format!("{:<10}", leg_label(leg));
         for (index, stance) in columns.iter().enumerate() {
-            if boundary(index) {
+            if pass_begins(gait, index) {
                 row.push('|');
             }
             row.push(if stance >> leg & 1 == 1 { '█' } else { '·' });
@@ -136,9 +140,7 @@ pub fn to_svg(
                 .expect("drawing into a string cannot fail");
         }
         let boundaries = (0..columns.len())
-            .filter(|&i| {
-                i >= gait.start().len() && (i - gait.start().len()) % gait.iterative().len() == 0
-            })
+            .filter(|&i| pass_begins(gait, i))
             .map(|i| {
                 PathElement::new(
                     vec![(i as f64, 0.0), (i as f64, order.len() as f64)],

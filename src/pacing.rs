@@ -72,7 +72,10 @@ mod tests {
     #[test]
     fn a_full_core_never_sleeps() {
         let mut pacer = Pacer::new(1.0, None);
-        assert_eq!(simulate(&mut pacer, Duration::from_micros(50), 4000).1, Duration::ZERO);
+        assert_eq!(
+            simulate(&mut pacer, Duration::from_micros(50), 4000).1,
+            Duration::ZERO
+        );
     }
 
     #[test]

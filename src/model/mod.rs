@@ -59,8 +59,8 @@ impl Weights {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ModelError {
     #[error(
-        "leg {leg} {axis} axis reaches more than {max} distinct positions (its extent is too fine for \
-         its rate); use a rate of at least 1/7 of the extent",
+        "leg {leg} {axis} axis reaches more than {max} distinct positions (its extent is too many \
+         steps of its rate); use a larger rate or a smaller extent",
         max = automaton::MAX_AXIS_POSITIONS
     )]
     TooFineGrained { leg: usize, axis: &'static str },
@@ -538,9 +538,9 @@ impl Model {
             let info = &self.stances[stance as usize];
             let sc = &self.stance_scores[stance as usize];
             let (mut right_sum, mut left_sum) = (0i64, 0i64);
-            for leg in 0..self.plan.legs() {
-                let entry = self.transitions[before[leg] as usize * 4 + applied.leg_action(leg)];
-                if leg % 2 == 0 {
+            for (leg, &row) in before.iter().enumerate().take(self.plan.legs()) {
+                let entry = self.transitions[row as usize * 4 + applied.leg_action(leg)];
+                if leg.is_multiple_of(2) {
                     right_sum += entry.grounded_displacement as i64;
                 } else {
                     left_sum += entry.grounded_displacement as i64;
