@@ -1,0 +1,220 @@
+//! The serial robot link end to end on real pseudo-terminal pairs: the streamer thread writes
+//! frames through the serial driver to a path (a symlink to the pair's slave side, standing in for
+//! /dev/ttyUSB0), and the test reads and decodes them on the master side as the robot would.
+//! `TTYPort::pair()` is not thread-safe, so these tests run one at a time.
+
+use gaitd::activation::Activation;
+use gaitd::body::BodyPlan;
+use gaitd::gait::Gait;
+use gaitd::guard::GuardLimits;
+use gaitd::link::frame::{FrameDecoder, Framing};
+use gaitd::link::playback::SwitchPolicy;
+use gaitd::link::serial::{SerialDriver, SerialSettings};
+use gaitd::link::settings::{ReconnectPolicy, StreamerSettings};
+use gaitd::link::{Streamer, StreamerHandle};
+use gaitd::published::DriverState;
+use serialport::{SerialPort, TTYPort};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+static PTY: Mutex<()> = Mutex::new(());
+
+fn serial_lock() -> std::sync::MutexGuard<'static, ()> {
+    PTY.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A terminal pair whose slave side is reachable at `link` (a symlink re-pointed on each call).
+struct Terminal {
+    master: TTYPort,
+    _slave: TTYPort,
+}
+
+fn open_terminal_at(link: &Path) -> Terminal {
+    let (mut master, slave) = TTYPort::pair().expect("a pseudo-terminal pair");
+    master.set_timeout(Duration::from_millis(20)).unwrap();
+    let target = slave.name().expect("the slave has a /dev/pts name");
+    let temporary = link.with_extension("new");
+    let _ = std::fs::remove_file(&temporary);
+    std::os::unix::fs::symlink(&target, &temporary).unwrap();
+    // rename() replaces the old link atomically: the path never dangles to "missing".
+    std::fs::rename(&temporary, link).unwrap();
+    Terminal {
+        master,
+        _slave: slave,
+    }
+}
+
+impl Terminal {
+    /// Reads and decodes for `duration`.
+    fn collect(&mut self, decoder: &mut FrameDecoder, duration: Duration) -> Vec<u16> {
+        let mut frames = Vec::new();
+        let mut buffer = [0u8; 256];
+        let until = Instant::now() + duration;
+        while Instant::now() < until {
+            match self.master.read(&mut buffer) {
+                Ok(n) => decoder.push_all(&buffer[..n], |a| frames.push(a.0)),
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+                Err(e) => panic!("reading the terminal: {e}"),
+            }
+        }
+        frames
+    }
+}
+
+fn gait(start: &[u16], iterative: &[u16]) -> Gait {
+    Gait::new(
+        BodyPlan::Six,
+        start.iter().map(|&w| Activation(w)).collect(),
+        iterative.iter().map(|&w| Activation(w)).collect(),
+    )
+    .unwrap()
+}
+
+fn settings(period_ms: u64) -> StreamerSettings {
+    StreamerSettings {
+        period: Duration::from_millis(period_ms),
+        switch: SwitchPolicy::CycleEnd,
+        ..StreamerSettings::default()
+    }
+}
+
+fn spawn_serial(path: PathBuf, period_ms: u64) -> (gaitd::link::GaitSender, StreamerHandle) {
+    let (driver, error) = SerialDriver::new(SerialSettings {
+        path,
+        baud: 115_200,
+        framing: Framing::Framed,
+        write_timeout: Duration::from_millis(20),
+    });
+    assert!(error.is_none(), "{error:?}");
+    Streamer::spawn(
+        &settings(period_ms),
+        ReconnectPolicy {
+            initial: Duration::from_millis(50),
+            max: Duration::from_millis(200),
+        },
+        GuardLimits::default(),
+        driver,
+    )
+    .unwrap()
+}
+
+/// The frames a gait produces from its first activation on.
+fn expected_play(g: &Gait, n: usize) -> Vec<u16> {
+    g.activations(n).map(|a| a.0).collect()
+}
+
+/// Leading relax-all frames (sent before the gait arrived), then the rest.
+fn split_relax(frames: &[u16]) -> (usize, &[u16]) {
+    let relaxed = frames.iter().take_while(|&&w| w == 0).count();
+    (relaxed, &frames[relaxed..])
+}
+
+#[test]
+fn three_seconds_at_100_ms_is_about_30_frames_start_section_then_cycle_then_relax_last() {
+    let _guard = serial_lock();
+    let dir = tempfile::tempdir().unwrap();
+    let link = dir.path().join("robot");
+    let mut terminal = open_terminal_at(&link);
+    let (mut sender, handle) = spawn_serial(link, 100);
+    let walk = gait(&[0x001, 0x002], &[0x969, 0x696, 0x555]);
+    sender.publish(walk.clone()).unwrap();
+    let mut decoder = FrameDecoder::new();
+    let frames = terminal.collect(&mut decoder, Duration::from_secs(3));
+    assert!(
+        (28..=32).contains(&frames.len()),
+        "{} frames in 3 s: {frames:x?}",
+        frames.len()
+    );
+    let (relaxed, played) = split_relax(&frames);
+    assert!((1..=2).contains(&relaxed), "relax-all first: {frames:x?}");
+    assert_eq!(played, &expected_play(&walk, played.len())[..]);
+    assert!(handle.is_healthy());
+
+    let stats = handle.stop().unwrap();
+    let tail = terminal.collect(&mut decoder, Duration::from_millis(300));
+    assert_eq!(
+        tail.last(),
+        Some(&0),
+        "relax-all is the last frame: {tail:x?}"
+    );
+    // Every byte decoded: no frame was cut or garbled.
+    assert_eq!(decoder.discarded(), 0);
+    assert_eq!(stats.ticks_sent as usize, frames.len() + tail.len());
+    assert_eq!(stats.driver_state, DriverState::Stopped);
+    assert_eq!((stats.write_errors, stats.missed_ticks), (0, 0));
+}
+
+#[test]
+fn a_new_gait_takes_over_at_a_cycle_boundary() {
+    let _guard = serial_lock();
+    let dir = tempfile::tempdir().unwrap();
+    let link = dir.path().join("robot");
+    let mut terminal = open_terminal_at(&link);
+    let (mut sender, handle) = spawn_serial(link, 20);
+    let first = gait(&[0x100], &[0x011, 0x022, 0x044, 0x088]);
+    let second = gait(&[0x200], &[0x400, 0x800]);
+    sender.publish(first.clone()).unwrap();
+    let mut decoder = FrameDecoder::new();
+    let mut frames = terminal.collect(&mut decoder, Duration::from_millis(190));
+    sender.publish(second.clone()).unwrap();
+    frames.extend(terminal.collect(&mut decoder, Duration::from_millis(400)));
+    handle.stop().unwrap();
+
+    let (_, played) = split_relax(&frames);
+    let switch_at = played
+        .iter()
+        .position(|&w| w == 0x200)
+        .expect("the second gait's start section was played");
+    // Before the switch: the first gait, ending with a whole pass of its cycle.
+    assert_eq!(&played[..switch_at], &expected_play(&first, switch_at)[..]);
+    assert_eq!(
+        played[switch_at - 1],
+        0x088,
+        "switched mid-cycle: {played:x?}"
+    );
+    let after = &played[switch_at..];
+    assert_eq!(after, &expected_play(&second, after.len())[..]);
+    assert!(after.len() > 5);
+}
+
+#[test]
+fn closing_the_terminal_and_opening_a_new_one_at_the_same_path_recovers() {
+    let _guard = serial_lock();
+    let dir = tempfile::tempdir().unwrap();
+    let link = dir.path().join("robot");
+    let mut terminal = open_terminal_at(&link);
+    let (mut sender, handle) = spawn_serial(link.clone(), 20);
+    let walk = gait(&[0x003], &[0x969, 0x696]);
+    sender.publish(walk.clone()).unwrap();
+    let mut decoder = FrameDecoder::new();
+    let before = terminal.collect(&mut decoder, Duration::from_millis(200));
+    assert!(before.len() >= 5, "{before:x?}");
+
+    // The robot's transmitter goes away: writes now fail and the driver reconnects with backoff.
+    drop(terminal);
+    let down_until = Instant::now() + Duration::from_secs(3);
+    while handle.stats().driver_state != DriverState::Reconnecting {
+        assert!(Instant::now() < down_until, "the link never noticed");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(handle.stats().write_errors >= 1);
+    assert!(handle.is_healthy(), "the streamer itself keeps ticking");
+    std::thread::sleep(Duration::from_millis(150));
+
+    // A new terminal appears at the same path.
+    let mut terminal = open_terminal_at(&link);
+    let mut decoder = FrameDecoder::new();
+    let after = terminal.collect(&mut decoder, Duration::from_millis(700));
+    assert!(handle.reconnects() >= 1);
+    assert_eq!(handle.stats().driver_state, DriverState::Connected);
+    handle.stop().unwrap();
+    assert!(after.len() >= 10, "{after:x?}");
+    // Relax-all first after the reconnect, then the gait from its start section.
+    let (relaxed, played) = split_relax(&after);
+    assert_eq!(relaxed, 1, "{after:x?}");
+    assert_eq!(played, &expected_play(&walk, played.len())[..]);
+    assert_eq!(decoder.discarded(), 0);
+}
