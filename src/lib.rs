@@ -9,5 +9,6 @@ pub mod body;
 pub mod capabilities;
 pub mod gait;
 pub mod guard;
+pub mod ipc;
 pub mod model;
 pub mod published;

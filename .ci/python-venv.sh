@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Creates (or refreshes) the Python virtual environment that tests/python_client.rs runs the
+# example client in: .venv at the repository root with examples/python/requirements.txt installed.
+# Idempotent: an existing venv is reused and pip only installs what is missing.
+set -euo pipefail
+
+repo_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+venv="$repo_root/.venv"
+requirements="$repo_root/examples/python/requirements.txt"
+
+if [[ ! -x "$venv/bin/python" ]]; then
+    python3 -m venv "$venv"
+fi
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$requirements"
+"$venv/bin/python" -c 'import iceoryx2' 
+echo "python venv ready: $venv"

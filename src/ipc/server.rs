@@ -1,0 +1,649 @@
+//! The daemon's side of the IPC. iceoryx2 ports are !Send, so one dedicated thread owns the node
+//! and every port: it publishes the gaits and statuses the daemon hands it, answers capability
+//! requests through the daemon's handler, notifies the event service, and keeps late subscribers
+//! connected (`update_connections`) so they receive the history sample promptly.
+
+use super::command::{CapabilityCommand, CapabilityReply, Rejection, RejectionCode};
+use super::wire::{CapabilityRequest, CapabilityResponse, GaitSample, StatusSample, WireError};
+use super::{IpcEvent, IpcService, IpcSettings, qos};
+use crate::published::{DaemonStatus, PublishedGait};
+use iceoryx2::node::Node;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::notifier::NotifierCreateError;
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::server::Server;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventCreateError, EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+use iceoryx2::service::builder::request_response::{
+    RequestResponseCreateError, RequestResponseOpenError, RequestResponseOpenOrCreateError,
+};
+use iceoryx2::service::port_factory::server::ServerCreateError;
+use std::fmt::Display;
+use std::sync::mpsc;
+use std::thread;
+use std::time::Duration;
+
+/// How long the server thread waits for work before serving requests and refreshing
+/// connections: the worst-case latency of a capability answer and of a late joiner's history.
+pub const SERVER_CYCLE: Duration = Duration::from_millis(20);
+/// A port refused because the service is full is retried this often (after cleaning up dead
+/// nodes), since a crashed predecessor's ports linger until its node is found dead.
+const RETRY_ATTEMPTS: u32 = 10;
+const RETRY_PAUSE: Duration = Duration::from_millis(100);
+const NODE_NAME: &str = "gaitd";
+
+/// Answers capability commands for the server thread. It runs on that thread, so it must be
+/// quick (it delays publication while it runs); a handler that has to wait for the learner
+/// should wait with a timeout and answer [`RejectionCode::Busy`] when it expires.
+pub trait CapabilityHandler: Send + 'static {
+    fn handle(&mut self, command: CapabilityCommand) -> CapabilityReply;
+}
+
+impl<F> CapabilityHandler for F
+where
+    F: FnMut(CapabilityCommand) -> CapabilityReply + Send + 'static,
+{
+    fn handle(&mut self, command: CapabilityCommand) -> CapabilityReply {
+        self(command)
+    }
+}
+
+/// Why the IPC server could not start or accept work.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcServerError {
+    #[error(
+        "permission denied creating the iceoryx2 {what} (root path {root}, prefix {prefix:?}): \
+         iceoryx2 resources are owner-only, so the daemon must run as the user that owns them \
+         (and clients as the daemon's user)"
+    )]
+    PermissionDenied {
+        what: String,
+        root: String,
+        prefix: String,
+    },
+    #[error("cannot create the iceoryx2 node (root path {root}, prefix {prefix:?}): {detail}")]
+    Node {
+        root: String,
+        prefix: String,
+        detail: String,
+    },
+    #[error("cannot open or create service {service:?}: {detail}")]
+    Service { service: String, detail: String },
+    #[error(
+        "service {service:?} already has a live {port}: another gaitd serves the same IPC prefix \
+         (give this one another --ipc-prefix)"
+    )]
+    AlreadyServed { service: String, port: &'static str },
+    #[error("cannot create the {port} of service {service:?}: {detail}")]
+    Port {
+        service: String,
+        port: &'static str,
+        detail: String,
+    },
+    #[error("cannot publish the {what}: {source}")]
+    Wire {
+        what: &'static str,
+        #[source]
+        source: WireError,
+    },
+    #[error("the IPC server thread has stopped")]
+    Stopped,
+    #[error("cannot start the IPC server thread: {0}")]
+    Thread(#[source] std::io::Error),
+    #[error("the IPC server thread panicked")]
+    Panicked,
+}
+
+/// Starts the IPC server thread.
+pub struct IpcServer;
+
+impl IpcServer {
+    /// Creates the node, the four services and their ports on a new thread and returns once they
+    /// exist (so clients can connect as soon as this returns), or with the reason they could not
+    /// be created.
+    pub fn spawn(
+        settings: IpcSettings,
+        handler: impl CapabilityHandler,
+    ) -> Result<IpcServerHandle, IpcServerError> {
+        let (ready_sender, ready) = mpsc::sync_channel(1);
+        let (sender, inbox) = mpsc::channel();
+        let thread_settings = settings.clone();
+        let thread = thread::Builder::new()
+            .name("gaitd-ipc".to_string())
+            .spawn(move || {
+                let ports = match Ports::open(&thread_settings) {
+                    Ok(ports) => {
+                        let _ = ready_sender.send(Ok(()));
+                        ports
+                    }
+                    Err(error) => {
+                        let _ = ready_sender.send(Err(error));
+                        return;
+                    }
+                };
+                ServerLoop {
+                    ports,
+                    handler,
+                    announced_model_version: 0,
+                }
+                .run(&inbox);
+            })
+            .map_err(IpcServerError::Thread)?;
+        match ready.recv() {
+            Ok(Ok(())) => Ok(IpcServerHandle {
+                sender,
+                thread: Some(thread),
+                settings,
+            }),
+            Ok(Err(error)) => {
+                let _ = thread.join();
+                Err(error)
+            }
+            Err(_) => Err(match thread.join() {
+                Err(_) => IpcServerError::Panicked,
+                Ok(()) => IpcServerError::Stopped,
+            }),
+        }
+    }
+}
+
+enum ToServer {
+    Gait(Box<GaitSample>),
+    Status(Box<StatusSample>),
+    Stop,
+}
+
+/// The daemon's handle on the server thread. Send + Sync: any thread or task may publish.
+/// Dropping it stops the thread (as [`IpcServerHandle::shutdown`] does).
+pub struct IpcServerHandle {
+    sender: mpsc::Sender<ToServer>,
+    thread: Option<thread::JoinHandle<()>>,
+    settings: IpcSettings,
+}
+
+impl IpcServerHandle {
+    /// Publishes a gait on `<prefix>/gait` (it becomes the history sample late joiners get) and
+    /// notifies [`IpcEvent::NewGait`]. The conversion happens here, so a gait that does not fit
+    /// the wire is refused at once and nothing is published.
+    pub fn publish_gait(&self, gait: &PublishedGait) -> Result<(), IpcServerError> {
+        let sample = GaitSample::try_from(gait).map_err(|source| IpcServerError::Wire {
+            what: "gait",
+            source,
+        })?;
+        self.send(ToServer::Gait(Box::new(sample)))
+    }
+
+    /// Publishes a status on `<prefix>/status` and notifies [`IpcEvent::Status`]. The daemon
+    /// calls this about once a second and whenever something in the status changed.
+    pub fn publish_status(&self, status: &DaemonStatus) -> Result<(), IpcServerError> {
+        let sample = StatusSample::try_from(status).map_err(|source| IpcServerError::Wire {
+            what: "status",
+            source,
+        })?;
+        self.send(ToServer::Status(Box::new(sample)))
+    }
+
+    pub fn settings(&self) -> &IpcSettings {
+        &self.settings
+    }
+
+    /// Whether the server thread still runs (it only ends on shutdown or a panic).
+    pub fn is_running(&self) -> bool {
+        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+    }
+
+    /// Notifies [`IpcEvent::ServerStopping`], removes the ports and the node, and joins the
+    /// thread. Queued publications are sent first.
+    pub fn shutdown(mut self) -> Result<(), IpcServerError> {
+        self.stop()
+    }
+
+    fn send(&self, message: ToServer) -> Result<(), IpcServerError> {
+        self.sender
+            .send(message)
+            .map_err(|_| IpcServerError::Stopped)
+    }
+
+    fn stop(&mut self) -> Result<(), IpcServerError> {
+        let Some(thread) = self.thread.take() else {
+            return Ok(());
+        };
+        let _ = self.sender.send(ToServer::Stop);
+        thread.join().map_err(|_| IpcServerError::Panicked)
+    }
+}
+
+impl Drop for IpcServerHandle {
+    fn drop(&mut self) {
+        if let Err(error) = self.stop() {
+            tracing::error!("IPC server: {error}");
+        }
+    }
+}
+
+type GaitService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, GaitSample, ()>;
+type StatusService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, StatusSample, ()>;
+type CapabilityService = iceoryx2::service::port_factory::request_response::PortFactory<
+    ipc::Service,
+    CapabilityRequest,
+    (),
+    CapabilityResponse,
+    (),
+>;
+type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+
+/// Everything iceoryx2 the server thread owns. Field order is drop order: ports before their
+/// services, services before the node.
+struct Ports {
+    gait: Publisher<ipc::Service, GaitSample, ()>,
+    status: Publisher<ipc::Service, StatusSample, ()>,
+    server: Server<ipc::Service, CapabilityRequest, (), CapabilityResponse, ()>,
+    notifier: Notifier<ipc::Service>,
+    _gait_service: GaitService,
+    _status_service: StatusService,
+    _capability_service: CapabilityService,
+    _event_service: EventService,
+    _node: Node<ipc::Service>,
+}
+
+impl Ports {
+    fn open(settings: &IpcSettings) -> Result<Ports, IpcServerError> {
+        let config = settings.iceoryx_config();
+        let root = settings.effective_root_path();
+        let prefix = settings.iceoryx_prefix().to_string();
+        // Node creation also removes the resources of dead nodes (a crashed predecessor).
+        let node = NodeBuilder::new()
+            .name(&NodeName::new(NODE_NAME).expect("a valid node name"))
+            .config(&config)
+            // The daemon handles SIGINT/SIGTERM itself (tokio); iceoryx2 must not take them.
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|error| match error {
+                iceoryx2::node::NodeCreationFailure::InsufficientPermissions => {
+                    IpcServerError::PermissionDenied {
+                        what: "node".to_string(),
+                        root: root.clone(),
+                        prefix: prefix.clone(),
+                    }
+                }
+                other => IpcServerError::Node {
+                    root: root.clone(),
+                    prefix: prefix.clone(),
+                    detail: other.to_string(),
+                },
+            })?;
+        let permission = |what: String| IpcServerError::PermissionDenied {
+            what,
+            root: root.clone(),
+            prefix: prefix.clone(),
+        };
+
+        let gait_name = settings.iceoryx_service_name(IpcService::Gait);
+        let gait_service = retry(&node, &gait_name, || {
+            node.service_builder(&gait_name)
+                .publish_subscribe::<GaitSample>()
+                .history_size(qos::HISTORY_SIZE)
+                .subscriber_max_buffer_size(qos::SUBSCRIBER_MAX_BUFFER_SIZE)
+                .enable_safe_overflow(true)
+                .max_publishers(qos::MAX_PUBLISHERS)
+                .max_subscribers(qos::MAX_SUBSCRIBERS)
+                .max_nodes(qos::MAX_NODES)
+                .open_or_create()
+        })
+        .map_err(|error| service_error(&gait_name, error, &permission))?;
+        let gait = create_port(&node, &gait_name, "publisher", is_publisher_full, || {
+            gait_service.publisher_builder().create()
+        })?;
+
+        let status_name = settings.iceoryx_service_name(IpcService::Status);
+        let status_service = retry(&node, &status_name, || {
+            node.service_builder(&status_name)
+                .publish_subscribe::<StatusSample>()
+                .history_size(qos::HISTORY_SIZE)
+                .subscriber_max_buffer_size(qos::SUBSCRIBER_MAX_BUFFER_SIZE)
+                .enable_safe_overflow(true)
+                .max_publishers(qos::MAX_PUBLISHERS)
+                .max_subscribers(qos::MAX_SUBSCRIBERS)
+                .max_nodes(qos::MAX_NODES)
+                .open_or_create()
+        })
+        .map_err(|error| service_error(&status_name, error, &permission))?;
+        let status = create_port(&node, &status_name, "publisher", is_publisher_full, || {
+            status_service.publisher_builder().create()
+        })?;
+
+        let capability_name = settings.iceoryx_service_name(IpcService::Capabilities);
+        let capability_service = retry(&node, &capability_name, || {
+            node.service_builder(&capability_name)
+                .request_response::<CapabilityRequest, CapabilityResponse>()
+                .max_servers(qos::MAX_SERVERS)
+                .max_clients(qos::MAX_CLIENTS)
+                .max_nodes(qos::MAX_NODES)
+                .open_or_create()
+        })
+        .map_err(|error| service_error(&capability_name, error, &permission))?;
+        let server = create_port(&node, &capability_name, "server", is_server_full, || {
+            capability_service.server_builder().create()
+        })?;
+
+        let event_name = settings.iceoryx_service_name(IpcService::Events);
+        let event_service = retry(&node, &event_name, || {
+            node.service_builder(&event_name)
+                .event()
+                .max_notifiers(qos::MAX_NOTIFIERS)
+                .max_listeners(qos::MAX_LISTENERS)
+                .max_nodes(qos::MAX_NODES)
+                .open_or_create()
+        })
+        .map_err(|error| service_error(&event_name, error, &permission))?;
+        let notifier = create_port(
+            &node,
+            &event_name,
+            "notifier",
+            |_| false,
+            || event_service.notifier_builder().create(),
+        )?;
+
+        tracing::info!(
+            root = %root,
+            prefix = %prefix,
+            services = %settings.service_prefix(),
+            "IPC server ready"
+        );
+        Ok(Ports {
+            gait,
+            status,
+            server,
+            notifier,
+            _gait_service: gait_service,
+            _status_service: status_service,
+            _capability_service: capability_service,
+            _event_service: event_service,
+            _node: node,
+        })
+    }
+
+    fn notify(&self, event: IpcEvent) {
+        if let Err(error) = self
+            .notifier
+            .notify_with_custom_event_id(EventId::new(event.id()))
+        {
+            tracing::warn!("IPC: notifying {event:?} failed: {error}");
+        }
+    }
+}
+
+/// An iceoryx2 error that may say "insufficient permissions", which no retry cures.
+trait IceoryxError: Display {
+    fn is_permission_denied(&self) -> bool {
+        false
+    }
+}
+
+impl IceoryxError for PublishSubscribeOpenOrCreateError {
+    fn is_permission_denied(&self) -> bool {
+        matches!(
+            self,
+            Self::PublishSubscribeOpenError(PublishSubscribeOpenError::InsufficientPermissions)
+                | Self::PublishSubscribeCreateError(
+                    PublishSubscribeCreateError::InsufficientPermissions
+                )
+        )
+    }
+}
+
+impl IceoryxError for RequestResponseOpenOrCreateError {
+    fn is_permission_denied(&self) -> bool {
+        matches!(
+            self,
+            Self::RequestResponseOpenError(RequestResponseOpenError::InsufficientPermissions)
+                | Self::RequestResponseCreateError(
+                    RequestResponseCreateError::InsufficientPermissions
+                )
+        )
+    }
+}
+
+impl IceoryxError for EventOpenOrCreateError {
+    fn is_permission_denied(&self) -> bool {
+        matches!(
+            self,
+            Self::EventOpenError(EventOpenError::InsufficientPermissions)
+                | Self::EventCreateError(EventCreateError::InsufficientPermissions)
+        )
+    }
+}
+
+impl IceoryxError for PublisherCreateError {}
+impl IceoryxError for ServerCreateError {}
+impl IceoryxError for NotifierCreateError {}
+
+/// Retries an open or create that failed, after cleaning up dead nodes whose stale resources may
+/// be what blocks it (a crashed predecessor's ports linger until its node is found dead); the
+/// last error is returned.
+fn retry<T, E: IceoryxError>(
+    node: &Node<ipc::Service>,
+    service: &ServiceName,
+    mut attempt: impl FnMut() -> Result<T, E>,
+) -> Result<T, E> {
+    let mut tries = 1;
+    loop {
+        match attempt() {
+            Ok(value) => return Ok(value),
+            Err(error) if tries >= RETRY_ATTEMPTS || error.is_permission_denied() => {
+                return Err(error);
+            }
+            Err(error) => {
+                tracing::debug!("IPC: {service}: {error}; cleaning up dead nodes and retrying");
+                node.try_cleanup_dead_nodes();
+                thread::sleep(RETRY_PAUSE);
+                tries += 1;
+            }
+        }
+    }
+}
+
+fn create_port<T, E: IceoryxError>(
+    node: &Node<ipc::Service>,
+    service: &ServiceName,
+    port: &'static str,
+    is_full: impl Fn(&E) -> bool,
+    create: impl FnMut() -> Result<T, E>,
+) -> Result<T, IpcServerError> {
+    retry(node, service, create).map_err(|error| {
+        if is_full(&error) {
+            IpcServerError::AlreadyServed {
+                service: service.to_string(),
+                port,
+            }
+        } else {
+            IpcServerError::Port {
+                service: service.to_string(),
+                port,
+                detail: error.to_string(),
+            }
+        }
+    })
+}
+
+fn is_publisher_full(error: &PublisherCreateError) -> bool {
+    matches!(error, PublisherCreateError::ExceedsMaxSupportedPublishers)
+}
+
+fn is_server_full(error: &ServerCreateError) -> bool {
+    matches!(error, ServerCreateError::ExceedsMaxSupportedServers)
+}
+
+fn service_error(
+    service: &ServiceName,
+    error: impl IceoryxError,
+    permission: &impl Fn(String) -> IpcServerError,
+) -> IpcServerError {
+    if error.is_permission_denied() {
+        permission(format!("service {service:?}"))
+    } else {
+        IpcServerError::Service {
+            service: service.to_string(),
+            detail: error.to_string(),
+        }
+    }
+}
+
+struct ServerLoop<H> {
+    ports: Ports,
+    handler: H,
+    /// Highest model version notified with [`IpcEvent::NewModelVersion`].
+    announced_model_version: u64,
+}
+
+impl<H: CapabilityHandler> ServerLoop<H> {
+    fn run(mut self, inbox: &mpsc::Receiver<ToServer>) {
+        loop {
+            let first = match inbox.recv_timeout(SERVER_CYCLE) {
+                Ok(message) => Some(message),
+                Err(mpsc::RecvTimeoutError::Timeout) => None,
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            };
+            let mut stop = false;
+            for message in first
+                .into_iter()
+                .chain(std::iter::from_fn(|| inbox.try_recv().ok()))
+            {
+                match message {
+                    ToServer::Gait(sample) => self.publish_gait(&sample),
+                    ToServer::Status(sample) => self.publish_status(&sample),
+                    ToServer::Stop => stop = true,
+                }
+            }
+            if stop {
+                break;
+            }
+            self.serve_requests();
+            self.refresh_connections();
+        }
+        self.ports.notify(IpcEvent::ServerStopping);
+        tracing::info!("IPC server stopped");
+    }
+
+    fn publish_gait(&mut self, sample: &GaitSample) {
+        let sent = self
+            .ports
+            .gait
+            .loan_uninit()
+            .map(|uninit| uninit.write_payload(*sample))
+            .map_err(|e| e.to_string())
+            .and_then(|sample| sample.send().map_err(|e| e.to_string()));
+        match sent {
+            Ok(subscribers) => {
+                tracing::debug!(
+                    generation = sample.generation,
+                    model_version = sample.model_version,
+                    subscribers,
+                    "IPC: gait published"
+                );
+                self.ports.notify(IpcEvent::NewGait);
+                self.announce_model_version(sample.model_version);
+            }
+            Err(error) => tracing::warn!("IPC: publishing the gait failed: {error}"),
+        }
+    }
+
+    fn publish_status(&mut self, sample: &StatusSample) {
+        match self.ports.status.send_copy(*sample) {
+            Ok(_) => {
+                self.ports.notify(IpcEvent::Status);
+                self.announce_model_version(sample.model_version);
+            }
+            Err(error) => tracing::warn!("IPC: publishing the status failed: {error}"),
+        }
+    }
+
+    fn announce_model_version(&mut self, version: u64) {
+        if version > self.announced_model_version {
+            self.announced_model_version = version;
+            self.ports.notify(IpcEvent::NewModelVersion);
+        }
+    }
+
+    fn serve_requests(&mut self) {
+        loop {
+            let active = match self.ports.server.receive() {
+                Ok(Some(active)) => active,
+                Ok(None) => return,
+                Err(error) => {
+                    tracing::warn!("IPC: receiving capability requests failed: {error}");
+                    return;
+                }
+            };
+            let request = *active.payload();
+            let reply = self.answer(&request);
+            let response = CapabilityResponse::from(&reply);
+            if let Err(error) = active.send_copy(response) {
+                tracing::warn!("IPC: answering a capability request failed: {error}");
+            }
+        }
+    }
+
+    fn answer(&mut self, request: &CapabilityRequest) -> CapabilityReply {
+        let command = match CapabilityCommand::try_from(request) {
+            Ok(command) => command,
+            Err(error) => {
+                tracing::info!("IPC: capability request rejected: {error}");
+                // The response always carries the current capabilities.
+                let current = self.handler.handle(CapabilityCommand::Read);
+                return CapabilityReply {
+                    outcome: Err(Rejection::from(&error)),
+                    ..current
+                };
+            }
+        };
+        let mut reply = self.handler.handle(command);
+        match command {
+            CapabilityCommand::Read => {
+                let daemon_plan = reply.capabilities.plan();
+                if let Ok(Some(plan)) = request.expected_plan()
+                    && plan != daemon_plan
+                    && reply.outcome.is_ok()
+                {
+                    reply.outcome = Err(Rejection::new(
+                        RejectionCode::WrongBodyPlan,
+                        format!(
+                            "capabilities are for {} legs, the model has {}",
+                            plan.legs(),
+                            daemon_plan.legs()
+                        ),
+                    ));
+                }
+            }
+            CapabilityCommand::Update { .. } => match &reply.outcome {
+                Ok(()) => {
+                    tracing::info!(
+                        model_version = reply.model_version,
+                        "IPC: capability update accepted"
+                    );
+                    self.announce_model_version(reply.model_version);
+                }
+                Err(rejection) => tracing::info!("IPC: capability update {rejection}"),
+            },
+        }
+        reply
+    }
+
+    fn refresh_connections(&self) {
+        // A late subscriber receives the history sample only once the publisher notices it.
+        for (what, result) in [
+            ("gait", self.ports.gait.update_connections()),
+            ("status", self.ports.status.update_connections()),
+        ] {
+            if let Err(error) = result {
+                tracing::debug!("IPC: updating {what} connections failed: {error:?}");
+            }
+        }
+    }
+}

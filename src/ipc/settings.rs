@@ -1,0 +1,282 @@
+//! The `[ipc]` configuration: raw TOML values, their validation into `IpcSettings`, and the
+//! iceoryx2 `Config` every process of one daemon instance (daemon, gaitctl, Python) must share.
+
+use super::IpcService;
+use iceoryx2::config::Config;
+use iceoryx2::prelude::{FileName, Path as IoxPath, SemanticString, ServiceName};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// iceoryx2's own default prefix for the files and shared memory it creates; kept as the default
+/// so iceoryx2's tools (`iox2 service list`) see the daemon's services without extra config.
+pub const DEFAULT_ICEORYX_PREFIX: &str = "iox2_";
+/// Default service-name prefix: services are `gaitd/gait`, `gaitd/status`, ...
+pub const DEFAULT_SERVICE_PREFIX: &str = "gaitd";
+/// Longest instance name (`--ipc-prefix`), iceoryx2 prefix and service prefix accepted.
+pub const MAX_PREFIX_LEN: usize = 64;
+/// Longest root path accepted; iceoryx2 appends its own directories and file names to it.
+pub const MAX_ROOT_PATH_LEN: usize = 160;
+
+/// The `[ipc]` table as written in config/gaitd.toml; every key optional.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawIpcSettings {
+    /// iceoryx2 `global.root-path`: where node and service files live. Absent: iceoryx2's
+    /// default (its config file, else /tmp/iceoryx2/).
+    pub root_path: Option<PathBuf>,
+    /// iceoryx2 `global.prefix`: prefix of every file and shared-memory segment.
+    pub prefix: Option<String>,
+    /// Prefix of the service names (`<service_prefix>/gait`, ...).
+    pub service_prefix: Option<String>,
+}
+
+/// Why `[ipc]` values were refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum IpcSettingsError {
+    #[error("ipc {key} {value:?} is empty or longer than {MAX_PREFIX_LEN} bytes")]
+    BadLength { key: &'static str, value: String },
+    #[error(
+        "ipc {key} {value:?} contains {found:?}; allowed are ASCII letters, digits, '_', '-' and '.'{slash}",
+        slash = if *key == "service_prefix" { " (and '/' between parts)" } else { "" }
+    )]
+    BadCharacter {
+        key: &'static str,
+        value: String,
+        found: char,
+    },
+    #[error("ipc {key} {value:?} must not start with '.' or '-', nor start, end or repeat '/'")]
+    BadShape { key: &'static str, value: String },
+    #[error("ipc root_path {path:?} must be an absolute path")]
+    RelativeRootPath { path: PathBuf },
+    #[error("ipc root_path {path:?} is not valid UTF-8 or longer than {MAX_ROOT_PATH_LEN} bytes")]
+    BadRootPath { path: PathBuf },
+    #[error("ipc root_path {path:?} is not accepted by iceoryx2")]
+    RejectedRootPath { path: PathBuf },
+}
+
+/// Validated IPC settings. Two daemons on one host stay apart when they differ in root path or
+/// iceoryx2 prefix; clients must use the same three values as the daemon they talk to.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct IpcSettings {
+    root_path: Option<PathBuf>,
+    iceoryx_prefix: String,
+    service_prefix: String,
+}
+
+impl Default for IpcSettings {
+    fn default() -> Self {
+        IpcSettings {
+            root_path: None,
+            iceoryx_prefix: DEFAULT_ICEORYX_PREFIX.to_string(),
+            service_prefix: DEFAULT_SERVICE_PREFIX.to_string(),
+        }
+    }
+}
+
+impl IpcSettings {
+    pub fn new(
+        root_path: Option<PathBuf>,
+        iceoryx_prefix: &str,
+        service_prefix: &str,
+    ) -> Result<Self, IpcSettingsError> {
+        let root_path = root_path.map(validate_root_path).transpose()?;
+        check_name("prefix", iceoryx_prefix, false)?;
+        check_name("service_prefix", service_prefix, true)?;
+        Ok(IpcSettings {
+            root_path,
+            iceoryx_prefix: iceoryx_prefix.to_string(),
+            service_prefix: service_prefix.to_string(),
+        })
+    }
+
+    /// Validates the `[ipc]` table; absent keys take the defaults.
+    pub fn from_raw(raw: &RawIpcSettings) -> Result<Self, IpcSettingsError> {
+        IpcSettings::new(
+            raw.root_path.clone(),
+            raw.prefix.as_deref().unwrap_or(DEFAULT_ICEORYX_PREFIX),
+            raw.service_prefix
+                .as_deref()
+                .unwrap_or(DEFAULT_SERVICE_PREFIX),
+        )
+    }
+
+    /// What `--ipc-prefix NAME` means: iceoryx2 prefix `NAME_` and service prefix `NAME`, so one
+    /// flag separates both the shared-memory namespace and the service names.
+    pub fn with_instance_name(self, name: &str) -> Result<Self, IpcSettingsError> {
+        check_name("ipc-prefix", name, false)?;
+        IpcSettings::new(self.root_path, &format!("{name}_"), name)
+    }
+
+    pub fn with_root_path(self, root_path: PathBuf) -> Result<Self, IpcSettingsError> {
+        IpcSettings::new(Some(root_path), &self.iceoryx_prefix, &self.service_prefix)
+    }
+
+    pub fn root_path(&self) -> Option<&Path> {
+        self.root_path.as_deref()
+    }
+
+    pub fn iceoryx_prefix(&self) -> &str {
+        &self.iceoryx_prefix
+    }
+
+    pub fn service_prefix(&self) -> &str {
+        &self.service_prefix
+    }
+
+    /// `<service prefix>/<suffix>`.
+    pub fn service_name(&self, service: IpcService) -> String {
+        format!("{}/{}", self.service_prefix, service.suffix())
+    }
+
+    pub(crate) fn iceoryx_service_name(&self, service: IpcService) -> ServiceName {
+        ServiceName::new(self.service_name(service).as_str())
+            .expect("validated service prefixes always form valid service names")
+    }
+
+    /// The root path iceoryx2 will use: ours, or the one from iceoryx2's own config.
+    pub fn effective_root_path(&self) -> String {
+        match &self.root_path {
+            Some(path) => path.display().to_string(),
+            None => Config::global_config().global.root_path().to_string(),
+        }
+    }
+
+    /// iceoryx2's configuration (its config file or defaults) with our root path and prefix.
+    pub fn iceoryx_config(&self) -> Config {
+        let mut config = Config::global_config().clone();
+        config.global.prefix = FileName::new(self.iceoryx_prefix.as_bytes())
+            .expect("validated prefixes are valid iceoryx2 file names");
+        if let Some(root) = &self.root_path {
+            let root = iceoryx_root_path(root).expect("validated root paths are valid");
+            config.global.set_root_path(&root);
+        }
+        config
+    }
+}
+
+fn check_name(key: &'static str, value: &str, slashes: bool) -> Result<(), IpcSettingsError> {
+    if value.is_empty() || value.len() > MAX_PREFIX_LEN {
+        return Err(IpcSettingsError::BadLength {
+            key,
+            value: value.to_string(),
+        });
+    }
+    let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
+    if let Some(found) = value
+        .chars()
+        .find(|&c| !(allowed(c) || (slashes && c == '/')))
+    {
+        return Err(IpcSettingsError::BadCharacter {
+            key,
+            value: value.to_string(),
+            found,
+        });
+    }
+    let bad_shape =
+        value.starts_with(['.', '-', '/']) || value.ends_with('/') || value.contains("//");
+    if bad_shape {
+        return Err(IpcSettingsError::BadShape {
+            key,
+            value: value.to_string(),
+        });
+    }
+    if !slashes && FileName::new(value.as_bytes()).is_err() {
+        return Err(IpcSettingsError::BadShape {
+            key,
+            value: value.to_string(),
+        });
+    }
+    Ok(())
+}
+
+fn validate_root_path(path: PathBuf) -> Result<PathBuf, IpcSettingsError> {
+    if !path.is_absolute() {
+        return Err(IpcSettingsError::RelativeRootPath { path });
+    }
+    match path.to_str() {
+        Some(text) if text.len() <= MAX_ROOT_PATH_LEN => {}
+        _ => return Err(IpcSettingsError::BadRootPath { path }),
+    }
+    if iceoryx_root_path(&path).is_none() {
+        return Err(IpcSettingsError::RejectedRootPath { path });
+    }
+    Ok(path)
+}
+
+/// iceoryx2 joins file names onto its root path, so give it a trailing separator.
+fn iceoryx_root_path(path: &Path) -> Option<IoxPath> {
+    let mut text = path.to_str()?.to_string();
+    if !text.ends_with('/') {
+        text.push('/');
+    }
+    IoxPath::new(text.as_bytes()).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_and_instance_name() {
+        let settings = IpcSettings::from_raw(&RawIpcSettings::default()).unwrap();
+        assert_eq!(settings, IpcSettings::default());
+        assert_eq!(settings.service_name(IpcService::Gait), "gaitd/gait");
+        let robot = settings.with_instance_name("robot-2").unwrap();
+        assert_eq!(robot.iceoryx_prefix(), "robot-2_");
+        assert_eq!(
+            robot.service_name(IpcService::Capabilities),
+            "robot-2/capabilities"
+        );
+    }
+
+    #[test]
+    fn config_carries_root_path_and_prefix() {
+        let settings =
+            IpcSettings::new(Some(PathBuf::from("/tmp/gaitd-ipc")), "rb1_", "robots/rb1").unwrap();
+        let config = settings.iceoryx_config();
+        assert_eq!(config.global.prefix.to_string(), "rb1_");
+        assert_eq!(config.global.root_path().to_string(), "/tmp/gaitd-ipc/");
+        assert_eq!(
+            settings.service_name(IpcService::Events),
+            "robots/rb1/events"
+        );
+    }
+
+    #[test]
+    fn raw_toml_parses_and_bad_values_are_refused() {
+        let raw: RawIpcSettings = toml::from_str(
+            "root_path = \"/run/gaitd\"\nprefix = \"gd_\"\nservice_prefix = \"gd\"\n",
+        )
+        .unwrap();
+        let settings = IpcSettings::from_raw(&raw).unwrap();
+        assert_eq!(settings.root_path(), Some(Path::new("/run/gaitd")));
+        assert!(toml::from_str::<RawIpcSettings>("prefx = \"x\"").is_err());
+
+        let err = IpcSettings::new(None, "a b", "gaitd").unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "ipc prefix \"a b\" contains ' '; allowed are ASCII letters, digits, '_', '-' and '.'"
+        );
+        assert!(matches!(
+            IpcSettings::new(None, "", "gaitd"),
+            Err(IpcSettingsError::BadLength { .. })
+        ));
+        assert!(matches!(
+            IpcSettings::new(None, "a/b", "gaitd"),
+            Err(IpcSettingsError::BadCharacter { found: '/', .. })
+        ));
+        assert!(matches!(
+            IpcSettings::new(None, "x_", "/gaitd"),
+            Err(IpcSettingsError::BadShape { .. })
+        ));
+        assert!(matches!(
+            IpcSettings::new(None, "x_", "a//b"),
+            Err(IpcSettingsError::BadShape { .. })
+        ));
+        assert!(matches!(
+            IpcSettings::new(Some(PathBuf::from("relative/dir")), "x_", "gaitd"),
+            Err(IpcSettingsError::RelativeRootPath { .. })
+        ));
+        assert!(IpcSettings::default().with_instance_name("a.b/c").is_err());
+    }
+}
