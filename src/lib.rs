@@ -7,8 +7,12 @@
 pub mod activation;
 pub mod body;
 pub mod capabilities;
+pub mod config;
+pub mod diagram;
 pub mod gait;
 pub mod guard;
 pub mod ipc;
 pub mod model;
+pub mod pacing;
 pub mod published;
+pub mod state;
