@@ -11,6 +11,7 @@ Exit codes: 0 printed, 2 daemon not running, 3 no gait within the timeout, 4 per
 
 import argparse
 import ctypes
+import os
 import sys
 import time
 
@@ -113,9 +114,12 @@ def main() -> int:
     try:
         node = iox2.NodeBuilder.new().config(config).create(iox2.ServiceType.Ipc)
     except iox2.NodeCreationFailure as error:
-        if str(error) == "InsufficientPermissions":
-            return permission_denied("node")
-        raise
+        # A root path of another user shows up as an "InternalError" of node creation.
+        problem = root_path_access_problem(config.global_cfg.root_path.to_string())
+        if problem or str(error) == "InsufficientPermissions":
+            return permission_denied("node", problem)
+        print(f"cannot create the iceoryx2 node: {error}", file=sys.stderr)
+        return 1
 
     service_name = f"{args.service_prefix}/gait"
     try:
@@ -156,9 +160,24 @@ def main() -> int:
     return 0
 
 
-def permission_denied(what: str) -> int:
-    print(f"permission denied opening the iceoryx2 {what}: iceoryx2 resources are owner-only, "
-          "so run this client as the daemon's user", file=sys.stderr)
+def root_path_access_problem(root: str):
+    """Why this process cannot use iceoryx2's root path, or None."""
+    for path in (root, os.path.join(root, "nodes"), os.path.join(root, "services")):
+        try:
+            owner = os.stat(path).st_uid
+        except FileNotFoundError:
+            continue
+        except PermissionError:
+            return f"{path} is not reachable for uid {os.geteuid()}"
+        if not os.access(path, os.R_OK | os.W_OK | os.X_OK):
+            return f"{path} belongs to uid {owner} and uid {os.geteuid()} may not write to it"
+    return None
+
+
+def permission_denied(what: str, detail=None) -> int:
+    detail = f" ({detail})" if detail else ""
+    print(f"permission denied opening the iceoryx2 {what}{detail}: iceoryx2 resources are "
+          "owner-only, so run this client as the daemon's user", file=sys.stderr)
     return EXIT_PERMISSION
 
 

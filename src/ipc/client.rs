@@ -42,15 +42,11 @@ pub enum IpcClientError {
         prefix: String,
     },
     #[error(
-        "permission denied opening the iceoryx2 {what} (root path {root}, prefix {prefix:?}): \
-         iceoryx2 resources are owner-only, so run this client as the daemon's user \
-         (for the packaged service: sudo -u gaitd ...)"
+        "permission denied opening the iceoryx2 {what} ({detail}): iceoryx2 resources are \
+         owner-only, so run this client as the daemon's user (for the packaged service: \
+         sudo -u gaitd ...)"
     )]
-    PermissionDenied {
-        what: String,
-        root: String,
-        prefix: String,
-    },
+    PermissionDenied { what: String, detail: String },
     #[error(
         "service {service:?} does not match this client ({detail}): the daemon runs another \
          gaitd version"
@@ -159,8 +155,7 @@ impl IpcClient {
         let prefix = settings.iceoryx_prefix().to_string();
         let permission = |what: String| IpcClientError::PermissionDenied {
             what,
-            root: root.clone(),
-            prefix: prefix.clone(),
+            detail: format!("root path {root}, prefix {prefix:?}"),
         };
         let not_running = |reason: String| IpcClientError::NotRunning {
             reason,
@@ -175,9 +170,15 @@ impl IpcClient {
             // client's resources are removed by the next node creation's dead-node cleanup.
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|error| match error {
-                NodeCreationFailure::InsufficientPermissions => permission("node".to_string()),
-                other => iceoryx("node creation", other),
+            .map_err(|error| match settings.root_path_access_problem() {
+                Some(detail) => IpcClientError::PermissionDenied {
+                    what: "node".to_string(),
+                    detail,
+                },
+                None if error == NodeCreationFailure::InsufficientPermissions => {
+                    permission("node".to_string())
+                }
+                None => iceoryx("node creation", error),
             })?;
 
         let open_failed =

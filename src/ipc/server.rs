@@ -56,15 +56,11 @@ where
 #[derive(Debug, thiserror::Error)]
 pub enum IpcServerError {
     #[error(
-        "permission denied creating the iceoryx2 {what} (root path {root}, prefix {prefix:?}): \
-         iceoryx2 resources are owner-only, so the daemon must run as the user that owns them \
-         (and clients as the daemon's user)"
+        "permission denied creating the iceoryx2 {what} ({detail}): iceoryx2 resources are \
+         owner-only, so the daemon must run as the user that owns them (and clients as the \
+         daemon's user)"
     )]
-    PermissionDenied {
-        what: String,
-        root: String,
-        prefix: String,
-    },
+    PermissionDenied { what: String, detail: String },
     #[error("cannot create the iceoryx2 node (root path {root}, prefix {prefix:?}): {detail}")]
     Node {
         root: String,
@@ -264,24 +260,26 @@ impl Ports {
             // The daemon handles SIGINT/SIGTERM itself (tokio); iceoryx2 must not take them.
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|error| match error {
-                iceoryx2::node::NodeCreationFailure::InsufficientPermissions => {
+            .map_err(|error| match settings.root_path_access_problem() {
+                Some(detail) => IpcServerError::PermissionDenied {
+                    what: "node".to_string(),
+                    detail,
+                },
+                None if error == iceoryx2::node::NodeCreationFailure::InsufficientPermissions => {
                     IpcServerError::PermissionDenied {
                         what: "node".to_string(),
-                        root: root.clone(),
-                        prefix: prefix.clone(),
+                        detail: format!("root path {root}, prefix {prefix:?}"),
                     }
                 }
-                other => IpcServerError::Node {
+                None => IpcServerError::Node {
                     root: root.clone(),
                     prefix: prefix.clone(),
-                    detail: other.to_string(),
+                    detail: error.to_string(),
                 },
             })?;
         let permission = |what: String| IpcServerError::PermissionDenied {
             what,
-            root: root.clone(),
-            prefix: prefix.clone(),
+            detail: format!("root path {root}, prefix {prefix:?}"),
         };
 
         let gait_name = settings.iceoryx_service_name(IpcService::Gait);

@@ -4,7 +4,9 @@
 use super::IpcService;
 use iceoryx2::config::Config;
 use iceoryx2::prelude::{FileName, Path as IoxPath, SemanticString, ServiceName};
+use nix::unistd::{AccessFlags, Uid, User, access, geteuid};
 use serde::{Deserialize, Serialize};
+use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 
 /// iceoryx2's own default prefix for the files and shared memory it creates; kept as the default
@@ -139,6 +141,40 @@ impl IpcSettings {
             Some(path) => path.display().to_string(),
             None => Config::global_config().global.root_path().to_string(),
         }
+    }
+
+    /// Why this process cannot use the iceoryx2 root path, if it cannot. iceoryx2 reports a
+    /// root path that belongs to another user only as an internal error of node creation, so
+    /// callers look here to turn that into "run as the daemon's user".
+    pub fn root_path_access_problem(&self) -> Option<String> {
+        let root = PathBuf::from(self.effective_root_path());
+        let me = geteuid();
+        for dir in [root.clone(), root.join("nodes"), root.join("services")] {
+            let metadata = match std::fs::metadata(&dir) {
+                Ok(metadata) => metadata,
+                Err(error) if error.kind() == std::io::ErrorKind::PermissionDenied => {
+                    return Some(format!("{} is not reachable for uid {me}", dir.display()));
+                }
+                Err(_) => continue,
+            };
+            if access(
+                &dir,
+                AccessFlags::R_OK | AccessFlags::W_OK | AccessFlags::X_OK,
+            )
+            .is_err()
+            {
+                let uid = metadata.uid();
+                let owner = User::from_uid(Uid::from_raw(uid))
+                    .ok()
+                    .flatten()
+                    .map_or_else(|| uid.to_string(), |user| user.name);
+                return Some(format!(
+                    "{} belongs to user {owner} (uid {uid}) and uid {me} may not write to it",
+                    dir.display()
+                ));
+            }
+        }
+        None
     }
 
     /// iceoryx2's configuration (its config file or defaults) with our root path and prefix.
