@@ -23,7 +23,7 @@ use std::time::{Duration, Instant};
 /// Until a subscriber has received its first sample, waits are cut into slices this long: the
 /// history sample arrives when the publisher next refreshes its connections, and no event
 /// announces it. Once a sample has arrived every later one comes with an event.
-const HISTORY_POLL: Duration = Duration::from_millis(50);
+const HISTORY_POLL: Duration = Duration::from_millis(10);
 /// Longest pause between two looks for a capability response.
 const RESPONSE_POLL_MAX: Duration = Duration::from_millis(10);
 const NODE_NAME: &str = "gaitd-client";

@@ -213,6 +213,12 @@ impl IpcServerHandle {
     }
 }
 
+// The daemon shares the handle between threads and tasks.
+const _: fn() = || {
+    fn send_and_sync<T: Send + Sync>() {}
+    send_and_sync::<IpcServerHandle>();
+};
+
 impl Drop for IpcServerHandle {
     fn drop(&mut self) {
         if let Err(error) = self.stop() {
