@@ -11,6 +11,7 @@ pub mod config;
 pub mod diagram;
 pub mod gait;
 pub mod guard;
+pub mod ipc;
 pub mod link;
 pub mod model;
 pub mod pacing;
