@@ -4,6 +4,11 @@
 //! config/gaitd.toml.
 
 use crate::body::BodyPlan;
+use crate::cga::{AdaptationPolicy, CgaConfig, CgaError, CgaSettings};
+use crate::ipc::{IpcSettings, IpcSettingsError, RawIpcSettings};
+use crate::link::settings::{
+    DriverSpec, LinkSettings, RawDriver, RawGuard, RawLinkConfig, RawStreamer, SettingsError,
+};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -19,6 +24,12 @@ pub enum ConfigError {
         value: String,
         expected: &'static str,
     },
+    #[error("config [cga]: {0}")]
+    Cga(#[from] CgaError),
+    #[error("config [ipc]: {0}")]
+    Ipc(#[from] IpcSettingsError),
+    #[error("config: {0}")]
+    Link(#[from] SettingsError),
     #[error("cannot read config file {path}: {source}")]
     Read {
         path: PathBuf,
@@ -71,17 +82,26 @@ pub struct RawConfig {
     pub daemon: RawDaemon,
     #[serde(default)]
     pub learner: RawLearner,
+    #[serde(default)]
+    pub cga: Option<CgaConfig>,
+    #[serde(default)]
+    pub ipc: RawIpcSettings,
+    #[serde(default)]
+    pub driver: RawDriver,
+    #[serde(default)]
+    pub streamer: RawStreamer,
+    #[serde(default)]
+    pub guard: RawGuard,
 }
 
-/// How the learner reacts to a new model version (the paper's anytime learning).
-#[derive(Copy, Clone, Debug, PartialEq)]
-pub enum AdaptationSetting {
-    /// Keep the population, re-evaluated on the new model, with the temperature raised.
-    Continue,
-    /// Start again from a random population.
-    Restart,
-    /// Keep the population but replace this fraction (the worst) with random individuals.
-    Immigrants { fraction: f64 },
+/// Command-line flags that override the file for the common cases.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    pub state_dir: Option<PathBuf>,
+    /// `--ipc-prefix`: the iceoryx2 prefix and the service-name prefix together.
+    pub ipc_prefix: Option<String>,
+    pub legs: Option<u64>,
+    pub driver: Option<DriverSpec>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -105,7 +125,7 @@ pub struct LearnerSettings {
     pub cpu_share: f64,
     /// Cap on generations per second; `None` for no cap.
     pub max_generations_per_second: Option<f64>,
-    pub adaptation: AdaptationSetting,
+    pub adaptation: AdaptationPolicy,
     /// The best individual replaces the active gait when it is better by more than this (u/move).
     pub publish_margin: f64,
 }
@@ -116,6 +136,10 @@ pub struct Settings {
     pub robot: RobotSettings,
     pub daemon: DaemonSettings,
     pub learner: LearnerSettings,
+    /// The CGA, with the guard limits of the link so that fitness matches what is streamed.
+    pub cga: CgaSettings,
+    pub ipc: IpcSettings,
+    pub link: LinkSettings,
 }
 
 /// Where state lives when the config does not say: systemd's `$STATE_DIRECTORY`, else
@@ -154,9 +178,10 @@ impl RawConfig {
 impl Settings {
     pub fn from_raw(
         raw: &RawConfig,
+        overrides: &Overrides,
         env: &dyn Fn(&str) -> Option<String>,
     ) -> Result<Settings, ConfigError> {
-        let plan = match raw.robot.legs {
+        let plan = match overrides.legs.or(raw.robot.legs) {
             None => BodyPlan::Six,
             Some(legs) => BodyPlan::from_legs(legs)
                 .map_err(|_| invalid("robot.legs", legs, "expected 6 or 8"))?,
@@ -199,10 +224,10 @@ impl Settings {
             ));
         }
         let daemon = DaemonSettings {
-            state_dir: raw
-                .daemon
+            state_dir: overrides
                 .state_dir
                 .clone()
+                .or_else(|| raw.daemon.state_dir.clone())
                 .filter(|p| !p.as_os_str().is_empty())
                 .unwrap_or_else(|| default_state_dir(env)),
             log_level,
@@ -238,9 +263,9 @@ impl Settings {
             ));
         }
         let adaptation = match raw.learner.adaptation.as_deref().unwrap_or("continue") {
-            "continue" => AdaptationSetting::Continue,
-            "restart" => AdaptationSetting::Restart,
-            "immigrants" => AdaptationSetting::Immigrants { fraction },
+            "continue" => AdaptationPolicy::Continue,
+            "restart" => AdaptationPolicy::RestartRandom,
+            "immigrants" => AdaptationPolicy::RandomImmigrants { fraction },
             other => {
                 return Err(invalid(
                     "learner.adaptation",
@@ -264,10 +289,26 @@ impl Settings {
             adaptation,
             publish_margin,
         };
+        let link = RawLinkConfig {
+            driver: raw.driver.clone(),
+            streamer: raw.streamer.clone(),
+            guard: raw.guard.clone(),
+        }
+        .validate_with(overrides.driver.as_ref())?;
+        let mut cga = raw.cga.clone().unwrap_or_default().validate()?;
+        // One guard for both: the CGA scores gaits as the streamer's guard will play them.
+        cga.guard = link.guard;
+        let mut ipc = IpcSettings::from_raw(&raw.ipc)?;
+        if let Some(prefix) = &overrides.ipc_prefix {
+            ipc = ipc.with_instance_name(prefix)?;
+        }
         Ok(Settings {
             robot,
             daemon,
             learner,
+            cga,
+            ipc,
+            link,
         })
     }
 }
@@ -282,24 +323,31 @@ mod tests {
 
     #[test]
     fn empty_config_gives_documented_defaults() {
-        let settings = Settings::from_raw(&RawConfig::parse("").unwrap(), &no_env).unwrap();
+        let settings = Settings::from_raw(
+            &RawConfig::parse("").unwrap(),
+            &Overrides::default(),
+            &no_env,
+        )
+        .unwrap();
         assert_eq!(settings.robot.plan, BodyPlan::Six);
         assert_eq!(settings.daemon.state_dir, PathBuf::from("gaitd-state"));
-        assert_eq!(settings.learner.adaptation, AdaptationSetting::Continue);
+        assert_eq!(settings.learner.adaptation, AdaptationPolicy::Continue);
         assert_eq!(settings.learner.cpu_share, 0.5);
     }
 
     #[test]
     fn bad_values_name_key_and_value() {
         let raw = RawConfig::parse("[learner]\ncpu_share = 1.5\n").unwrap();
-        let err = Settings::from_raw(&raw, &no_env).unwrap_err().to_string();
+        let err = Settings::from_raw(&raw, &Overrides::default(), &no_env)
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             err,
             "config key learner.cpu_share = 1.5: expected a share of one core in (0, 1]"
         );
         let raw = RawConfig::parse("[robot]\nlegs = 7\n").unwrap();
         assert!(
-            Settings::from_raw(&raw, &no_env)
+            Settings::from_raw(&raw, &Overrides::default(), &no_env)
                 .unwrap_err()
                 .to_string()
                 .contains("robot.legs = 7")

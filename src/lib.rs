@@ -7,11 +7,13 @@
 pub mod activation;
 pub mod body;
 pub mod capabilities;
+pub mod cga;
 pub mod config;
 pub mod diagram;
 pub mod gait;
 pub mod guard;
 pub mod ipc;
+pub mod learner;
 pub mod link;
 pub mod model;
 pub mod pacing;

@@ -1,6 +1,7 @@
 //! The daemon's state directory: one daemon per directory (an advisory lock), atomic durable
 //! writes (temporary file, fsync, rename, fsync of the directory), and quarantine of damaged files.
 
+pub mod checkpoint;
 pub mod envelope;
 
 use nix::fcntl::{Flock, FlockArg};

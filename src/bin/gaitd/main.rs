@@ -1,8 +1,12 @@
 //! `gaitd`: the anytime-learning gait daemon and its offline tools (evaluate, optimum, evolve).
 
 mod evaluate;
+mod learner_thread;
+mod logging;
+mod run;
 
 use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -18,6 +22,13 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the daemon until SIGTERM or SIGINT.
+    Run(run::Args),
+    /// Validate a config file without starting anything.
+    CheckConfig {
+        /// The config file.
+        file: PathBuf,
+    },
     /// Fitness of a gait file on the model, optionally move by move.
     Evaluate(evaluate::Args),
 }
@@ -25,6 +36,8 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::CheckConfig { file } => check_config(&file),
         Command::Evaluate(args) => evaluate::run(args),
     };
     match result {
@@ -32,6 +45,26 @@ fn main() -> ExitCode {
         Err(error) => {
             eprintln!("gaitd: {error:#}");
             ExitCode::from(1)
+        }
+    }
+}
+
+fn check_config(file: &std::path::Path) -> anyhow::Result<ExitCode> {
+    match run::load_settings(file, &gaitd::config::Overrides::default()) {
+        Ok(settings) => {
+            println!(
+                "{}: valid ({} legs, driver {}, state directory {}, IPC service prefix {})",
+                file.display(),
+                settings.robot.plan.legs(),
+                settings.link.driver.kind(),
+                settings.daemon.state_dir.display(),
+                settings.ipc.service_prefix()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(e) => {
+            eprintln!("gaitd: {e:#}");
+            Ok(ExitCode::from(run::exit::CONFIG))
         }
     }
 }

@@ -1,0 +1,192 @@
+//! The learner's own thread: steps the CGA under the CPU budget, applies new model versions between
+//! generations, and hands gaits and progress to the rest of the daemon. Never on tokio's workers.
+
+use gaitd::cga::EngineSnapshot;
+use gaitd::learner::Learner;
+use gaitd::model::Model;
+use gaitd::pacing::Pacer;
+use gaitd::published::PublishedGait;
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// What the rest of the daemon asks of the learner.
+pub enum ToLearner {
+    /// Learn on a new model version from the next generation on.
+    NewModel {
+        model: Box<Model>,
+        version: u64,
+    },
+    /// Send back an engine snapshot with the active gait, for a checkpoint.
+    Snapshot(tokio::sync::oneshot::Sender<LearnerSnapshot>),
+    Stop,
+}
+
+/// What the learner tells the rest of the daemon.
+pub enum FromLearner {
+    Published(Box<PublishedGait>),
+    /// A model change was refused by the engine (it should not happen: the daemon validates).
+    ModelRefused(String),
+}
+
+pub struct LearnerSnapshot {
+    pub engine: EngineSnapshot,
+    pub active: Option<PublishedGait>,
+}
+
+/// Progress for the status report, refreshed a few times a second.
+#[derive(Clone, Debug, Default)]
+pub struct Progress {
+    pub generation: u64,
+    pub generations_per_second: f64,
+    pub best_fitness: f64,
+    pub mean_fitness: f64,
+    pub model_version: u64,
+    pub active_generation: u64,
+    pub active_fitness: f64,
+    pub active_model_version: u64,
+    /// Monotonic time of the last completed generation, for stall detection.
+    pub last_step: Option<Instant>,
+}
+
+pub struct LearnerThread {
+    pub commands: mpsc::Sender<ToLearner>,
+    pub progress: Arc<Mutex<Progress>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+pub fn unix_now_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+/// How often progress is copied out for the status report.
+const PROGRESS_EVERY: Duration = Duration::from_millis(200);
+
+impl LearnerThread {
+    pub fn spawn(
+        mut learner: Learner,
+        mut pacer: Pacer,
+        events: tokio::sync::mpsc::UnboundedSender<FromLearner>,
+    ) -> std::io::Result<LearnerThread> {
+        let (commands, inbox) = mpsc::channel::<ToLearner>();
+        let progress = Arc::new(Mutex::new(Progress::default()));
+        let shared = progress.clone();
+        let thread = std::thread::Builder::new()
+            .name("gaitd-learner".into())
+            .spawn(move || {
+                let mut window_start = Instant::now();
+                let mut window_generations = 0u64;
+                if let Some(first) = learner.publish_if_none(unix_now_ns()) {
+                    publish(&events, first);
+                }
+                'run: loop {
+                    // Commands first, so a new model never waits behind a generation.
+                    loop {
+                        match inbox.try_recv() {
+                            Ok(command) => {
+                                if !handle(&mut learner, command, &events) {
+                                    break 'run;
+                                }
+                            }
+                            Err(mpsc::TryRecvError::Empty) => break,
+                            Err(mpsc::TryRecvError::Disconnected) => break 'run,
+                        }
+                    }
+
+                    let started = Instant::now();
+                    let (summary, publication) = learner.step(unix_now_ns());
+                    let took = started.elapsed();
+                    if let Some(gait) = publication {
+                        publish(&events, gait);
+                    }
+                    window_generations += 1;
+                    let window = window_start.elapsed();
+                    if window >= PROGRESS_EVERY {
+                        let mut progress = shared
+                            .lock()
+                            .unwrap_or_else(|poisoned| poisoned.into_inner());
+                        progress.generation = summary.generation;
+                        progress.generations_per_second =
+                            window_generations as f64 / window.as_secs_f64();
+                        progress.best_fitness = summary.best_fitness;
+                        progress.mean_fitness = summary.mean_fitness;
+                        progress.model_version = learner.model_version();
+                        if let Some(active) = learner.active() {
+                            progress.active_generation = active.generation;
+                            progress.active_model_version = active.model_version;
+                        }
+                        progress.active_fitness = learner.active_fitness();
+                        progress.last_step = Some(Instant::now());
+                        window_start = Instant::now();
+                        window_generations = 0;
+                    }
+                    if let Some(sleep) = pacer.after_step(took) {
+                        // Sleep on the inbox, so a command cuts the sleep short.
+                        match inbox.recv_timeout(sleep) {
+                            Ok(command) => {
+                                if !handle(&mut learner, command, &events) {
+                                    break 'run;
+                                }
+                            }
+                            Err(RecvTimeoutError::Timeout) => {}
+                            Err(RecvTimeoutError::Disconnected) => break 'run,
+                        }
+                    }
+                }
+            })?;
+        Ok(LearnerThread {
+            commands,
+            progress,
+            thread: Some(thread),
+        })
+    }
+
+    /// Stops the thread and waits for it (a generation takes well under a millisecond).
+    pub fn stop(self) {
+        drop(self);
+    }
+}
+
+fn publish(events: &tokio::sync::mpsc::UnboundedSender<FromLearner>, gait: PublishedGait) {
+    let _ = events.send(FromLearner::Published(Box::new(gait)));
+}
+
+/// Carries out one command; false when the thread should stop.
+fn handle(
+    learner: &mut Learner,
+    command: ToLearner,
+    events: &tokio::sync::mpsc::UnboundedSender<FromLearner>,
+) -> bool {
+    match command {
+        ToLearner::Stop => return false,
+        ToLearner::NewModel { model, version } => {
+            match learner.change_model(*model, version, unix_now_ns()) {
+                Ok(Some(gait)) => publish(events, gait),
+                Ok(None) => {}
+                Err(error) => {
+                    let _ = events.send(FromLearner::ModelRefused(error.to_string()));
+                }
+            }
+        }
+        ToLearner::Snapshot(reply) => {
+            let _ = reply.send(LearnerSnapshot {
+                engine: learner.snapshot(),
+                active: learner.active().cloned(),
+            });
+        }
+    }
+    true
+}
+
+impl Drop for LearnerThread {
+    fn drop(&mut self) {
+        let _ = self.commands.send(ToLearner::Stop);
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}

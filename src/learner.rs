@@ -1,0 +1,131 @@
+//! Anytime learning around the CGA engine, sans IO: which gait is active, when the best
+//! individual replaces it, and what a new model version does. Time comes in as an argument; the
+//! daemon's learner thread is a thin loop around this.
+
+use crate::cga::{AdaptationPolicy, CgaError, Engine, EngineSnapshot, GenerationSummary};
+use crate::guard::evaluate_guarded;
+use crate::model::Model;
+use crate::published::PublishedGait;
+
+/// The learner: the engine, the model version it learns on, and the gait the robot walks.
+#[derive(Debug)]
+pub struct Learner {
+    engine: Engine,
+    model_version: u64,
+    active: Option<PublishedGait>,
+    /// The active gait's fitness judged on the current model (it was published with the fitness
+    /// on the model of its day).
+    active_fitness: f64,
+    publish_margin: f64,
+    policy: AdaptationPolicy,
+}
+
+impl Learner {
+    pub fn new(
+        engine: Engine,
+        model_version: u64,
+        active: Option<PublishedGait>,
+        publish_margin: f64,
+        policy: AdaptationPolicy,
+    ) -> Learner {
+        let mut learner = Learner {
+            engine,
+            model_version,
+            active,
+            active_fitness: f64::NEG_INFINITY,
+            publish_margin,
+            policy,
+        };
+        learner.active_fitness = learner.judge_active();
+        learner
+    }
+
+    fn judge_active(&self) -> f64 {
+        match &self.active {
+            None => f64::NEG_INFINITY,
+            Some(active) => {
+                let settings = self.engine.settings();
+                let gait = &active.gait;
+                evaluate_guarded(
+                    self.engine.model(),
+                    gait.start(),
+                    gait.iterative(),
+                    settings.moves(),
+                    0,
+                    settings.guard(),
+                )
+                .fitness()
+            }
+        }
+    }
+
+    pub fn engine(&self) -> &Engine {
+        &self.engine
+    }
+
+    pub fn model_version(&self) -> u64 {
+        self.model_version
+    }
+
+    pub fn active(&self) -> Option<&PublishedGait> {
+        self.active.as_ref()
+    }
+
+    /// The active gait's fitness on the current model.
+    pub fn active_fitness(&self) -> f64 {
+        self.active_fitness
+    }
+
+    pub fn snapshot(&self) -> EngineSnapshot {
+        self.engine.snapshot()
+    }
+
+    /// Makes the engine's best individual the active gait.
+    fn publish_best(&mut self, now_unix_ns: u64) -> PublishedGait {
+        let best = self.engine.best();
+        let published = PublishedGait {
+            model_version: self.model_version,
+            generation: best.generation,
+            fitness: best.fitness,
+            gait: best.gait,
+            chromosome: best.record,
+            published_unix_ns: now_unix_ns,
+        };
+        self.active_fitness = published.fitness;
+        self.active = Some(published.clone());
+        published
+    }
+
+    /// Publishes the best at once if there is no active gait yet (a fresh start).
+    pub fn publish_if_none(&mut self, now_unix_ns: u64) -> Option<PublishedGait> {
+        self.active
+            .is_none()
+            .then(|| self.publish_best(now_unix_ns))
+    }
+
+    /// One generation; returns the gait to publish when the best beats the active gait by more
+    /// than the margin.
+    pub fn step(&mut self, now_unix_ns: u64) -> (GenerationSummary, Option<PublishedGait>) {
+        let summary = self.engine.step();
+        let beats_active = summary.best_fitness > self.active_fitness + self.publish_margin;
+        let publication =
+            (self.active.is_none() || beats_active).then(|| self.publish_best(now_unix_ns));
+        (summary, publication)
+    }
+
+    /// A new model version: the population is re-evaluated on it (per the adaptation policy) and,
+    /// when the new best beats the active gait judged on the new model, it is published at once,
+    /// without the margin, because the robot is walking a gait the model now says is worse.
+    pub fn change_model(
+        &mut self,
+        model: Model,
+        version: u64,
+        now_unix_ns: u64,
+    ) -> Result<Option<PublishedGait>, CgaError> {
+        self.engine.replace_model(model, self.policy)?;
+        self.model_version = version;
+        self.active_fitness = self.judge_active();
+        let best = self.engine.best().fitness;
+        Ok((best > self.active_fitness).then(|| self.publish_best(now_unix_ns)))
+    }
+}

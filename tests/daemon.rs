@@ -1,0 +1,296 @@
+//! Integration tests of the daemon and gaitctl, driving the real binaries: each test runs its own
+//! daemon with a temporary state directory and its own iceoryx2 prefix, so tests run in parallel.
+
+use gaitd::body::BodyPlan;
+use gaitd::state::checkpoint::{CHECKPOINT_FILE, Checkpoint};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+const GAITD: &str = env!("CARGO_BIN_EXE_gaitd");
+const GAITCTL: &str = env!("CARGO_BIN_EXE_gaitctl");
+
+fn unique_prefix(test: &str) -> String {
+    static COUNTER: AtomicU32 = AtomicU32::new(0);
+    format!(
+        "t{}{}{}",
+        std::process::id(),
+        test,
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+struct Daemon {
+    child: Option<Child>,
+    dir: tempfile::TempDir,
+    prefix: String,
+}
+
+impl Daemon {
+    fn config(dir: &Path, extra: &str) -> PathBuf {
+        let path = dir.join("gaitd.toml");
+        let text = format!(
+            "[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n[learner]\ncpu_share = 0.5\n{extra}"
+        );
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    fn start(test: &str, extra: &str) -> Daemon {
+        let dir = tempfile::tempdir().unwrap();
+        let prefix = unique_prefix(test);
+        let mut daemon = Daemon {
+            child: None,
+            dir,
+            prefix,
+        };
+        daemon.child = Some(daemon.spawn(extra));
+        daemon
+    }
+
+    fn state_dir(&self) -> PathBuf {
+        self.dir.path().join("state")
+    }
+
+    fn spawn(&self, extra: &str) -> Child {
+        let config = Daemon::config(self.dir.path(), extra);
+        Command::new(GAITD)
+            .args(["run", "--config"])
+            .arg(&config)
+            .arg("--state-dir")
+            .arg(self.state_dir())
+            .args(["--ipc-prefix", &self.prefix, "--driver", "null"])
+            .env("RUST_LOG", "gaitd=info")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("gaitd starts")
+    }
+
+    fn gaitctl(&self, args: &[&str]) -> Output {
+        Command::new(GAITCTL)
+            .args(["--ipc-prefix", &self.prefix])
+            .args(args)
+            .output()
+            .expect("gaitctl runs")
+    }
+
+    fn gaitctl_json(&self, args: &[&str]) -> Value {
+        let mut all = vec!["--json"];
+        all.extend_from_slice(args);
+        let output = self.gaitctl(&all);
+        assert!(
+            output.status.success(),
+            "gaitctl {args:?}: {}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        serde_json::from_slice(&output.stdout).unwrap()
+    }
+
+    /// Retries a gaitctl command until it succeeds (the daemon may still be starting).
+    fn wait_json(&self, args: &[&str], within: Duration) -> Value {
+        let deadline = Instant::now() + within;
+        loop {
+            let mut all = vec!["--json"];
+            all.extend_from_slice(args);
+            let output = self.gaitctl(&all);
+            if output.status.success() {
+                return serde_json::from_slice(&output.stdout).unwrap();
+            }
+            assert!(
+                Instant::now() < deadline,
+                "gaitctl {args:?} kept failing: {}",
+                String::from_utf8_lossy(&output.stderr)
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    fn signal(&self, signal: nix::sys::signal::Signal) {
+        let pid = self.child.as_ref().unwrap().id() as i32;
+        nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), signal).unwrap();
+    }
+
+    fn wait_exit(&mut self, within: Duration) -> Option<i32> {
+        let child = self.child.as_mut().unwrap();
+        let deadline = Instant::now() + within;
+        loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                self.child = None;
+                return Some(status.code().unwrap_or(-1));
+            }
+            if Instant::now() > deadline {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+#[test]
+fn gaitctl_gets_a_gait_and_status_within_seconds() {
+    let daemon = Daemon::start("gait", "");
+    let gait = daemon.wait_json(&["gait"], Duration::from_secs(20));
+    assert_eq!(gait["model_version"], 1);
+    assert_eq!(gait["gait"]["legs"], 6);
+    assert!(!gait["gait"]["iterative"].as_array().unwrap().is_empty());
+    let text = daemon.gaitctl(&["gait", "--format", "text"]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("-1\n"));
+    let diagram = daemon.gaitctl(&["gait", "--format", "diagram"]);
+    assert!(String::from_utf8_lossy(&diagram.stdout).contains("leg 0 R1"));
+    let status = daemon.wait_json(&["status"], Duration::from_secs(5));
+    assert_eq!(status["model_version"], 1);
+    assert_eq!(status["driver"], "null");
+}
+
+#[test]
+fn disabling_a_leg_makes_a_new_model_version_and_a_gait_for_it() {
+    let daemon = Daemon::start("measure", "");
+    daemon.wait_json(&["gait"], Duration::from_secs(20));
+    let reply = daemon.gaitctl_json(&["measure", "--leg", "0", "--disable"]);
+    assert_eq!(reply["accepted"], true, "{reply}");
+    assert_eq!(reply["model_version"], 2);
+    let capabilities = daemon.gaitctl_json(&["capabilities"]);
+    assert_eq!(capabilities["model_version"], 2);
+    // Soon a gait learned on the new model is published.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let gait = daemon.gaitctl_json(&["gait"]);
+        if gait["model_version"] == 2 {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no gait for model version 2: {gait}"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+#[test]
+fn bad_measurements_are_rejected_with_codes_and_change_nothing() {
+    let daemon = Daemon::start("reject", "");
+    daemon.wait_json(&["gait"], Duration::from_secs(20));
+    for (args, code) in [
+        (vec!["measure", "--leg", "2", "--max-back", "NaN"], 1),
+        (vec!["measure", "--leg", "1", "--horizontal-rate", "-3"], 1),
+        (vec!["measure", "--leg", "6", "--max-back", "3"], 2),
+        (vec!["measure", "--leg", "3", "--max-down", "12"], 4),
+    ] {
+        let mut all = vec!["--json"];
+        all.extend_from_slice(&args);
+        let output = daemon.gaitctl(&all);
+        assert_eq!(
+            output.status.code(),
+            Some(4),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let reply: Value = serde_json::from_slice(&output.stdout).unwrap();
+        assert_eq!(reply["accepted"], false);
+        assert_eq!(reply["code"], code, "{args:?}: {reply}");
+        assert_eq!(reply["model_version"], 1);
+    }
+    let wrong_plan = daemon.dir.path().join("eight.toml");
+    std::fs::write(&wrong_plan, "legs = 8\n[leg.7]\nmax_back = 3.0\n").unwrap();
+    let output = daemon.gaitctl(&["measure", "--file", wrong_plan.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(4));
+    assert_eq!(daemon.gaitctl_json(&["capabilities"])["model_version"], 1);
+}
+
+#[test]
+fn gaitctl_says_when_the_daemon_is_not_running() {
+    let output = Command::new(GAITCTL)
+        .args(["--ipc-prefix", &unique_prefix("absent"), "status"])
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("not running"));
+}
+
+#[test]
+fn a_second_daemon_on_the_same_state_dir_refuses() {
+    let daemon = Daemon::start("lock", "");
+    daemon.wait_json(&["gait"], Duration::from_secs(20));
+    let second = Command::new(GAITD)
+        .args(["run", "--config"])
+        .arg(daemon.dir.path().join("gaitd.toml"))
+        .arg("--state-dir")
+        .arg(daemon.state_dir())
+        .args(["--ipc-prefix", &unique_prefix("lock2"), "--driver", "null"])
+        .output()
+        .unwrap();
+    assert_eq!(second.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&second.stderr).contains("in use by another gaitd"));
+}
+
+#[test]
+fn sigterm_stops_within_a_second_and_kill_9_restart_publishes_the_checkpoint_at_once() {
+    let mut daemon = Daemon::start("restart", "");
+    daemon.wait_json(&["gait"], Duration::from_secs(20));
+    // Let a few periodic checkpoints happen, then crash hard.
+    std::thread::sleep(Duration::from_millis(1500));
+    daemon.signal(nix::sys::signal::Signal::SIGKILL);
+    assert!(daemon.wait_exit(Duration::from_secs(5)).is_some());
+    let bytes = std::fs::read(daemon.state_dir().join(CHECKPOINT_FILE)).unwrap();
+    let checkpoint = Checkpoint::decode(&bytes, BodyPlan::Six).unwrap();
+    let checkpointed = checkpoint
+        .active_gait
+        .expect("the checkpoint has an active gait");
+
+    // A slow learner after the restart, so that the first gait seen is the checkpointed one.
+    daemon.child = Some(daemon.spawn("max_generations_per_second = 0.5\n"));
+    let gait = daemon.wait_json(&["gait"], Duration::from_secs(10));
+    assert_eq!(gait["generation"], checkpointed.generation);
+    assert_eq!(
+        serde_json::to_value(&checkpointed.gait).unwrap(),
+        gait["gait"],
+        "the restarted daemon publishes the checkpointed gait first"
+    );
+
+    let started = Instant::now();
+    daemon.signal(nix::sys::signal::Signal::SIGTERM);
+    let code = daemon.wait_exit(Duration::from_secs(3));
+    assert_eq!(code, Some(0));
+    assert!(
+        started.elapsed() < Duration::from_secs(1),
+        "took {:?}",
+        started.elapsed()
+    );
+}
+
+#[test]
+fn check_config_accepts_the_shipped_config_and_names_bad_keys() {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/gaitd.toml");
+    let output = Command::new(GAITD)
+        .arg("check-config")
+        .arg(&shipped)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[learner]\ncpu_share = 0\n").unwrap();
+    let output = Command::new(GAITD)
+        .arg("check-config")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("learner.cpu_share = 0"));
+}
