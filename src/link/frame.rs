@@ -178,7 +178,14 @@ mod tests {
         assert_eq!(frame[3], check_byte([0xA5, 0x69, 0x09]));
         assert!(frame[3] < 0x80);
         assert_eq!(encode_raw(Activation(0x969)), [0x69, 0x09]);
-        assert_eq!(encode_framed(Activation::RELAX_ALL)[..3], [0xA5, 0, 0]);
+        // The examples of docs/robot-link.md.
+        assert_eq!(encode_framed(Activation(0x969)), [0xA5, 0x69, 0x09, 0x61]);
+        assert_eq!(
+            encode_framed(Activation::RELAX_ALL),
+            [0xA5, 0x00, 0x00, 0x6C]
+        );
+        assert_eq!(encode_framed(Activation(0x696)), [0xA5, 0x96, 0x06, 0x0A]);
+        assert_eq!(encode_framed(Activation(0xBEEF)), [0xA5, 0xEF, 0xBE, 0x5D]);
         // CRC-7/MMC's catalogue check value, so the receiver can use any conforming implementation.
         assert_eq!(CHECK.checksum(b"123456789"), 0x75);
     }

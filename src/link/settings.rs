@@ -72,7 +72,9 @@ pub struct RawStreamer {
     pub switch: Option<String>,
     /// A tick woken later than this counts as late, in us (default 1000).
     pub late_threshold_us: Option<u64>,
-    /// SCHED_FIFO priority 1-99 for the streamer thread; absent or 0 = normal scheduling.
+    /// SCHED_FIFO priority 1-99 for the streamer thread (default 10); 0 = normal scheduling.
+    /// Without the privilege (root, CAP_SYS_NICE or RLIMIT_RTPRIO) the streamer logs a warning
+    /// and runs at normal priority.
     pub realtime_priority: Option<u64>,
 }
 
@@ -214,6 +216,11 @@ impl Default for ReconnectPolicy {
     }
 }
 
+/// SCHED_FIFO priority of the streamer by default: low among real-time priorities (kernel threads
+/// and audio use 50 and up), but above every normal thread, so a learner saturating the cores
+/// cannot delay a tick. The thread sleeps all but microseconds of each period.
+pub const DEFAULT_REALTIME_PRIORITY: u8 = 10;
+
 /// The streamer's timing and switching, validated.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub struct StreamerSettings {
@@ -230,7 +237,7 @@ impl Default for StreamerSettings {
             period: Duration::from_millis(100),
             switch: SwitchPolicy::CycleEnd,
             late_threshold: Duration::from_millis(1),
-            realtime_priority: None,
+            realtime_priority: Some(DEFAULT_REALTIME_PRIORITY),
         }
     }
 }
@@ -344,7 +351,10 @@ impl RawLinkConfig {
                 ),
             ));
         }
-        let realtime_priority = match raw.realtime_priority.unwrap_or(0) {
+        let realtime_priority = match raw
+            .realtime_priority
+            .unwrap_or(DEFAULT_REALTIME_PRIORITY as u64)
+        {
             0 => None,
             p @ 1..=99 => Some(p as u8),
             p => {
@@ -661,7 +671,7 @@ mod tests {
             period_ms = 50
             switch = "immediate"
             late_threshold_us = 500
-            realtime_priority = 10
+            realtime_priority = 20
             [guard]
             max_contracted_moves = 40
             [guard.leg.2]
@@ -677,7 +687,14 @@ mod tests {
         assert_eq!(serial.path, PathBuf::from("/dev/ttyUSB0"));
         assert_eq!((serial.baud, serial.framing), (115200, Framing::Raw));
         assert_eq!(s.streamer.switch, SwitchPolicy::Immediate);
-        assert_eq!(s.streamer.realtime_priority, Some(10));
+        assert_eq!(s.streamer.realtime_priority, Some(20));
+        assert_eq!(
+            parse("[streamer]\nrealtime_priority = 0")
+                .unwrap()
+                .streamer
+                .realtime_priority,
+            None
+        );
         assert_eq!(s.reconnect.max, Duration::from_millis(2000));
         assert_eq!(s.guard.0[4], 5);
         assert_eq!(s.guard.0[15], 8);

@@ -1,5 +1,6 @@
 //! `gaitd`: the anytime-learning gait daemon and its offline tools (evaluate, optimum, evolve).
 
+mod bench;
 mod evaluate;
 
 use clap::{Parser, Subcommand};
@@ -20,12 +21,15 @@ struct Cli {
 enum Command {
     /// Fitness of a gait file on the model, optionally move by move.
     Evaluate(evaluate::Args),
+    /// Benchmarks that need the real machine (`bench streamer`: tick lateness and drift).
+    Bench(bench::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Evaluate(args) => evaluate::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     match result {
         Ok(code) => code,
