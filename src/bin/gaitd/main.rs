@@ -1,5 +1,6 @@
 //! `gaitd`: the anytime-learning gait daemon and its offline tools (evaluate, optimum, evolve).
 
+mod bench;
 mod evaluate;
 mod learner_thread;
 mod logging;
@@ -31,6 +32,8 @@ enum Command {
     },
     /// Fitness of a gait file on the model, optionally move by move.
     Evaluate(evaluate::Args),
+    /// Benchmarks that need the real machine (`bench streamer`: tick lateness and drift).
+    Bench(bench::Args),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +42,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::CheckConfig { file } => check_config(&file),
         Command::Evaluate(args) => evaluate::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     match result {
         Ok(code) => code,
