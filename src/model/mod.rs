@@ -8,6 +8,7 @@
 //! single result. docs/model.md states the model in full.
 
 pub mod automaton;
+pub mod optimum;
 pub mod stance;
 
 use crate::activation::Activation;

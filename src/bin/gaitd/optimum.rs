@@ -1,0 +1,180 @@
+//! `gaitd optimum`: the certified best long-run fitness of the model, with a witness gait, or an
+//! upper bound and the best gait known where the state graph is too large to solve exactly.
+
+use crate::evaluate::load_capabilities;
+use anyhow::{Context, Result};
+use gaitd::body::BodyPlan;
+use gaitd::gait::{Gait, classify};
+use gaitd::model::optimum::{Gain, OptimumLimits, Solution, UpperBound, solve, upper_bound};
+use gaitd::model::{MOVES_PER_EVALUATION, Model, TICKS_PER_UNIT};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Body plan: 6 or 8 legs.
+    #[arg(long, value_parser = parse_plan)]
+    legs: BodyPlan,
+    /// Capability file (TOML); defaults to the embedded capabilities for the body plan.
+    #[arg(long)]
+    capabilities: Option<PathBuf>,
+    /// Machine-readable output.
+    #[arg(long)]
+    json: bool,
+    /// Threads for policy iteration (default: all available cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Most (state, activation) pairs per improvement pass for an exact solution.
+    #[arg(long, default_value_t = OptimumLimits::default().max_state_actions)]
+    max_state_actions: u64,
+}
+
+fn parse_plan(text: &str) -> Result<BodyPlan, String> {
+    let legs: u64 = text
+        .parse()
+        .map_err(|_| format!("{text:?} is not a leg count"))?;
+    BodyPlan::from_legs(legs).map_err(|e| e.to_string())
+}
+
+fn gain_json(gain: &Gain) -> serde_json::Value {
+    serde_json::json!({
+        "fitness": gain.fitness(),
+        "cycle_ticks": gain.cycle_ticks,
+        "cycle_moves": gain.cycle_moves,
+    })
+}
+
+fn bound_json(bound: &UpperBound) -> serde_json::Value {
+    serde_json::json!({
+        "fitness": bound.fitness(),
+        "ticks_per_move": bound.ticks(),
+        "per_move_ticks": bound.per_move_ticks,
+    })
+}
+
+fn describe_bound(bound: &UpperBound) -> String {
+    format!(
+        "upper bound {:.6} u per move (per-move bound {:.6})",
+        bound.fitness(),
+        bound.per_move_ticks as f64 / TICKS_PER_UNIT as f64,
+    )
+}
+
+pub fn run(args: Args) -> Result<ExitCode> {
+    let caps = load_capabilities(args.capabilities.as_ref(), args.legs)?;
+    let model = Model::new(&caps).context("building the model")?;
+    let threads = args.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    anyhow::ensure!(threads >= 1, "--threads is 0, expected at least 1");
+    let limits = OptimumLimits {
+        max_state_actions: args.max_state_actions,
+        threads,
+        ..OptimumLimits::default()
+    };
+    let started = Instant::now();
+    let solution = solve(&model, &limits).context("solving for the optimum")?;
+    let seconds = started.elapsed().as_secs_f64();
+    let hundred_moves = |gait: &Gait| {
+        model
+            .evaluate_sections(gait.start(), gait.iterative(), MOVES_PER_EVALUATION, 0)
+            .fitness()
+    };
+    match solution {
+        Solution::Exact(optimum) => {
+            let class = classify(&model, &optimum.witness, 0);
+            let bound = upper_bound(&model);
+            if args.json {
+                let report = serde_json::json!({
+                    "legs": args.legs.legs(),
+                    "exact": true,
+                    "optimum": gain_json(&optimum.gain),
+                    "witness": serde_json::from_str::<serde_json::Value>(&optimum.witness.to_json())?,
+                    "witness_class": class.to_string(),
+                    "witness_fitness_100": hundred_moves(&optimum.witness),
+                    "states": optimum.states,
+                    "solved_states": optimum.solved_states,
+                    "activations": optimum.activations,
+                    "collapsed_legs": optimum.collapsed_legs,
+                    "iterations": optimum.iterations,
+                    "threads": threads,
+                    "seconds": seconds,
+                    "bound": bound_json(&bound),
+                });
+                println!("{}", serde_json::to_string_pretty(&report)?);
+                return Ok(ExitCode::SUCCESS);
+            }
+            println!(
+                "optimum {:.6} u per move (exact: {} ticks over a {}-move cycle)",
+                optimum.gain.fitness(),
+                optimum.gain.cycle_ticks,
+                optimum.gain.cycle_moves
+            );
+            println!(
+                "witness gait ({class}; {:.6} over {MOVES_PER_EVALUATION} moves):",
+                hundred_moves(&optimum.witness)
+            );
+            print!("{}", optimum.witness.to_text());
+            let collapsed: Vec<String> = (0..args.legs.legs())
+                .filter(|l| optimum.collapsed_legs >> l & 1 == 1)
+                .map(|l| l.to_string())
+                .collect();
+            println!(
+                "{} states ({} solved{}, {} activations each), {} iterations, {seconds:.3} s on {threads} thread{}",
+                optimum.states,
+                optimum.solved_states,
+                if collapsed.is_empty() {
+                    String::new()
+                } else {
+                    format!(" after collapsing never-grounded legs {}", collapsed.join(","))
+                },
+                optimum.activations,
+                optimum.iterations,
+                if threads == 1 { "" } else { "s" },
+            );
+            println!("{}", describe_bound(&bound));
+        }
+        Solution::Bounded(bounded) => {
+            let class = classify(&model, &bounded.best_known, 0);
+            if args.json {
+                let report = serde_json::json!({
+                    "legs": args.legs.legs(),
+                    "exact": false,
+                    "reason": bounded.reason.to_string(),
+                    "bound": bound_json(&bounded.bound),
+                    "best_known": gain_json(&bounded.best_known_gain),
+                    "best_known_source": bounded.best_known_source,
+                    "best_known_gait": serde_json::from_str::<serde_json::Value>(&bounded.best_known.to_json())?,
+                    "best_known_class": class.to_string(),
+                    "best_known_fitness_100": hundred_moves(&bounded.best_known),
+                    "certified": bounded.certified(),
+                    "seconds": seconds,
+                });
+                println!("{}", serde_json::to_string_pretty(&report)?);
+                return Ok(ExitCode::SUCCESS);
+            }
+            println!("no exact solution: {}", bounded.reason);
+            println!("{}", describe_bound(&bounded.bound));
+            println!(
+                "best known: {} ({class}), {:.6} u per move in the long run, {:.6} over {MOVES_PER_EVALUATION} moves",
+                bounded.best_known_source,
+                bounded.best_known_gain.fitness(),
+                hundred_moves(&bounded.best_known),
+            );
+            if bounded.certified() {
+                println!("certified optimal: the best known gait meets the upper bound");
+            } else {
+                println!(
+                    "not certified: the best known gait reaches {:.2}% of the bound",
+                    100.0 * bounded.best_known_gain.fitness() / bounded.bound.fitness()
+                );
+            }
+            print!("{}", bounded.best_known.to_text());
+            println!("{seconds:.3} s");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,857 @@
+//! The certified optimum: the best long-run average score per move over all cyclic gaits of a model,
+//! found exactly by Howard's policy iteration on the robot's finite state graph, with a witness gait;
+//! and, where that graph is too large, an upper bound (see [`bound`]) and the best gait known.
+//!
+//! The graph: a node is a robot state (every leg's table row), an edge is one of the `4^legs`
+//! activations, and its weight is the move's exact integer score. A cyclic gait ends up repeating a
+//! cycle of this graph, so its long-run fitness is that cycle's mean; the optimum is the maximum
+//! mean cycle reachable from the relaxed state. docs/optimum.md explains the method.
+
+pub mod bound;
+
+use super::{GROUNDED_BIT, Model, RobotState};
+use crate::activation::Activation;
+use crate::body::MAX_LEGS;
+use crate::gait::{Gait, GaitError};
+use std::cmp::Ordering;
+use std::collections::HashMap;
+
+pub use bound::{Bounded, UpperBound, best_known, upper_bound};
+
+/// How much work an exact solution may take.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct OptimumLimits {
+    /// Most (state, activation) pairs one improvement pass may examine: `solved_states * 4^legs`
+    /// after collapsing legs that never ground. Above it [`solve`] gives the bound instead. The
+    /// default, 2^30, admits six legs with any one leg weakened to 30 states (the defaults have 6)
+    /// and keeps a pass to about a second on two cores.
+    pub max_state_actions: u64,
+    /// Policy iteration stops with an error after this many improvement passes (it converges in
+    /// a few dozen in practice).
+    pub max_iterations: u32,
+    /// Threads sharing each improvement pass; results do not depend on it.
+    pub threads: usize,
+}
+
+impl Default for OptimumLimits {
+    fn default() -> Self {
+        OptimumLimits {
+            max_state_actions: 1 << 30,
+            max_iterations: 1000,
+            threads: 1,
+        }
+    }
+}
+
+/// An exact long-run average score: `cycle_ticks` over `cycle_moves` moves.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Gain {
+    pub cycle_ticks: i64,
+    pub cycle_moves: u64,
+}
+
+impl Gain {
+    pub fn ticks_per_move(&self) -> f64 {
+        self.cycle_ticks as f64 / self.cycle_moves as f64
+    }
+
+    /// Average forward movement per move in model units (the paper's fitness, in the long run).
+    pub fn fitness(&self) -> f64 {
+        self.ticks_per_move() / super::TICKS_PER_UNIT as f64
+    }
+
+    /// Exact comparison of two averages.
+    pub fn cmp_exact(&self, other: &Gain) -> Ordering {
+        (self.cycle_ticks as i128 * other.cycle_moves as i128)
+            .cmp(&(other.cycle_ticks as i128 * self.cycle_moves as i128))
+    }
+
+    /// Whether this average reaches `ticks` per move.
+    pub fn reaches(&self, ticks: i64) -> bool {
+        self.cycle_ticks as i128 >= ticks as i128 * self.cycle_moves as i128
+    }
+}
+
+/// The exact optimum of a model.
+#[derive(Clone, Debug)]
+pub struct Optimum {
+    /// The witness cycle's total score and length: the best long-run average of any cyclic gait.
+    pub gain: Gain,
+    /// A gait achieving it: the shortest path from the relaxed state into an optimal cycle as the
+    /// start section, the cycle as the iterative section. Legs that never ground are left relaxed.
+    pub witness: Gait,
+    /// Robot states of the model (every combination of leg states; all are reachable).
+    pub states: u64,
+    /// States after collapsing the legs that never ground (their state cannot change any score).
+    pub solved_states: u64,
+    /// Distinct activations examined per solved state.
+    pub activations: u64,
+    /// Legs that never ground, as a leg mask.
+    pub collapsed_legs: u16,
+    /// Improvement passes of policy iteration, the last one confirming optimality.
+    pub iterations: u32,
+}
+
+/// Why a model has no exact solution under the limits.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum NotExact {
+    /// One improvement pass would examine more (state, activation) pairs than allowed.
+    TooManyStateActions { state_actions: u64, limit: u64 },
+    /// Relative values could exceed 64-bit integers (scores too fine for the state count).
+    ValueRange { states: u64, max_score: i64 },
+}
+
+impl std::fmt::Display for NotExact {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NotExact::TooManyStateActions {
+                state_actions,
+                limit,
+            } => write!(
+                f,
+                "the state graph has {state_actions} (state, activation) pairs, more than the \
+                 limit of {limit} for an exact solution"
+            ),
+            NotExact::ValueRange { states, max_score } => write!(
+                f,
+                "{states} states with scores up to {max_score} (in the model's score unit) could \
+                 overflow exact 64-bit relative values"
+            ),
+        }
+    }
+}
+
+/// The answer of [`solve`].
+#[derive(Clone, Debug)]
+pub enum Solution {
+    Exact(Optimum),
+    Bounded(Bounded),
+}
+
+/// Why no answer could be given.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum OptimumError {
+    #[error("policy iteration did not converge within {iterations} improvement passes")]
+    NotConverged { iterations: u32 },
+    #[error("the witness gait is not a valid gait: {0}")]
+    Witness(#[from] GaitError),
+}
+
+/// The exact optimum when the state graph is within `limits`, otherwise the upper bound of
+/// [`bound::upper_bound`] with the best gait [`bound::best_known`] finds.
+pub fn solve(model: &Model, limits: &OptimumLimits) -> Result<Solution, OptimumError> {
+    match solve_exact(model, limits)? {
+        Ok(optimum) => Ok(Solution::Exact(optimum)),
+        Err(reason) => Ok(Solution::Bounded(bound::bounded(model, reason))),
+    }
+}
+
+/// Howard's policy iteration on the state graph; `Ok(Err(reason))` when the graph is beyond the
+/// limits.
+pub fn solve_exact(
+    model: &Model,
+    limits: &OptimumLimits,
+) -> Result<Result<Optimum, NotExact>, OptimumError> {
+    let graph = match Graph::build(model, limits) {
+        Ok(graph) => graph,
+        Err(reason) => return Ok(Err(reason)),
+    };
+    let mut solver = Howard::new(&graph);
+    let mut iterations = 0;
+    loop {
+        solver.evaluate();
+        iterations += 1;
+        if !solver.improve(limits.threads.max(1)) {
+            break;
+        }
+        if iterations >= limits.max_iterations {
+            return Err(OptimumError::NotConverged { iterations });
+        }
+    }
+    let (start, cycle) = solver.witness();
+    let to_activations = |codes: &[u16]| codes.iter().map(|&c| Activation(c)).collect::<Vec<_>>();
+    let cycle_ticks: i64 = cycle.iter().map(|&(_, reward)| reward).sum::<i64>() * graph.score_unit;
+    let codes: Vec<u16> = cycle.iter().map(|&(code, _)| code).collect();
+    let witness = Gait::new(model.plan(), to_activations(&start), to_activations(&codes))?;
+    Ok(Ok(Optimum {
+        gain: Gain {
+            cycle_ticks,
+            cycle_moves: cycle.len() as u64,
+        },
+        witness,
+        states: (0..model.plan().legs())
+            .map(|leg| model.leg_states(leg) as u64)
+            .product(),
+        solved_states: graph.states as u64,
+        activations: 1 << (2 * graph.legs.len()),
+        collapsed_legs: graph.collapsed_legs,
+        iterations,
+    }))
+}
+
+/// The long-run average of a gait: the mean of the cycle its pass-boundary states fall into.
+pub fn long_run_gain(
+    model: &Model,
+    start: &[Activation],
+    iterative: &[Activation],
+    neighbour_inhibitors: u16,
+) -> Gain {
+    let inhibitor_bits = model.inhibitor_bits(neighbour_inhibitors);
+    let mut state = model.initial_state();
+    let mut stance = model.initial_stance();
+    for &activation in start {
+        model.step(&mut state, &mut stance, activation, inhibitor_bits);
+    }
+    if iterative.is_empty() {
+        return Gain {
+            cycle_ticks: 0,
+            cycle_moves: 1,
+        };
+    }
+    // The stance is a function of the state, so the state alone decides the future.
+    let mut seen: HashMap<RobotState, (u64, i64)> = HashMap::new();
+    let (mut passes, mut total) = (0u64, 0i64);
+    loop {
+        if let Some(&(passes_then, total_then)) = seen.get(&state) {
+            return Gain {
+                cycle_ticks: total - total_then,
+                cycle_moves: (passes - passes_then) * iterative.len() as u64,
+            };
+        }
+        seen.insert(state, (passes, total));
+        for &activation in iterative {
+            total += model.step(&mut state, &mut stance, activation, inhibitor_bits);
+        }
+        passes += 1;
+    }
+}
+
+/// One distinct outcome of a leg's command (or of a group of legs' commands), in the solver's units:
+/// the contribution to the next state's index, the grounded bits, the activation bits, and the
+/// backward movement of grounded feet on each side.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+struct Outcome {
+    next: u32,
+    stance: u16,
+    action: u16,
+    right: i32,
+    left: i32,
+}
+
+impl Outcome {
+    #[inline(always)]
+    fn join(self, other: Outcome) -> Outcome {
+        Outcome {
+            next: self.next + other.next,
+            stance: self.stance | other.stance,
+            action: self.action | other.action,
+            right: self.right + other.right,
+            left: self.left + other.left,
+        }
+    }
+}
+
+/// Outcome lists indexed by a (leg or leg-group) state, stored contiguously.
+#[derive(Clone, Debug, Default)]
+struct OutcomeTable {
+    offsets: Vec<u32>,
+    outcomes: Vec<Outcome>,
+}
+
+impl OutcomeTable {
+    #[inline(always)]
+    fn of(&self, state: usize) -> &[Outcome] {
+        &self.outcomes[self.offsets[state] as usize..self.offsets[state + 1] as usize]
+    }
+
+    fn states(&self) -> usize {
+        self.offsets.len() - 1
+    }
+}
+
+/// A stance's scoring multipliers in the solver's units (see [`Graph::score_unit`]).
+#[derive(Copy, Clone, Debug, Default)]
+struct Score {
+    forward: i64,
+    right: i64,
+    left: i64,
+    balance: i64,
+}
+
+impl Score {
+    #[inline(always)]
+    fn of(&self, right: i64, left: i64) -> i64 {
+        (right + left) * self.forward - (right * self.right - left * self.left).abs() - self.balance
+    }
+}
+
+/// Inner leg groups larger than this many outcome entries are split further.
+const MAX_INNER_ENTRIES: usize = 1 << 20;
+
+/// The state graph in mixed-radix form: state index = sum over solved legs of local index times
+/// stride. The lowest digits (the inner legs) have their outcomes combined into one table, so the
+/// tight loop of a pass is one flat slice per combination of the outer legs' outcomes.
+struct Graph {
+    /// Solved legs (those that can ground), lowest digit first.
+    legs: Vec<usize>,
+    collapsed_legs: u16,
+    states: usize,
+    /// Number of combined inner states (product of the inner legs' state counts).
+    inner_span: usize,
+    inner: OutcomeTable,
+    /// Per outer leg: its state count and its outcome table.
+    outer: Vec<OutcomeTable>,
+    scores: Vec<Score>,
+    /// Ticks per solver score unit: every score is a multiple of it.
+    score_unit: i64,
+}
+
+fn gcd(a: i64, b: i64) -> i64 {
+    let (mut a, mut b) = (a.unsigned_abs(), b.unsigned_abs());
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a as i64
+}
+
+impl Graph {
+    fn build(model: &Model, limits: &OptimumLimits) -> Result<Graph, NotExact> {
+        let plan = model.plan();
+        let grounds = |leg: usize| model.vertical[leg].positions.iter().any(|&p| p <= 0);
+        let legs: Vec<usize> = (0..plan.legs()).filter(|&leg| grounds(leg)).collect();
+        let collapsed_legs = (0..plan.legs())
+            .filter(|&leg| !grounds(leg))
+            .fold(0u16, |mask, leg| mask | 1 << leg);
+        let states: u64 = legs.iter().map(|&l| model.leg_states(l) as u64).product();
+        let state_actions = states.saturating_mul(1 << (2 * legs.len()));
+        if state_actions > limits.max_state_actions {
+            return Err(NotExact::TooManyStateActions {
+                state_actions,
+                limit: limits.max_state_actions,
+            });
+        }
+        let states = states as usize;
+
+        // Scores in units of their common divisor keep relative values small (see ValueRange).
+        let unit_displacement = legs
+            .iter()
+            .flat_map(|&leg| {
+                let base = model.leg_base_row[leg] as usize * 4;
+                model.transitions[base..base + model.leg_states(leg) * 4]
+                    .iter()
+                    .map(|t| t.grounded_displacement as i64)
+            })
+            .fold(0, gcd)
+            .max(1);
+        let score_unit = model
+            .stance_scores
+            .iter()
+            .flat_map(|s| {
+                [
+                    s.forward_multiplier * unit_displacement,
+                    s.right_multiplier * unit_displacement,
+                    s.left_multiplier * unit_displacement,
+                    s.balance_ticks,
+                ]
+            })
+            .fold(0, gcd)
+            .max(1);
+        let scores: Vec<Score> = model
+            .stance_scores
+            .iter()
+            .map(|s| Score {
+                forward: s.forward_multiplier * unit_displacement / score_unit,
+                right: s.right_multiplier * unit_displacement / score_unit,
+                left: s.left_multiplier * unit_displacement / score_unit,
+                balance: s.balance_ticks / score_unit,
+            })
+            .collect();
+
+        // Per solved leg: its distinct outcomes from each local state.
+        let mut stride = 1u32;
+        let mut leg_tables = Vec::with_capacity(legs.len());
+        let mut most_displacement = [0i64; 2];
+        for &leg in &legs {
+            let base = model.leg_base_row[leg];
+            let count = model.leg_states(leg);
+            let mut table = OutcomeTable {
+                offsets: vec![0],
+                outcomes: Vec::new(),
+            };
+            for local in 0..count {
+                let first = table.outcomes.len();
+                for action in 0..4u16 {
+                    let t = model.transitions[(base as usize + local) * 4 + action as usize];
+                    let next_local = (t.next_row_grounded & !GROUNDED_BIT) - base;
+                    let grounded = (t.next_row_grounded >> 31) as u16;
+                    let displacement = t.grounded_displacement as i64 / unit_displacement;
+                    let side = leg % 2;
+                    most_displacement[side] = most_displacement[side].max(displacement.abs());
+                    let outcome = Outcome {
+                        next: next_local * stride,
+                        stance: grounded << leg,
+                        action: action << (2 * leg),
+                        right: if side == 0 { displacement as i32 } else { 0 },
+                        left: if side == 1 { displacement as i32 } else { 0 },
+                    };
+                    // Commands with the same next state have the same outcome; keep the first.
+                    if !table.outcomes[first..].iter().any(|o| o.next == outcome.next) {
+                        table.outcomes.push(outcome);
+                    }
+                }
+                table.offsets.push(table.outcomes.len() as u32);
+            }
+            leg_tables.push(table);
+            stride *= count as u32;
+        }
+
+        // Relative values are at most (states moves) x (twice the largest score) x (a cycle
+        // length, at most states): refuse what 64 bits cannot hold with room to spare.
+        let legs_per_side = plan.legs() as i64 / 2;
+        let max_score = scores
+            .iter()
+            .map(|s| {
+                let (r, l) = (
+                    most_displacement[0] * legs_per_side,
+                    most_displacement[1] * legs_per_side,
+                );
+                (r + l) * s.forward + (r * s.right).max(l * s.left) + s.balance.abs()
+            })
+            .max()
+            .unwrap_or(0);
+        let range = (states as i128).pow(2) * 2 * (max_score as i128 + 1);
+        if range > (i64::MAX / 4) as i128 {
+            return Err(NotExact::ValueRange {
+                states: states as u64,
+                max_score,
+            });
+        }
+
+        // Combine the lowest legs into the inner table; its size is the product of their outcome
+        // counts.
+        let mut inner_legs = 0;
+        let mut entries = 1usize;
+        let mut inner_span = 1usize;
+        while inner_legs < legs.len().min(3) {
+            let table = &leg_tables[inner_legs];
+            if inner_legs > 0 && entries * table.outcomes.len() > MAX_INNER_ENTRIES {
+                break;
+            }
+            entries *= table.outcomes.len();
+            inner_span *= table.states();
+            inner_legs += 1;
+        }
+        let mut inner = OutcomeTable {
+            offsets: vec![0],
+            outcomes: Vec::new(),
+        };
+        for combined in 0..inner_span {
+            let mut partial = vec![Outcome::default()];
+            let mut rest = combined;
+            for table in &leg_tables[..inner_legs] {
+                let local = rest % table.states();
+                rest /= table.states();
+                partial = partial
+                    .iter()
+                    .flat_map(|p| table.of(local).iter().map(move |o| p.join(*o)))
+                    .collect();
+            }
+            inner.outcomes.extend(partial);
+            inner.offsets.push(inner.outcomes.len() as u32);
+        }
+        let outer = leg_tables.split_off(inner_legs);
+        Ok(Graph {
+            legs,
+            collapsed_legs,
+            states,
+            inner_span,
+            inner,
+            outer,
+            scores,
+            score_unit,
+        })
+    }
+
+    /// Calls `visit(base, inner)` for every combination of the outer legs' outcomes from `state`:
+    /// each move from `state` is `base.join(e)` for one `e` of `inner`.
+    #[inline(always)]
+    fn for_each_move_group<F: FnMut(Outcome, &[Outcome])>(&self, state: usize, mut visit: F) {
+        let inner = self.inner.of(state % self.inner_span);
+        let count = self.outer.len();
+        if count == 0 {
+            visit(Outcome::default(), inner);
+            return;
+        }
+        let mut lists: [&[Outcome]; MAX_LEGS] = [&[]; MAX_LEGS];
+        let mut rest = state / self.inner_span;
+        for (j, table) in self.outer.iter().enumerate() {
+            lists[j] = table.of(rest % table.states());
+            rest /= table.states();
+        }
+        let mut position = [0usize; MAX_LEGS];
+        // partial[j + 1] = partial[j] joined with outer leg j's current outcome.
+        let mut partial = [Outcome::default(); MAX_LEGS + 1];
+        for j in 0..count {
+            partial[j + 1] = partial[j].join(lists[j][0]);
+        }
+        loop {
+            visit(partial[count], inner);
+            // Advance the odometer, last outer leg fastest.
+            let mut j = count;
+            loop {
+                if j == 0 {
+                    return;
+                }
+                j -= 1;
+                position[j] += 1;
+                if position[j] < lists[j].len() {
+                    break;
+                }
+                position[j] = 0;
+            }
+            for k in j..count {
+                partial[k + 1] = partial[k].join(lists[k][position[k]]);
+            }
+        }
+    }
+
+    /// The move that relaxes every actuator: each leg's first outcome.
+    fn relaxing_move(&self, state: usize) -> Outcome {
+        let mut outcome = self.inner.of(state % self.inner_span)[0];
+        let mut rest = state / self.inner_span;
+        for table in &self.outer {
+            outcome = outcome.join(table.of(rest % table.states())[0]);
+            rest /= table.states();
+        }
+        outcome
+    }
+
+    /// The score of a move in solver units.
+    #[inline(always)]
+    fn score(&self, outcome: &Outcome) -> i64 {
+        self.scores[outcome.stance as usize].of(outcome.right as i64, outcome.left as i64)
+    }
+}
+
+/// What a node offers its predecessors in an improvement pass: its gain's rank and its relative
+/// value (scaled by its gain's denominator).
+#[derive(Copy, Clone, Debug, Default)]
+struct NodeValue {
+    bias: i64,
+    rank: u32,
+}
+
+/// The best move a pass found from one state.
+#[derive(Copy, Clone, Debug, Default)]
+struct Candidate {
+    rank: u32,
+    value: i64,
+    next: u32,
+    action: u16,
+    reward: i64,
+}
+
+/// A cycle's mean, reduced: `ticks / moves` in solver units.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+struct Mean {
+    ticks: i64,
+    moves: i64,
+}
+
+impl Mean {
+    fn cmp(&self, other: &Mean) -> Ordering {
+        (self.ticks as i128 * other.moves as i128).cmp(&(other.ticks as i128 * self.moves as i128))
+    }
+}
+
+const UNSEEN: u32 = 0;
+const DONE: u32 = u32::MAX;
+
+/// Policy iteration state: the policy (one move per state) and its evaluation.
+struct Howard<'g> {
+    graph: &'g Graph,
+    next: Vec<u32>,
+    action: Vec<u16>,
+    reward: Vec<i64>,
+    /// Per state: index into `means` of the cycle it falls into.
+    class: Vec<u32>,
+    on_cycle: Vec<bool>,
+    means: Vec<Mean>,
+    values: Vec<NodeValue>,
+    mark: Vec<u32>,
+    position: Vec<u32>,
+}
+
+impl<'g> Howard<'g> {
+    /// Starts from the policy that relaxes every actuator (the first outcome of every leg).
+    fn new(graph: &'g Graph) -> Howard<'g> {
+        let n = graph.states;
+        let mut next = vec![0u32; n];
+        let mut reward = vec![0i64; n];
+        for state in 0..n {
+            let outcome = graph.relaxing_move(state);
+            next[state] = outcome.next;
+            reward[state] = graph.score(&outcome);
+        }
+        Howard {
+            graph,
+            next,
+            action: vec![0; n],
+            reward,
+            class: vec![0; n],
+            on_cycle: vec![false; n],
+            means: Vec::new(),
+            values: vec![NodeValue::default(); n],
+            mark: vec![UNSEEN; n],
+            position: vec![0; n],
+        }
+    }
+
+    /// Policy evaluation: every state's cycle mean (as a rank among the distinct means) and its
+    /// relative value, `bias(s) = q (reward(s) - mean) + bias(next(s))` with `q` the mean's
+    /// denominator, zero at the lowest-numbered state of each cycle. That choice is a function of
+    /// the cycle alone, so a cycle the policy keeps keeps its values, which is what makes policy
+    /// iteration terminate.
+    fn evaluate(&mut self) {
+        let n = self.graph.states;
+        self.means.clear();
+        self.mark.fill(UNSEEN);
+        self.on_cycle.fill(false);
+        let mut path: Vec<u32> = Vec::new();
+        let mut walk = 0u32;
+        for start in 0..n {
+            if self.mark[start] == DONE {
+                continue;
+            }
+            walk += 1;
+            path.clear();
+            let mut u = start;
+            while self.mark[u] == UNSEEN {
+                self.mark[u] = walk;
+                self.position[u] = path.len() as u32;
+                path.push(u as u32);
+                u = self.next[u] as usize;
+            }
+            let tree_end = if self.mark[u] == walk {
+                // A new cycle: path[position(u)..].
+                let begin = self.position[u] as usize;
+                let cycle = &path[begin..];
+                let ticks: i64 = cycle.iter().map(|&c| self.reward[c as usize]).sum();
+                let moves = cycle.len() as i64;
+                let divisor = gcd(ticks, moves).max(1);
+                let mean = Mean {
+                    ticks: ticks / divisor,
+                    moves: moves / divisor,
+                };
+                let class = self.means.len() as u32;
+                self.means.push(mean);
+                let reference = (0..cycle.len())
+                    .min_by_key(|&k| cycle[k])
+                    .expect("cycles are not empty");
+                let len = cycle.len();
+                let root = cycle[reference] as usize;
+                self.values[root].bias = 0;
+                // Walk the cycle backwards from the reference, each node from its successor.
+                for back in 1..len {
+                    let w = cycle[(reference + len - back) % len] as usize;
+                    let successor = self.next[w] as usize;
+                    self.values[w].bias = self.reward[w] * mean.moves - mean.ticks
+                        + self.values[successor].bias;
+                }
+                for &c in cycle {
+                    self.class[c as usize] = class;
+                    self.on_cycle[c as usize] = true;
+                    self.mark[c as usize] = DONE;
+                }
+                begin
+            } else {
+                path.len()
+            };
+            for &w in path[..tree_end].iter().rev() {
+                let w = w as usize;
+                let successor = self.next[w] as usize;
+                let class = self.class[successor];
+                let mean = self.means[class as usize];
+                self.class[w] = class;
+                self.values[w].bias =
+                    self.reward[w] * mean.moves - mean.ticks + self.values[successor].bias;
+                self.mark[w] = DONE;
+            }
+        }
+        // Rank the distinct means so a pass compares gains as integers.
+        let mut order: Vec<u32> = (0..self.means.len() as u32).collect();
+        order.sort_by(|&a, &b| self.means[a as usize].cmp(&self.means[b as usize]));
+        let mut rank_of = vec![0u32; self.means.len()];
+        let mut rank = 0u32;
+        for (k, &class) in order.iter().enumerate() {
+            if k > 0
+                && self.means[class as usize].cmp(&self.means[order[k - 1] as usize])
+                    == Ordering::Greater
+            {
+                rank += 1;
+            }
+            rank_of[class as usize] = rank;
+        }
+        for state in 0..n {
+            self.values[state].rank = rank_of[self.class[state] as usize];
+        }
+    }
+
+    /// The best move from each state of `range`: highest gain rank first, then (for moves into the
+    /// state's own gain class) highest `q reward + bias(next)`. The current move starts as best, so
+    /// it is kept on ties.
+    fn best_moves(&self, range: std::ops::Range<usize>) -> Vec<Candidate> {
+        let graph = self.graph;
+        let values = &self.values[..];
+        let scores = &graph.scores[..];
+        range
+            .map(|state| {
+                let mean = self.means[self.class[state] as usize];
+                let q = mean.moves;
+                let mut best = Candidate {
+                    rank: values[state].rank,
+                    value: values[state].bias + mean.ticks,
+                    next: self.next[state],
+                    action: self.action[state],
+                    reward: self.reward[state],
+                };
+                graph.for_each_move_group(state, |base, inner| {
+                    for e in inner {
+                        let next = base.next + e.next;
+                        let node = values[next as usize];
+                        if node.rank < best.rank {
+                            continue;
+                        }
+                        let right = (base.right + e.right) as i64;
+                        let left = (base.left + e.left) as i64;
+                        let reward = scores[(base.stance | e.stance) as usize].of(right, left);
+                        let value = reward * q + node.bias;
+                        if node.rank > best.rank || value > best.value {
+                            best = Candidate {
+                                rank: node.rank,
+                                value,
+                                next,
+                                action: base.action | e.action,
+                                reward,
+                            };
+                        }
+                    }
+                });
+                best
+            })
+            .collect()
+    }
+
+    /// One improvement pass; returns whether the policy changed. States whose best move reaches a
+    /// higher gain switch first (gain improvement); only when none can, states switch to moves
+    /// that raise their relative value (bias improvement).
+    fn improve(&mut self, threads: usize) -> bool {
+        let n = self.graph.states;
+        let chunk = n.div_ceil(threads);
+        let candidates: Vec<Candidate> = if threads == 1 || n < 1024 {
+            self.best_moves(0..n)
+        } else {
+            let this = &*self;
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = (0..threads)
+                    .map(|t| {
+                        let range = (t * chunk).min(n)..((t + 1) * chunk).min(n);
+                        scope.spawn(move || this.best_moves(range))
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .flat_map(|h| h.join().expect("improvement pass panicked"))
+                    .collect()
+            })
+        };
+        let gain_step = candidates
+            .iter()
+            .enumerate()
+            .any(|(s, c)| c.rank > self.values[s].rank);
+        let mut changed = false;
+        for (state, c) in candidates.iter().enumerate() {
+            let own = self.values[state];
+            let mean = self.means[self.class[state] as usize];
+            let switch = if gain_step {
+                c.rank > own.rank
+            } else {
+                c.value > own.bias + mean.ticks
+            };
+            if switch {
+                self.next[state] = c.next;
+                self.action[state] = c.action;
+                self.reward[state] = c.reward;
+                changed = true;
+            }
+        }
+        changed
+    }
+
+    /// The witness from the relaxed state (index 0): the shortest path into any optimal cycle of
+    /// the final policy, then that cycle. Returns activation codes, and (code, reward) per cycle
+    /// move.
+    fn witness(&self) -> (Vec<u16>, Vec<(u16, i64)>) {
+        let graph = self.graph;
+        let target_mean = self.means[self.class[0] as usize];
+        let is_target = |s: usize| {
+            self.on_cycle[s] && self.means[self.class[s] as usize].cmp(&target_mean).is_eq()
+        };
+        let mut entry = 0usize;
+        let mut start = Vec::new();
+        if !is_target(0) {
+            let mut parent: Vec<(u32, u16)> = vec![(u32::MAX, 0); graph.states];
+            parent[0] = (0, 0);
+            let mut frontier = vec![0usize];
+            let mut found = None;
+            'search: while !frontier.is_empty() {
+                let mut next_frontier = Vec::new();
+                for &s in &frontier {
+                    let mut hit = None;
+                    graph.for_each_move_group(s, |base, inner| {
+                        for e in inner {
+                            if hit.is_some() {
+                                return;
+                            }
+                            let o = base.join(*e);
+                            let t = o.next as usize;
+                            if parent[t].0 == u32::MAX {
+                                parent[t] = (s as u32, o.action);
+                                if is_target(t) {
+                                    hit = Some(t);
+                                }
+                                next_frontier.push(t);
+                            }
+                        }
+                    });
+                    if let Some(t) = hit {
+                        found = Some(t);
+                        break 'search;
+                    }
+                }
+                frontier = next_frontier;
+            }
+            entry = found.expect("every optimal cycle is reachable from the relaxed state");
+            let mut s = entry;
+            while s != 0 {
+                let (p, code) = parent[s];
+                start.push(code);
+                s = p as usize;
+            }
+            start.reverse();
+        }
+        let mut cycle = Vec::new();
+        let mut s = entry;
+        loop {
+            cycle.push((self.action[s], self.reward[s]));
+            s = self.next[s] as usize;
+            if s == entry {
+                break;
+            }
+        }
+        (start, cycle)
+    }
+}
+
+#[cfg(test)]
+mod tests;
