@@ -228,14 +228,17 @@ pub fn long_run_gain(
 
 /// One distinct outcome of a leg's command (or of a group of legs' commands), in the solver's units:
 /// the contribution to the next state's index, the grounded bits, the activation bits, and the
-/// backward movement of grounded feet on each side.
+/// backward movement of grounded feet on each side. Every field adds up over legs (grounded bits
+/// of different legs are disjoint), including `key`, the outcome's contribution to the index of
+/// the move's score in the dense reward table.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
 struct Outcome {
     next: u32,
+    key: i32,
     stance: u16,
     action: u16,
-    right: i32,
-    left: i32,
+    right: i16,
+    left: i16,
 }
 
 impl Outcome {
@@ -243,6 +246,7 @@ impl Outcome {
     fn join(self, other: Outcome) -> Outcome {
         Outcome {
             next: self.next + other.next,
+            key: self.key + other.key,
             stance: self.stance | other.stance,
             action: self.action | other.action,
             right: self.right + other.right,
@@ -285,6 +289,39 @@ impl Score {
     }
 }
 
+/// How a pass gets a move's score from the joined outcome of the outer legs and an inner entry.
+trait Rewards: Copy + Sync {
+    fn reward(&self, base: &Outcome, inner: &Outcome) -> i64;
+}
+
+/// Scores looked up by the additive key: one load per move.
+#[derive(Copy, Clone)]
+struct RewardTable<'a>(&'a [i32]);
+
+impl Rewards for RewardTable<'_> {
+    #[inline(always)]
+    fn reward(&self, base: &Outcome, inner: &Outcome) -> i64 {
+        self.0[(base.key + inner.key) as usize] as i64
+    }
+}
+
+/// Scores computed from the stance's multipliers, for displacement ranges too wide for a table.
+#[derive(Copy, Clone)]
+struct RewardArithmetic<'a>(&'a [Score]);
+
+impl Rewards for RewardArithmetic<'_> {
+    #[inline(always)]
+    fn reward(&self, base: &Outcome, inner: &Outcome) -> i64 {
+        self.0[(base.stance | inner.stance) as usize].of(
+            (base.right + inner.right) as i64,
+            (base.left + inner.left) as i64,
+        )
+    }
+}
+
+/// Largest dense reward table (entries of 4 bytes): beyond it scores are computed.
+const MAX_REWARD_TABLE: usize = 1 << 18;
+
 /// Inner leg groups larger than this many outcome entries are split further.
 const MAX_INNER_ENTRIES: usize = 1 << 20;
 
@@ -302,6 +339,8 @@ struct Graph {
     /// Per outer leg: its state count and its outcome table.
     outer: Vec<OutcomeTable>,
     scores: Vec<Score>,
+    /// Every move's score by `key` (stance, right sum, left sum), when small enough.
+    reward_table: Option<Vec<i32>>,
     /// Ticks per solver score unit: every score is a multiple of it.
     score_unit: i64,
 }
@@ -367,10 +406,25 @@ impl Graph {
             })
             .collect();
 
+        // The dense reward table's index: stance * (right span * left span) + (right + right
+        // offset) * left span + (left + left offset), each part added leg by leg.
+        let mut reach = [0i64; 2];
+        for &leg in &legs {
+            let base = model.leg_base_row[leg] as usize * 4;
+            let most = model.transitions[base..base + model.leg_states(leg) * 4]
+                .iter()
+                .map(|t| (t.grounded_displacement as i64 / unit_displacement).abs())
+                .max()
+                .unwrap_or(0);
+            reach[leg % 2] += most;
+        }
+        let (right_span, left_span) = (2 * reach[0] + 1, 2 * reach[1] + 1);
+        let stance_span = right_span * left_span;
+        let key_offset = reach[0] * left_span + reach[1];
+
         // Per solved leg: its distinct outcomes from each local state.
         let mut stride = 1u32;
         let mut leg_tables = Vec::with_capacity(legs.len());
-        let mut most_displacement = [0i64; 2];
         for &leg in &legs {
             let base = model.leg_base_row[leg];
             let count = model.leg_states(leg);
@@ -385,14 +439,19 @@ impl Graph {
                     let next_local = (t.next_row_grounded & !GROUNDED_BIT) - base;
                     let grounded = (t.next_row_grounded >> 31) as u16;
                     let displacement = t.grounded_displacement as i64 / unit_displacement;
-                    let side = leg % 2;
-                    most_displacement[side] = most_displacement[side].max(displacement.abs());
+                    let right = leg % 2 == 0;
                     let outcome = Outcome {
                         next: next_local * stride,
+                        key: ((grounded as i64) << leg) as i32 * stance_span as i32
+                            + if right {
+                                displacement as i32 * left_span as i32
+                            } else {
+                                displacement as i32
+                            },
                         stance: grounded << leg,
                         action: action << (2 * leg),
-                        right: if side == 0 { displacement as i32 } else { 0 },
-                        left: if side == 1 { displacement as i32 } else { 0 },
+                        right: if right { displacement as i16 } else { 0 },
+                        left: if right { 0 } else { displacement as i16 },
                     };
                     // Commands with the same next state have the same outcome; keep the first.
                     if !table.outcomes[first..].iter().any(|o| o.next == outcome.next) {
@@ -404,17 +463,14 @@ impl Graph {
             leg_tables.push(table);
             stride *= count as u32;
         }
+        let most_displacement = reach;
 
         // Relative values are at most (states moves) x (twice the largest score) x (a cycle
         // length, at most states): refuse what 64 bits cannot hold with room to spare.
-        let legs_per_side = plan.legs() as i64 / 2;
         let max_score = scores
             .iter()
             .map(|s| {
-                let (r, l) = (
-                    most_displacement[0] * legs_per_side,
-                    most_displacement[1] * legs_per_side,
-                );
+                let (r, l) = (most_displacement[0], most_displacement[1]);
                 (r + l) * s.forward + (r * s.right).max(l * s.left) + s.balance.abs()
             })
             .max()
@@ -426,6 +482,20 @@ impl Graph {
                 max_score,
             });
         }
+
+        let table_len = (scores.len() as i64 * stance_span) as usize;
+        let reward_table = (table_len <= MAX_REWARD_TABLE && max_score <= i32::MAX as i64).then(|| {
+            let mut table = vec![0i32; table_len];
+            for (stance, score) in scores.iter().enumerate() {
+                for right in -reach[0]..=reach[0] {
+                    for left in -reach[1]..=reach[1] {
+                        let key = stance as i64 * stance_span + right * left_span + left + key_offset;
+                        table[key as usize] = score.of(right, left) as i32;
+                    }
+                }
+            }
+            table
+        });
 
         // Combine the lowest legs into the inner table; its size is the product of their outcome
         // counts.
@@ -446,7 +516,10 @@ impl Graph {
             outcomes: Vec::new(),
         };
         for combined in 0..inner_span {
-            let mut partial = vec![Outcome::default()];
+            let mut partial = vec![Outcome {
+                key: key_offset as i32,
+                ..Outcome::default()
+            }];
             let mut rest = combined;
             for table in &leg_tables[..inner_legs] {
                 let local = rest % table.states();
@@ -468,6 +541,7 @@ impl Graph {
             inner,
             outer,
             scores,
+            reward_table,
             score_unit,
         })
     }
@@ -527,18 +601,9 @@ impl Graph {
     }
 
     /// The score of a move in solver units.
-    #[inline(always)]
     fn score(&self, outcome: &Outcome) -> i64 {
-        self.scores[outcome.stance as usize].of(outcome.right as i64, outcome.left as i64)
+        RewardArithmetic(&self.scores).reward(&Outcome::default(), outcome)
     }
-}
-
-/// What a node offers its predecessors in an improvement pass: its gain's rank and its relative
-/// value (scaled by its gain's denominator).
-#[derive(Copy, Clone, Debug, Default)]
-struct NodeValue {
-    bias: i64,
-    rank: u32,
 }
 
 /// The best move a pass found from one state.
@@ -564,6 +629,44 @@ impl Mean {
     }
 }
 
+/// The tight loop of a pass: the moves `base.join(e)` for every `e` of `inner`, against `best`
+/// (highest rank of the next state's mean first, then highest `q reward + bias(next)`). Only the
+/// winning index is tracked in the loop, so it keeps its state in registers.
+#[inline(always)]
+fn scan_block<R: Rewards, const SINGLE_GAIN: bool>(
+    base: Outcome,
+    inner: &[Outcome],
+    rewards: R,
+    bias: &[i64],
+    rank: &[u32],
+    q: i64,
+    best: &mut Candidate,
+) {
+    let (mut best_rank, mut best_value) = (best.rank, best.value);
+    let mut winner = usize::MAX;
+    for (index, e) in inner.iter().enumerate() {
+        let next = (base.next + e.next) as usize;
+        let next_rank = if SINGLE_GAIN { 0 } else { rank[next] };
+        if next_rank < best_rank {
+            continue;
+        }
+        let value = rewards.reward(&base, e) * q + bias[next];
+        if next_rank > best_rank || value > best_value {
+            (best_rank, best_value, winner) = (next_rank, value, index);
+        }
+    }
+    if winner != usize::MAX {
+        let e = &inner[winner];
+        *best = Candidate {
+            rank: best_rank,
+            value: best_value,
+            next: base.next + e.next,
+            action: base.action | e.action,
+            reward: rewards.reward(&base, e),
+        };
+    }
+}
+
 const UNSEEN: u32 = 0;
 const DONE: u32 = u32::MAX;
 
@@ -577,7 +680,12 @@ struct Howard<'g> {
     class: Vec<u32>,
     on_cycle: Vec<bool>,
     means: Vec<Mean>,
-    values: Vec<NodeValue>,
+    /// Per state: its relative value, scaled by its mean's denominator.
+    bias: Vec<i64>,
+    /// Per state: the rank of its mean among the distinct means (equal means, equal ranks).
+    rank: Vec<u32>,
+    /// Whether every state has the same mean, so a pass can ignore ranks.
+    single_gain: bool,
     mark: Vec<u32>,
     position: Vec<u32>,
 }
@@ -601,7 +709,9 @@ impl<'g> Howard<'g> {
             class: vec![0; n],
             on_cycle: vec![false; n],
             means: Vec::new(),
-            values: vec![NodeValue::default(); n],
+            bias: vec![0; n],
+            rank: vec![0; n],
+            single_gain: false,
             mark: vec![UNSEEN; n],
             position: vec![0; n],
         }
@@ -650,13 +760,13 @@ impl<'g> Howard<'g> {
                     .expect("cycles are not empty");
                 let len = cycle.len();
                 let root = cycle[reference] as usize;
-                self.values[root].bias = 0;
+                self.bias[root] = 0;
                 // Walk the cycle backwards from the reference, each node from its successor.
                 for back in 1..len {
                     let w = cycle[(reference + len - back) % len] as usize;
                     let successor = self.next[w] as usize;
-                    self.values[w].bias = self.reward[w] * mean.moves - mean.ticks
-                        + self.values[successor].bias;
+                    self.bias[w] =
+                        self.reward[w] * mean.moves - mean.ticks + self.bias[successor];
                 }
                 for &c in cycle {
                     self.class[c as usize] = class;
@@ -673,8 +783,7 @@ impl<'g> Howard<'g> {
                 let class = self.class[successor];
                 let mean = self.means[class as usize];
                 self.class[w] = class;
-                self.values[w].bias =
-                    self.reward[w] * mean.moves - mean.ticks + self.values[successor].bias;
+                self.bias[w] = self.reward[w] * mean.moves - mean.ticks + self.bias[successor];
                 self.mark[w] = DONE;
             }
         }
@@ -693,49 +802,55 @@ impl<'g> Howard<'g> {
             rank_of[class as usize] = rank;
         }
         for state in 0..n {
-            self.values[state].rank = rank_of[self.class[state] as usize];
+            self.rank[state] = rank_of[self.class[state] as usize];
         }
+        self.single_gain = rank == 0;
     }
 
     /// The best move from each state of `range`: highest gain rank first, then (for moves into the
     /// state's own gain class) highest `q reward + bias(next)`. The current move starts as best, so
     /// it is kept on ties.
     fn best_moves(&self, range: std::ops::Range<usize>) -> Vec<Candidate> {
+        match (&self.graph.reward_table, self.single_gain) {
+            (Some(table), true) => self.best_moves_with::<_, true>(range, RewardTable(table)),
+            (Some(table), false) => self.best_moves_with::<_, false>(range, RewardTable(table)),
+            (None, true) => {
+                self.best_moves_with::<_, true>(range, RewardArithmetic(&self.graph.scores))
+            }
+            (None, false) => {
+                self.best_moves_with::<_, false>(range, RewardArithmetic(&self.graph.scores))
+            }
+        }
+    }
+
+    /// The pass for one way of scoring; with `SINGLE_GAIN` every rank is 0 and is not read.
+    fn best_moves_with<R: Rewards, const SINGLE_GAIN: bool>(
+        &self,
+        range: std::ops::Range<usize>,
+        rewards: R,
+    ) -> Vec<Candidate> {
         let graph = self.graph;
-        let values = &self.values[..];
-        let scores = &graph.scores[..];
+        let (bias, rank) = (&self.bias[..], &self.rank[..]);
         range
             .map(|state| {
                 let mean = self.means[self.class[state] as usize];
-                let q = mean.moves;
                 let mut best = Candidate {
-                    rank: values[state].rank,
-                    value: values[state].bias + mean.ticks,
+                    rank: rank[state],
+                    value: bias[state] + mean.ticks,
                     next: self.next[state],
                     action: self.action[state],
                     reward: self.reward[state],
                 };
                 graph.for_each_move_group(state, |base, inner| {
-                    for e in inner {
-                        let next = base.next + e.next;
-                        let node = values[next as usize];
-                        if node.rank < best.rank {
-                            continue;
-                        }
-                        let right = (base.right + e.right) as i64;
-                        let left = (base.left + e.left) as i64;
-                        let reward = scores[(base.stance | e.stance) as usize].of(right, left);
-                        let value = reward * q + node.bias;
-                        if node.rank > best.rank || value > best.value {
-                            best = Candidate {
-                                rank: node.rank,
-                                value,
-                                next,
-                                action: base.action | e.action,
-                                reward,
-                            };
-                        }
-                    }
+                    scan_block::<R, SINGLE_GAIN>(
+                        base,
+                        inner,
+                        rewards,
+                        bias,
+                        rank,
+                        mean.moves,
+                        &mut best,
+                    );
                 });
                 best
             })
@@ -768,15 +883,14 @@ impl<'g> Howard<'g> {
         let gain_step = candidates
             .iter()
             .enumerate()
-            .any(|(s, c)| c.rank > self.values[s].rank);
+            .any(|(s, c)| c.rank > self.rank[s]);
         let mut changed = false;
         for (state, c) in candidates.iter().enumerate() {
-            let own = self.values[state];
             let mean = self.means[self.class[state] as usize];
             let switch = if gain_step {
-                c.rank > own.rank
+                c.rank > self.rank[state]
             } else {
-                c.value > own.bias + mean.ticks
+                c.value > self.bias[state] + mean.ticks
             };
             if switch {
                 self.next[state] = c.next;
