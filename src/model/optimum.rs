@@ -21,11 +21,11 @@ pub use bound::{Bounded, UpperBound, best_known, upper_bound};
 /// How much work an exact solution may take.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub struct OptimumLimits {
-    /// Most (state, activation) pairs one improvement pass may examine: `solved_states * 4^legs`
-    /// after collapsing legs that never ground. Above it [`solve`] gives the bound instead. The
-    /// default, 2^30, admits six legs with any one leg weakened to 30 states (the defaults have 6)
-    /// and keeps a pass to about a second on two cores.
-    pub max_state_actions: u64,
+    /// Most moves one improvement pass may examine: solved states (classes of interchangeable
+    /// robot states, see docs/optimum.md) times `4^legs` activations; above it [`solve`] gives the
+    /// bound instead. The default, 2^31, admits eight legs at the defaults (6,561 classes) with a
+    /// pass of a few seconds on one core.
+    pub max_pass_moves: u64,
     /// Policy iteration stops with an error after this many improvement passes (it converges in
     /// a few dozen in practice).
     pub max_iterations: u32,
@@ -36,7 +36,7 @@ pub struct OptimumLimits {
 impl Default for OptimumLimits {
     fn default() -> Self {
         OptimumLimits {
-            max_state_actions: 1 << 30,
+            max_pass_moves: 1 << 31,
             max_iterations: 1000,
             threads: 1,
         }
@@ -82,7 +82,8 @@ pub struct Optimum {
     pub witness: Gait,
     /// Robot states of the model (every combination of leg states; all are reachable).
     pub states: u64,
-    /// States after collapsing the legs that never ground (their state cannot change any score).
+    /// States of the graph actually solved: legs that never ground are left out (their state
+    /// cannot change any score) and interchangeable states are merged.
     pub solved_states: u64,
     /// Distinct activations examined per solved state.
     pub activations: u64,
@@ -95,8 +96,8 @@ pub struct Optimum {
 /// Why a model has no exact solution under the limits.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum NotExact {
-    /// One improvement pass would examine more (state, activation) pairs than allowed.
-    TooManyStateActions { state_actions: u64, limit: u64 },
+    /// One improvement pass would examine more moves than allowed.
+    TooManyMoves { moves: u64, limit: u64 },
     /// Relative values could exceed 64-bit integers (scores too fine for the state count).
     ValueRange { states: u64, max_score: i64 },
 }
@@ -104,13 +105,10 @@ pub enum NotExact {
 impl std::fmt::Display for NotExact {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            NotExact::TooManyStateActions {
-                state_actions,
-                limit,
-            } => write!(
+            NotExact::TooManyMoves { moves, limit } => write!(
                 f,
-                "the state graph has {state_actions} (state, activation) pairs, more than the \
-                 limit of {limit} for an exact solution"
+                "an improvement pass would examine {moves} moves, more than the limit of {limit} \
+                 for an exact solution"
             ),
             NotExact::ValueRange { states, max_score } => write!(
                 f,
@@ -322,6 +320,87 @@ impl Rewards for RewardArithmetic<'_> {
 /// Largest dense reward table (entries of 4 bytes): beyond it scores are computed.
 const MAX_REWARD_TABLE: usize = 1 << 18;
 
+/// One leg's automaton with interchangeable local states merged: the coarsest partition in which
+/// states of one class, under each of the four commands, ground the same way, move the foot the
+/// same distance and go to states of one class (a bisimulation). Robot states made of
+/// interchangeable leg states have the same moves with the same scores into interchangeable
+/// states, so the maximum mean cycle of the merged graph is that of the robot's, and an activation
+/// sequence scores the same from any of them. At the defaults the height of a foot that lifts or
+/// lowers fully in one move is forgotten by the next move, so each leg's 6 states merge into 3.
+struct LegQuotient {
+    class_of: Vec<u32>,
+    /// One local state per class (the first).
+    representative: Vec<u32>,
+    /// Per local state and command: next local state, grounded after the move, and backward
+    /// movement of the foot if grounded (in the solver's displacement unit).
+    moves: Vec<[(u32, bool, i64); 4]>,
+}
+
+impl LegQuotient {
+    fn of(model: &Model, leg: usize, unit_displacement: i64) -> LegQuotient {
+        let base = model.leg_base_row[leg];
+        let count = model.leg_states(leg);
+        let moves: Vec<[(u32, bool, i64); 4]> = (0..count)
+            .map(|local| {
+                std::array::from_fn(|action| {
+                    let t = model.transitions[(base as usize + local) * 4 + action];
+                    (
+                        (t.next_row_grounded & !GROUNDED_BIT) - base,
+                        t.next_row_grounded & GROUNDED_BIT != 0,
+                        t.grounded_displacement as i64 / unit_displacement,
+                    )
+                })
+            })
+            .collect();
+        // Moore's refinement: split classes by (class, per-command label and next class) until
+        // the number of classes stops growing. Ids follow first appearance, so local 0 (relaxed)
+        // is class 0.
+        let mut class_of = vec![0u32; count];
+        let mut classes = 1;
+        loop {
+            let mut signatures: Vec<(u32, [(u32, bool, i64); 4])> = Vec::new();
+            let refined: Vec<u32> = (0..count)
+                .map(|local| {
+                    let signature = (
+                        class_of[local],
+                        moves[local].map(|(next, grounded, displacement)| {
+                            (class_of[next as usize], grounded, displacement)
+                        }),
+                    );
+                    let id = signatures
+                        .iter()
+                        .position(|s| *s == signature)
+                        .unwrap_or_else(|| {
+                            signatures.push(signature);
+                            signatures.len() - 1
+                        });
+                    id as u32
+                })
+                .collect();
+            class_of = refined;
+            if signatures.len() == classes {
+                break;
+            }
+            classes = signatures.len();
+        }
+        let mut representative = vec![u32::MAX; classes];
+        for (local, &class) in class_of.iter().enumerate() {
+            if representative[class as usize] == u32::MAX {
+                representative[class as usize] = local as u32;
+            }
+        }
+        LegQuotient {
+            class_of,
+            representative,
+            moves,
+        }
+    }
+
+    fn classes(&self) -> usize {
+        self.representative.len()
+    }
+}
+
 /// Inner leg groups larger than this many outcome entries are split further.
 const MAX_INNER_ENTRIES: usize = 1 << 20;
 
@@ -361,15 +440,6 @@ impl Graph {
         let collapsed_legs = (0..plan.legs())
             .filter(|&leg| !grounds(leg))
             .fold(0u16, |mask, leg| mask | 1 << leg);
-        let states: u64 = legs.iter().map(|&l| model.leg_states(l) as u64).product();
-        let state_actions = states.saturating_mul(1 << (2 * legs.len()));
-        if state_actions > limits.max_state_actions {
-            return Err(NotExact::TooManyStateActions {
-                state_actions,
-                limit: limits.max_state_actions,
-            });
-        }
-        let states = states as usize;
 
         // Scores in units of their common divisor keep relative values small (see ValueRange).
         let unit_displacement = legs
@@ -422,26 +492,36 @@ impl Graph {
         let stance_span = right_span * left_span;
         let key_offset = reach[0] * left_span + reach[1];
 
-        // Per solved leg: its distinct outcomes from each local state.
+        // Per solved leg: its quotient automaton, and the distinct outcomes from each class.
+        let quotients: Vec<LegQuotient> = legs
+            .iter()
+            .map(|&leg| LegQuotient::of(model, leg, unit_displacement))
+            .collect();
+        let states: u64 = quotients.iter().map(|q| q.classes() as u64).product();
+        let pass_moves = states.saturating_mul(1 << (2 * legs.len()));
+        if pass_moves > limits.max_pass_moves {
+            return Err(NotExact::TooManyMoves {
+                moves: pass_moves,
+                limit: limits.max_pass_moves,
+            });
+        }
+        let states = states as usize;
         let mut stride = 1u32;
         let mut leg_tables = Vec::with_capacity(legs.len());
-        for &leg in &legs {
-            let base = model.leg_base_row[leg];
-            let count = model.leg_states(leg);
+        for (&leg, quotient) in legs.iter().zip(&quotients) {
             let mut table = OutcomeTable {
                 offsets: vec![0],
                 outcomes: Vec::new(),
             };
-            for local in 0..count {
+            for &representative in &quotient.representative {
                 let first = table.outcomes.len();
-                for action in 0..4u16 {
-                    let t = model.transitions[(base as usize + local) * 4 + action as usize];
-                    let next_local = (t.next_row_grounded & !GROUNDED_BIT) - base;
-                    let grounded = (t.next_row_grounded >> 31) as u16;
-                    let displacement = t.grounded_displacement as i64 / unit_displacement;
+                for (action, &(next_local, grounded, displacement)) in
+                    quotient.moves[representative as usize].iter().enumerate()
+                {
                     let right = leg % 2 == 0;
+                    let grounded = grounded as u16;
                     let outcome = Outcome {
-                        next: next_local * stride,
+                        next: quotient.class_of[next_local as usize] * stride,
                         key: ((grounded as i64) << leg) as i32 * stance_span as i32
                             + if right {
                                 displacement as i32 * left_span as i32
@@ -449,19 +529,20 @@ impl Graph {
                                 displacement as i32
                             },
                         stance: grounded << leg,
-                        action: action << (2 * leg),
+                        action: (action as u16) << (2 * leg),
                         right: if right { displacement as i16 } else { 0 },
                         left: if right { 0 } else { displacement as i16 },
                     };
-                    // Commands with the same next state have the same outcome; keep the first.
-                    if !table.outcomes[first..].iter().any(|o| o.next == outcome.next) {
+                    // Commands with the same outcome are interchangeable; keep the first.
+                    let same = |o: &Outcome| o.next == outcome.next && o.key == outcome.key;
+                    if !table.outcomes[first..].iter().any(same) {
                         table.outcomes.push(outcome);
                     }
                 }
                 table.offsets.push(table.outcomes.len() as u32);
             }
             leg_tables.push(table);
-            stride *= count as u32;
+            stride *= quotient.classes() as u32;
         }
         let most_displacement = reach;
 
@@ -902,9 +983,10 @@ impl<'g> Howard<'g> {
         changed
     }
 
-    /// The witness from the relaxed state (index 0): the shortest path into any optimal cycle of
-    /// the final policy, then that cycle. Returns activation codes, and (code, reward) per cycle
-    /// move.
+    /// The witness from the relaxed state (index 0): a shortest path into an optimal cycle of the
+    /// final policy, the best-scoring one among the shortest (so the 100-move fitness loses as
+    /// little as possible to the start), then that cycle from where the path enters it. Returns
+    /// activation codes, and (code, reward) per cycle move.
     fn witness(&self) -> (Vec<u16>, Vec<(u16, i64)>) {
         let graph = self.graph;
         let target_mean = self.means[self.class[0] as usize];
@@ -914,38 +996,47 @@ impl<'g> Howard<'g> {
         let mut entry = 0usize;
         let mut start = Vec::new();
         if !is_target(0) {
-            let mut parent: Vec<(u32, u16)> = vec![(u32::MAX, 0); graph.states];
-            parent[0] = (0, 0);
+            // Layer by layer; within a layer each state keeps its best-scoring parent.
+            const UNREACHED: u32 = u32::MAX;
+            let mut depth = vec![UNREACHED; graph.states];
+            let mut score = vec![i64::MIN; graph.states];
+            let mut parent: Vec<(u32, u16)> = vec![(0, 0); graph.states];
+            depth[0] = 0;
+            score[0] = 0;
             let mut frontier = vec![0usize];
-            let mut found = None;
-            'search: while !frontier.is_empty() {
+            let mut layer = 0;
+            let found = loop {
+                assert!(!frontier.is_empty(), "optimal cycles are reachable");
                 let mut next_frontier = Vec::new();
                 for &s in &frontier {
-                    let mut hit = None;
                     graph.for_each_move_group(s, |base, inner| {
                         for e in inner {
-                            if hit.is_some() {
-                                return;
-                            }
                             let o = base.join(*e);
                             let t = o.next as usize;
-                            if parent[t].0 == u32::MAX {
-                                parent[t] = (s as u32, o.action);
-                                if is_target(t) {
-                                    hit = Some(t);
-                                }
+                            let total = score[s] + graph.score(&o);
+                            if depth[t] == UNREACHED {
+                                depth[t] = layer + 1;
                                 next_frontier.push(t);
+                            } else if depth[t] != layer + 1 || total <= score[t] {
+                                continue;
                             }
+                            score[t] = total;
+                            parent[t] = (s as u32, o.action);
                         }
                     });
-                    if let Some(t) = hit {
-                        found = Some(t);
-                        break 'search;
-                    }
+                }
+                layer += 1;
+                let best = next_frontier
+                    .iter()
+                    .copied()
+                    .filter(|&t| is_target(t))
+                    .max_by(|&a, &b| score[a].cmp(&score[b]).then(b.cmp(&a)));
+                if let Some(t) = best {
+                    break t;
                 }
                 frontier = next_frontier;
-            }
-            entry = found.expect("every optimal cycle is reachable from the relaxed state");
+            };
+            entry = found;
             let mut s = entry;
             while s != 0 {
                 let (p, code) = parent[s];

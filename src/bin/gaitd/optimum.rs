@@ -25,9 +25,9 @@ pub struct Args {
     /// Threads for policy iteration (default: all available cores).
     #[arg(long)]
     threads: Option<usize>,
-    /// Most (state, activation) pairs per improvement pass for an exact solution.
-    #[arg(long, default_value_t = OptimumLimits::default().max_state_actions)]
-    max_state_actions: u64,
+    /// Most moves one improvement pass may examine for an exact solution.
+    #[arg(long, default_value_t = OptimumLimits::default().max_pass_moves)]
+    max_pass_moves: u64,
 }
 
 fn parse_plan(text: &str) -> Result<BodyPlan, String> {
@@ -71,7 +71,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     });
     anyhow::ensure!(threads >= 1, "--threads is 0, expected at least 1");
     let limits = OptimumLimits {
-        max_state_actions: args.max_state_actions,
+        max_pass_moves: args.max_pass_moves,
         threads,
         ..OptimumLimits::default()
     };
