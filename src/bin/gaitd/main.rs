@@ -5,6 +5,7 @@ mod evaluate;
 mod learner_thread;
 mod logging;
 mod run;
+mod optimum;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -34,6 +35,8 @@ enum Command {
     Evaluate(evaluate::Args),
     /// Benchmarks that need the real machine (`bench streamer`: tick lateness and drift).
     Bench(bench::Args),
+    /// The certified best long-run fitness of the model, with a witness gait.
+    Optimum(optimum::Args),
 }
 
 fn main() -> ExitCode {
@@ -43,6 +46,7 @@ fn main() -> ExitCode {
         Command::CheckConfig { file } => check_config(&file),
         Command::Evaluate(args) => evaluate::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Optimum(args) => optimum::run(args),
     };
     match result {
         Ok(code) => code,
