@@ -30,6 +30,8 @@ pub struct Args {
 enum Target {
     /// Streamer tick lateness (p50/p99/max) and drift over a run.
     Streamer(StreamerArgs),
+    /// Recovery of each anytime-learning policy after a leg is damaged.
+    Adaptation(crate::bench_adapt::AdaptationArgs),
 }
 
 #[derive(clap::Args)]
@@ -87,6 +89,7 @@ impl RobotDriver for Timestamped {
 pub fn run(args: Args) -> Result<ExitCode> {
     match args.target {
         Target::Streamer(args) => streamer(args),
+        Target::Adaptation(args) => crate::bench_adapt::run(args),
     }
 }
 

@@ -1,6 +1,7 @@
 //! `gaitd`: the anytime-learning gait daemon and its offline tools (evaluate, optimum, evolve).
 
 mod bench;
+mod bench_adapt;
 mod evaluate;
 mod learner_thread;
 mod logging;
