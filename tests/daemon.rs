@@ -294,3 +294,46 @@ fn check_config_accepts_the_shipped_config_and_names_bad_keys() {
     assert_eq!(output.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&output.stderr).contains("learner.cpu_share = 0"));
 }
+
+#[test]
+fn the_python_example_prints_the_daemons_gait() {
+    let python = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
+    if !python.exists() {
+        let in_ci = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false");
+        assert!(
+            !in_ci,
+            "CI is set but {} is missing: .ci/run runs .ci/python-venv.sh",
+            python.display()
+        );
+        eprintln!(
+            "skipping: {} is missing; enable with `bash .ci/python-venv.sh`",
+            python.display()
+        );
+        return;
+    }
+    // A slow learner keeps the gait still while the two clients read it.
+    let daemon = Daemon::start("python", "max_generations_per_second = 0.2\n");
+    daemon.wait_json(&["gait"], Duration::from_secs(20));
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/python/print_gait.py");
+    let mut last = String::new();
+    for _ in 0..3 {
+        let output = Command::new(&python)
+            .arg(&script)
+            .args(["--ipc-prefix", &daemon.prefix])
+            .output()
+            .unwrap();
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let printed = String::from_utf8(output.stdout).unwrap();
+        let expected =
+            String::from_utf8(daemon.gaitctl(&["gait", "--format", "text"]).stdout).unwrap();
+        if printed.contains(&expected) {
+            return;
+        }
+        last = format!("python printed:\n{printed}\ngaitctl printed:\n{expected}");
+    }
+    panic!("the Python client and gaitctl disagree: {last}");
+}

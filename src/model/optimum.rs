@@ -565,18 +565,20 @@ impl Graph {
         }
 
         let table_len = (scores.len() as i64 * stance_span) as usize;
-        let reward_table = (table_len <= MAX_REWARD_TABLE && max_score <= i32::MAX as i64).then(|| {
-            let mut table = vec![0i32; table_len];
-            for (stance, score) in scores.iter().enumerate() {
-                for right in -reach[0]..=reach[0] {
-                    for left in -reach[1]..=reach[1] {
-                        let key = stance as i64 * stance_span + right * left_span + left + key_offset;
-                        table[key as usize] = score.of(right, left) as i32;
+        let reward_table =
+            (table_len <= MAX_REWARD_TABLE && max_score <= i32::MAX as i64).then(|| {
+                let mut table = vec![0i32; table_len];
+                for (stance, score) in scores.iter().enumerate() {
+                    for right in -reach[0]..=reach[0] {
+                        for left in -reach[1]..=reach[1] {
+                            let key =
+                                stance as i64 * stance_span + right * left_span + left + key_offset;
+                            table[key as usize] = score.of(right, left) as i32;
+                        }
                     }
                 }
-            }
-            table
-        });
+                table
+            });
 
         // Combine the lowest legs into the inner table; its size is the product of their outcome
         // counts.
@@ -846,8 +848,7 @@ impl<'g> Howard<'g> {
                 for back in 1..len {
                     let w = cycle[(reference + len - back) % len] as usize;
                     let successor = self.next[w] as usize;
-                    self.bias[w] =
-                        self.reward[w] * mean.moves - mean.ticks + self.bias[successor];
+                    self.bias[w] = self.reward[w] * mean.moves - mean.ticks + self.bias[successor];
                 }
                 for &c in cycle {
                     self.class[c as usize] = class;
@@ -924,13 +925,7 @@ impl<'g> Howard<'g> {
                 };
                 graph.for_each_move_group(state, |base, inner| {
                     scan_block::<R, SINGLE_GAIN>(
-                        base,
-                        inner,
-                        rewards,
-                        bias,
-                        rank,
-                        mean.moves,
-                        &mut best,
+                        base, inner, rewards, bias, rank, mean.moves, &mut best,
                     );
                 });
                 best

@@ -86,7 +86,10 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
     let policies = [
         ("continue", AdaptationPolicy::Continue),
         ("restart", AdaptationPolicy::RestartRandom),
-        ("immigrants 0.25", AdaptationPolicy::RandomImmigrants { fraction: 0.25 }),
+        (
+            "immigrants 0.25",
+            AdaptationPolicy::RandomImmigrants { fraction: 0.25 },
+        ),
     ];
     let checkpoints = [10, 50, 100, args.after];
     let mut results = Vec::new();
@@ -148,7 +151,11 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
         args.damage,
         args.before,
         optimum,
-        if exact { " (certified)" } else { " (best known)" },
+        if exact {
+            " (certified)"
+        } else {
+            " (best known)"
+        },
         args.seeds,
         args.after
     );
@@ -157,7 +164,11 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
         "policy", "med 95%", "med 99%", "med 100%", checkpoints
     );
     for r in &results {
-        let fractions: Vec<String> = r.fraction_at.iter().map(|(_, f)| format!("{f:.4}")).collect();
+        let fractions: Vec<String> = r
+            .fraction_at
+            .iter()
+            .map(|(_, f)| format!("{f:.4}"))
+            .collect();
         println!(
             "{:<16} {:>9} {:>9} {:>9}   {}   ({:.1} s)",
             r.policy,

@@ -5,8 +5,8 @@ mod bench_adapt;
 mod evaluate;
 mod learner_thread;
 mod logging;
-mod run;
 mod optimum;
+mod run;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
