@@ -337,3 +337,37 @@ fn the_python_example_prints_the_daemons_gait() {
     }
     panic!("the Python client and gaitctl disagree: {last}");
 }
+
+#[test]
+fn sighup_rereads_the_capability_file() {
+    let dir_caps = tempfile::tempdir().unwrap();
+    let caps = dir_caps.path().join("caps.toml");
+    std::fs::write(&caps, "legs = 6\n").unwrap();
+    let extra = format!(
+        "[robot]\ncapabilities_file = {:?}\n",
+        caps.to_str().unwrap()
+    );
+    let daemon = Daemon::start("sighup", &extra);
+    daemon.wait_json(&["gait"], Duration::from_secs(20));
+    assert_eq!(daemon.gaitctl_json(&["capabilities"])["model_version"], 1);
+    std::fs::write(&caps, "legs = 6\n[leg.2]\nmax_back = 12.5\n").unwrap();
+    daemon.signal(nix::sys::signal::Signal::SIGHUP);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let reply = daemon.gaitctl_json(&["capabilities"]);
+        if reply["model_version"] == 2 {
+            assert_eq!(
+                reply["capabilities"]["leg"]["2"]["max_back"], 12.5,
+                "{reply}"
+            );
+            break;
+        }
+        assert!(Instant::now() < deadline, "SIGHUP did not reload: {reply}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // A broken file is refused and changes nothing.
+    std::fs::write(&caps, "legs = 6\n[leg.2]\nmax_back = -1\n").unwrap();
+    daemon.signal(nix::sys::signal::Signal::SIGHUP);
+    std::thread::sleep(Duration::from_millis(500));
+    assert_eq!(daemon.gaitctl_json(&["capabilities"])["model_version"], 2);
+}

@@ -409,6 +409,14 @@ async fn daemon(settings: Settings, state: StateDir) -> Result<()> {
             Some(event) = events.recv() => match event {
                 FromLearner::Published(gait) => {
                     publish_gait(&gait, &gait_sender, &ipc);
+                    // The status changes with the active gait: publish it now, not at the next tick.
+                    let mut progress = learner_thread.progress.lock().unwrap_or_else(|p| p.into_inner()).clone();
+                    progress.active_generation = gait.generation;
+                    progress.active_fitness = gait.fitness;
+                    progress.active_model_version = gait.model_version;
+                    if let Err(e) = ipc.publish_status(&status_of(&progress, &streamer, started)) {
+                        warn!(error = %e, "could not publish the status");
+                    }
                     if !announced_ready {
                         let _ = sd_notify::notify(&[NotifyState::Ready]);
                         announced_ready = true;
