@@ -8,6 +8,7 @@ use crate::published::{ChromosomeKind, ChromosomeRecord, GeneRecord};
 use rand::RngExt;
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
+use smallvec::SmallVec;
 
 /// One task of a fixed-length chromosome: an activation held for `repetitions` moves.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -62,13 +63,17 @@ pub const fn width_mask(bits: u32) -> u32 {
     }
 }
 
+/// A section's genes, stored inline up to the most a section may have (no allocation when the
+/// population is copied from one generation to the next).
+pub type Genes = SmallVec<[Gene; crate::cga::config::MAX_SECTION_GENES]>;
+
 /// Section 4.1's fixed-length chromosome.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct FixedChromosome {
     pub coordinators: u32,
     pub inhibitors: u32,
-    pub start: Vec<Gene>,
-    pub iterative: Vec<Gene>,
+    pub start: Genes,
+    pub iterative: Genes,
 }
 
 impl FixedChromosome {

@@ -109,6 +109,9 @@ pub struct MutationConfig {
     /// Improvement: gene mutate changes a repetition count by one up or down instead of flipping
     /// one of its bits (a flipped high bit adds or removes 64 or 128 moves at once).
     pub repetition_step: bool,
+    /// Improvement: probability per individual, at temperature 1, of a leg shift (one leg's
+    /// command rotated by one gene along the cycle). 0 = off.
+    pub leg_shift_rate: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -171,6 +174,8 @@ pub struct DfsConfig {
     pub task_genes: bool,
     /// Improvement: the first individual searched is the elite (the search never makes it worse).
     pub elite: bool,
+    /// Improvement: with `task_genes`, a third of the moves are leg shifts.
+    pub leg_shift: bool,
 }
 
 /// Improvement: when the best has not improved for a while, part of the population is replaced by
@@ -180,7 +185,10 @@ pub struct DfsConfig {
 pub struct StagnationConfig {
     /// Generations without improvement of the best that trigger the immigration; 0 = never.
     pub generations: u64,
-    /// Fraction of the population replaced.
+    /// Replace the whole population and restart the temperature schedule (a new attempt; the best
+    /// so far stays the engine's best), instead of replacing `immigrant_fraction` of it.
+    pub restart: bool,
+    /// Fraction of the population replaced when not restarting.
     pub immigrant_fraction: f64,
 }
 
@@ -243,6 +251,7 @@ impl Default for MutationConfig {
             replace_rate: 0.02,
             mutate_rate: 0.06,
             repetition_step: false,
+            leg_shift_rate: 0.0,
         }
     }
 }
@@ -289,6 +298,7 @@ impl Default for DfsConfig {
             accept_equal: true,
             task_genes: false,
             elite: false,
+            leg_shift: false,
         }
     }
 }
@@ -297,6 +307,7 @@ impl Default for StagnationConfig {
     fn default() -> Self {
         StagnationConfig {
             generations: 0,
+            restart: true,
             immigrant_fraction: 0.5,
         }
     }
@@ -355,6 +366,7 @@ pub struct MutationSettings {
     pub replace_rate: Probability,
     pub mutate_rate: Probability,
     pub repetition_step: bool,
+    pub leg_shift_rate: Probability,
 }
 
 /// The temperature schedule (docs/cga.md, "Temperature").
@@ -392,11 +404,13 @@ pub struct DfsSettings {
     pub accept_equal: bool,
     pub task_genes: bool,
     pub elite: bool,
+    pub leg_shift: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StagnationSettings {
     pub generations: u64,
+    pub restart: bool,
     pub immigrant_fraction: Probability,
 }
 
@@ -554,6 +568,7 @@ impl CgaConfig {
             replace_rate: probability("mutation.replace_rate", m.replace_rate)?,
             mutate_rate: probability("mutation.mutate_rate", m.mutate_rate)?,
             repetition_step: m.repetition_step,
+            leg_shift_rate: probability("mutation.leg_shift_rate", m.leg_shift_rate)?,
         };
         let t = &self.temperature;
         let max = non_negative("temperature.max", t.max)?;
@@ -630,9 +645,11 @@ impl CgaConfig {
             accept_equal: d.accept_equal,
             task_genes: d.task_genes,
             elite: d.elite,
+            leg_shift: d.leg_shift,
         };
         let stagnation = StagnationSettings {
             generations: self.stagnation.generations,
+            restart: self.stagnation.restart,
             immigrant_fraction: probability(
                 "stagnation.immigrant_fraction",
                 self.stagnation.immigrant_fraction,
@@ -762,8 +779,10 @@ mod tests {
             config.validate().unwrap_err().to_string(),
             "setting crossover.rate = 1.5: expected a probability between 0 and 1"
         );
-        let mut config = CgaConfig::default();
-        config.iterative_genes = 17;
+        let config = CgaConfig {
+            iterative_genes: 17,
+            ..CgaConfig::default()
+        };
         assert!(config.validate().is_err());
         let mut config = CgaConfig::default();
         config.dfs.min_individuals = 3;

@@ -357,8 +357,8 @@ mod tests {
         let chromosome = Chromosome::Fixed(FixedChromosome {
             coordinators: 0b0101,
             inhibitors: 1 << pair_inhibitor_bit(0, 1),
-            start: vec![Gene::new(a, 2)],
-            iterative: vec![Gene::new(a, 0), Gene::new(Activation(0), 3)],
+            start: smallvec::smallvec![Gene::new(a, 2)],
+            iterative: smallvec::smallvec![Gene::new(a, 0), Gene::new(Activation(0), 3)],
         });
         let p = expression.express(&chromosome);
         let converted = Activation::from_legs(&[(false, true), (true, false)]);
@@ -386,8 +386,8 @@ mod tests {
         let chromosome = Chromosome::Fixed(FixedChromosome {
             coordinators: 0,
             inhibitors: 0b1,
-            start: vec![],
-            iterative: vec![Gene::new(lift_all, 1), Gene::new(Activation(0), 1)],
+            start: smallvec::smallvec![],
+            iterative: smallvec::smallvec![Gene::new(lift_all, 1), Gene::new(Activation(0), 1)],
         });
         let p = expression.express(&chromosome);
         assert_eq!(p.iterative, vec![lift_all, Activation(0)]);
@@ -409,8 +409,8 @@ mod tests {
         let chromosome = Chromosome::Fixed(FixedChromosome {
             coordinators: 0,
             inhibitors: 0,
-            start: vec![Gene::new(Activation(1), 1)],
-            iterative: vec![Gene::new(Activation(2), 0)],
+            start: smallvec::smallvec![Gene::new(Activation(1), 1)],
+            iterative: smallvec::smallvec![Gene::new(Activation(2), 0)],
         });
         assert_eq!(
             expression.express(&chromosome).iterative,
@@ -430,8 +430,8 @@ mod tests {
             .prop_map(move |(c, i, start, iterative)| FixedChromosome {
                 coordinators: c & width_mask(coordinator_bits(plan)),
                 inhibitors: i & width_mask(inhibitor_bits(plan)),
-                start,
-                iterative,
+                start: start.into(),
+                iterative: iterative.into(),
             })
     }
 

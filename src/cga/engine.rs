@@ -127,6 +127,7 @@ pub struct EngineSnapshot {
     pub best_generation: u64,
     pub best_changed_pending: bool,
     pub evaluations: u64,
+    pub attempt_best: i64,
     pub improved_at: u64,
 }
 
@@ -144,7 +145,9 @@ pub struct Engine {
     best: Best,
     best_changed_pending: bool,
     evaluations: u64,
-    /// Generation of the last improvement of the best (or of the last immigration).
+    /// Best fitness of the population since the last restart or model change, and when it last
+    /// improved (the stagnation clock).
+    attempt_best: i64,
     improved_at: u64,
 }
 
@@ -180,8 +183,11 @@ fn quiet_chromosome(settings: &CgaSettings) -> Chromosome {
         Representation::Fixed => Chromosome::Fixed(FixedChromosome {
             coordinators: 0,
             inhibitors: 0,
-            start: vec![Gene::new(Activation::RELAX_ALL, 1); settings.start_genes],
-            iterative: vec![Gene::new(Activation::RELAX_ALL, 1); settings.iterative_genes],
+            start: smallvec::smallvec![Gene::new(Activation::RELAX_ALL, 1); settings.start_genes],
+            iterative: smallvec::smallvec![
+                Gene::new(Activation::RELAX_ALL, 1);
+                settings.iterative_genes
+            ],
         }),
         Representation::Variable => Chromosome::Variable(VariableChromosome {
             start: vec![],
@@ -230,10 +236,12 @@ impl Engine {
             best: placeholder,
             best_changed_pending: true,
             evaluations: 0,
+            attempt_best: i64::MIN,
             improved_at: generation,
         };
         engine.evaluate_population();
         engine.reset_best();
+        engine.attempt_best = engine.population_best();
         engine
     }
 
@@ -308,12 +316,25 @@ impl Engine {
         evaluations
     }
 
-    /// Index of the fittest individual whose gait a controller can hold (earliest on ties).
-    /// Checking playability builds the gait, so only candidates are checked, best first.
-    fn elite_index(&mut self) -> Option<usize> {
-        let mut order: Vec<usize> = (0..self.population.len()).collect();
-        order.sort_by_key(|&i| std::cmp::Reverse(self.population[i].fitness()));
-        for index in order {
+    /// Index of the fittest individual, the earliest on ties (the elite).
+    fn elite_index(&self) -> usize {
+        let mut best = 0;
+        for (i, individual) in self.population.iter().enumerate() {
+            if individual.fitness() > self.population[best].fitness() {
+                best = i;
+            }
+        }
+        best
+    }
+
+    /// The fittest individual better than `than` whose gait a controller can hold, if any. Building
+    /// the gait is the check, so only such candidates are checked, best first.
+    fn playable_better_than(&mut self, than: i64) -> Option<usize> {
+        let mut candidates: Vec<usize> = (0..self.population.len())
+            .filter(|&i| self.population[i].fitness() > than)
+            .collect();
+        candidates.sort_by_key(|&i| std::cmp::Reverse(self.population[i].fitness()));
+        for index in candidates {
             let playable = match self.population[index].playable {
                 Some(known) => known,
                 None => {
@@ -349,7 +370,7 @@ impl Engine {
     /// Makes the best the population's elite (after a new model), ensuring one exists: if no
     /// individual's gait fits a controller, the first becomes the always-playable quiet one.
     fn reset_best(&mut self) {
-        let index = match self.elite_index() {
+        let index = match self.playable_better_than(i64::MIN) {
             Some(index) => index,
             None => {
                 self.population[0] = Individual::new(quiet_chromosome(&self.settings));
@@ -364,12 +385,12 @@ impl Engine {
 
     /// Takes the elite as the best if it is better than the best so far.
     fn update_best(&mut self) -> bool {
-        match self.elite_index() {
-            Some(index) if self.population[index].fitness() > self.best.fitness => {
+        match self.playable_better_than(self.best.fitness) {
+            Some(index) => {
                 self.best = self.best_from(index);
                 true
             }
-            _ => false,
+            None => false,
         }
     }
 
@@ -405,21 +426,17 @@ impl Engine {
         }
     }
 
-    fn mutate(&mut self, chromosome: &mut Chromosome, rates: MutationRates) {
+    fn mutate(&mut self, chromosome: &mut Chromosome, rates: MutationRates) -> bool {
         let plan = self.model.plan();
         match chromosome {
-            Chromosome::Fixed(c) => {
-                mutate_fixed(
-                    plan,
-                    c,
-                    rates,
-                    self.settings.initial_max_repetitions,
-                    &mut self.rng,
-                );
-            }
-            Chromosome::Variable(c) => {
-                mutate_variable(plan, c, rates, &mut self.rng);
-            }
+            Chromosome::Fixed(c) => mutate_fixed(
+                plan,
+                c,
+                rates,
+                self.settings.initial_max_repetitions,
+                &mut self.rng,
+            ),
+            Chromosome::Variable(c) => mutate_variable(plan, c, rates, &mut self.rng),
         }
     }
 
@@ -429,24 +446,25 @@ impl Engine {
         let fitness: Vec<i64> = self.population.iter().map(|i| i.fitness()).collect();
         let wheel = Roulette::new(&fitness, self.settings.selection);
         let mut next = Vec::with_capacity(n);
-        if self.settings.elitism
-            && let Some(elite) = self.elite_index()
-        {
-            next.push(self.population[elite].clone());
+        if self.settings.elitism {
+            next.push(self.population[self.elite_index()].clone());
         }
         while next.len() < n {
             let mut a = self.population[wheel.pick(&mut self.rng)].clone();
             let mut b = self.population[wheel.pick(&mut self.rng)].clone();
-            let (parent_a, parent_b) = (a.chromosome.clone(), b.chromosome.clone());
-            if self.rng.random_bool(self.settings.crossover.rate.get()) {
+            // Crossing identical mates changes nothing; a change may also leave a chromosome as it
+            // was, which only costs an evaluation the evaluator's memory answers.
+            if self.rng.random_bool(self.settings.crossover.rate.get())
+                && a.chromosome != b.chromosome
+            {
                 self.crossover(&mut a.chromosome, &mut b.chromosome);
+                a.changed();
+                b.changed();
             }
-            self.mutate(&mut a.chromosome, rates);
-            self.mutate(&mut b.chromosome, rates);
-            if a.chromosome != parent_a {
+            if self.mutate(&mut a.chromosome, rates) {
                 a.changed();
             }
-            if b.chromosome != parent_b {
+            if self.mutate(&mut b.chromosome, rates) {
                 b.changed();
             }
             next.push(a);
@@ -530,6 +548,7 @@ impl Engine {
             inhibitors: self.settings.inhibitors,
             task_genes: d.task_genes,
             repetition_step: self.settings.mutation.repetition_step,
+            leg_shift: d.leg_shift,
         };
         if !d.enabled || !targets.any() || self.settings.representation != Representation::Fixed {
             return 0;
@@ -567,6 +586,29 @@ impl Engine {
         evaluations
     }
 
+    fn population_best(&self) -> i64 {
+        self.population
+            .iter()
+            .map(Individual::fitness)
+            .max()
+            .unwrap_or(i64::MIN)
+    }
+
+    /// A new attempt: a random population and a fresh temperature schedule. The best found so far
+    /// stays the engine's best until the new population beats it.
+    fn restart(&mut self) {
+        let plan = self.model.plan();
+        for i in 0..self.population.len() {
+            self.population[i] =
+                Individual::new(random_chromosome(&self.settings, plan, &mut self.rng));
+        }
+        self.evaluate_population();
+        self.temperature = Temperature {
+            origin: self.generation,
+            heat: 0.0,
+        };
+    }
+
     /// Replaces `fraction` of the population, the worst first and never the best, by random
     /// individuals (evaluated).
     fn immigrate(&mut self, fraction: f64) {
@@ -595,14 +637,19 @@ impl Engine {
         self.evaluations += special;
         self.generation += 1;
         let improved = self.update_best();
-        if improved {
+        let population_best = self.population_best();
+        if population_best > self.attempt_best {
+            self.attempt_best = population_best;
             self.improved_at = self.generation;
         }
         let stall = self.settings.stagnation.generations;
         if stall > 0 && self.generation - self.improved_at >= stall {
-            let before = self.evaluations;
-            self.immigrate(self.settings.stagnation.immigrant_fraction.get());
-            let _ = before;
+            if self.settings.stagnation.restart {
+                self.restart();
+            } else {
+                self.immigrate(self.settings.stagnation.immigrant_fraction.get());
+            }
+            self.attempt_best = self.population_best();
             self.improved_at = self.generation;
         }
         let fitness: Vec<i64> = self.population.iter().map(|i| i.fitness()).collect();
@@ -648,23 +695,13 @@ impl Engine {
         self.model = model;
         self.evaluator.forget();
         self.thresholds = CleanupThresholds::for_model(&self.settings.gene_eval, &self.model);
-        let plan = self.model.plan();
         match policy {
             AdaptationPolicy::Continue => {
                 self.population.iter_mut().for_each(Individual::changed);
                 self.temperature
                     .reheat(self.settings.temperature.model_change_heat);
             }
-            AdaptationPolicy::RestartRandom => {
-                for i in 0..self.population.len() {
-                    self.population[i] =
-                        Individual::new(random_chromosome(&self.settings, plan, &mut self.rng));
-                }
-                self.temperature = Temperature {
-                    origin: self.generation,
-                    heat: 0.0,
-                };
-            }
+            AdaptationPolicy::RestartRandom => self.restart(),
             AdaptationPolicy::RandomImmigrants { fraction } => {
                 self.population.iter_mut().for_each(Individual::changed);
                 self.evaluate_population();
@@ -675,6 +712,7 @@ impl Engine {
         }
         self.evaluate_population();
         self.reset_best();
+        self.attempt_best = self.population_best();
         self.improved_at = self.generation;
         Ok(())
     }
@@ -702,6 +740,7 @@ impl Engine {
             best_generation: self.best.generation,
             best_changed_pending: self.best_changed_pending,
             evaluations: self.evaluations,
+            attempt_best: self.attempt_best,
             improved_at: self.improved_at,
         }
     }
@@ -799,6 +838,7 @@ impl Engine {
             };
         }
         engine.best_changed_pending = snapshot.best_changed_pending;
+        engine.attempt_best = snapshot.attempt_best;
         engine.improved_at = snapshot.improved_at;
         Ok(engine)
     }

@@ -1,7 +1,7 @@
-//! Fitness: a chromosome's primitive form scored as the streamer will play it
-//! (`guard::evaluate_guarded`), with a fast exact test that lets the common case, where no actuator
-//! is held past the guard's limit, skip straight to the model's cycle-skipping evaluator; and the
-//! move-by-move trace, attributed to genes, that gene-by-gene evaluation reads.
+//! Fitness: a chromosome's primitive form scored as the streamer will play it, exactly
+//! `guard::evaluate_guarded`, computed with the guard as event times and repeated cycles skipped;
+//! a memory of recent phenotypes' scores; and the move-by-move scores gene-by-gene evaluation
+//! reads.
 
 use super::chromosome::Chromosome;
 use super::convert::{Expression, Phenotype};
@@ -10,60 +10,57 @@ use crate::guard::{ActuatorGuard, GuardLimits};
 use crate::model::{Evaluation, Model};
 use rustc_hash::FxHashMap;
 
-/// Whether some actuator is contracted in more than `limit` consecutive activations among the
-/// first `moves` the gait plays. Equivalent to `guard::longest_hold(..) > limit`, but word-parallel:
-/// a bit held over a window of `limit + 1` moves is set in the AND of the window, and a window's AND
-/// is the AND of two overlapping power-of-two windows (a sparse table).
-pub fn holds_longer_than(
-    start: &[Activation],
-    iterative: &[Activation],
-    moves: usize,
-    limit: u16,
-) -> bool {
-    holds_longer_than_in(start, iterative, moves, limit, &mut Vec::new())
+/// The streamer's guard as event times: an actuator contracted without a break since move `s` is
+/// relaxed at moves `s + limit`, `s + 2 * limit + 1`, ... (every `limit + 1`-th move of its run),
+/// exactly as `ActuatorGuard` does, but only rising actuators and due events cost work.
+struct EventGuard<'a> {
+    limits: &'a GuardLimits,
+    /// Move at which each held actuator is next relaxed.
+    due: [u64; crate::guard::ACTUATORS],
+    next_due: u64,
+    /// The previous move's input (after the inhibitors).
+    previous: u16,
 }
 
-fn holds_longer_than_in(
-    start: &[Activation],
-    iterative: &[Activation],
-    moves: usize,
-    limit: u16,
-    buffer: &mut Vec<u16>,
-) -> bool {
-    let window = limit as usize + 1;
-    if moves < window {
-        return false;
-    }
-    buffer.clear();
-    buffer.extend(
-        start
-            .iter()
-            .chain(iterative.iter().cycle())
-            .take(moves)
-            .map(|a| a.0),
-    );
-    if buffer.len() < window {
-        return false;
-    }
-    let mut span = 1usize;
-    while span * 2 <= window {
-        // buffer[i] becomes the AND of moves i .. i + 2 * span.
-        let len = buffer.len() - span;
-        for i in 0..len {
-            buffer[i] &= buffer[i + span];
+impl EventGuard<'_> {
+    const NEVER: u64 = u64::MAX;
+
+    /// The guarded word at move `t`, and whether the guard relaxed anything.
+    #[inline(always)]
+    fn apply(&mut self, t: u64, input: u16) -> (u16, bool) {
+        let mut word = input;
+        let mut rising = input & !self.previous;
+        self.previous = input;
+        while rising != 0 {
+            let bit = rising.trailing_zeros() as usize;
+            rising &= rising - 1;
+            self.due[bit] = t + self.limits.0[bit] as u64;
+            self.next_due = self.next_due.min(self.due[bit]);
         }
-        buffer.truncate(len);
-        span *= 2;
+        if t < self.next_due {
+            return (word, false);
+        }
+        self.next_due = Self::NEVER;
+        let mut held = input;
+        while held != 0 {
+            let bit = held.trailing_zeros() as usize;
+            held &= held - 1;
+            if self.due[bit] == t {
+                word &= !(1 << bit);
+                self.due[bit] = t + self.limits.0[bit] as u64 + 1;
+            }
+            self.next_due = self.next_due.min(self.due[bit]);
+        }
+        (word, word != input)
     }
-    let shift = window - span;
-    (0..buffer.len() - shift).any(|i| buffer[i] & buffer[i + shift] != 0)
 }
 
-/// `guard::evaluate_guarded`'s move loop (inhibitors, then the guard, then the model) with the guard
-/// kept as event times instead of per-actuator counters: an actuator contracted without a break
-/// from move `s` is relaxed at moves `s + limit`, `s + 2 * limit + 1`, ... (every `limit + 1`-th
-/// move of the run), which is exactly what `ActuatorGuard` does, but only rising actuators and due
-/// events cost work.
+/// `guard::evaluate_guarded` (inhibitors, then the guard, then the model), with repeated cycles
+/// skipped where that is exact. At each iterative pass boundary the robot state, the held actuators
+/// and their due times are noted. When they repeat a boundary of `k` passes ago (the run lengths of
+/// actuators released in between equal, those held throughout only longer) and the guard relaxed
+/// nothing since, the following `k`-pass cycles repeat too, until an actuator held throughout comes
+/// due; whole cycles up to then are added by multiplication, as `Model::evaluate_sections` does.
 pub fn guarded_ticks(
     model: &Model,
     start: &[Activation],
@@ -72,60 +69,123 @@ pub fn guarded_ticks(
     neighbour_inhibitors: u16,
     limits: &GuardLimits,
 ) -> Evaluation {
-    const NEVER: u64 = u64::MAX;
+    const ACTUATORS: usize = crate::guard::ACTUATORS;
+    const MAX_BOUNDARIES: usize = 64;
+    #[derive(Copy, Clone)]
+    struct Boundary {
+        state: crate::model::RobotState,
+        previous: u16,
+        due: [u64; ACTUATORS],
+        t: u64,
+        total: i64,
+        /// AND of the inputs of the pass that starts here (actuators held throughout it).
+        pass_held: u16,
+    }
     let inhibitor_bits = model.inhibitor_bits(neighbour_inhibitors);
     let mut state = model.initial_state();
     let mut stance = model.initial_stance();
-    let mut due = [NEVER; crate::guard::ACTUATORS];
-    let mut next_due = NEVER;
-    let mut previous = 0u16;
+    let mut guard = EventGuard {
+        limits,
+        due: [EventGuard::NEVER; ACTUATORS],
+        next_due: EventGuard::NEVER,
+        previous: 0,
+    };
+    let moves = moves as u64;
     let mut total = 0i64;
-    let moves = moves as usize;
-    let played = start.len().min(moves)
-        + if iterative.is_empty() {
-            0
-        } else {
-            moves.saturating_sub(start.len())
-        };
-    let mut position = 0usize;
-    for t in 0..played as u64 {
-        let requested = if (t as usize) < start.len() {
-            start[t as usize]
-        } else {
-            let a = iterative[position];
-            position += 1;
-            if position == iterative.len() {
-                position = 0;
-            }
-            a
-        };
-        let mut word = model.apply_inhibitors(requested, stance, inhibitor_bits).0;
-        let input = word;
-        let mut rising = input & !previous;
-        previous = input;
-        while rising != 0 {
-            let bit = rising.trailing_zeros() as usize;
-            rising &= rising - 1;
-            due[bit] = t + limits.0[bit] as u64;
-            next_due = next_due.min(due[bit]);
-        }
-        if t >= next_due {
-            next_due = NEVER;
-            let mut held = input;
-            while held != 0 {
-                let bit = held.trailing_zeros() as usize;
-                held &= held - 1;
-                if due[bit] == t {
-                    word &= !(1 << bit);
-                    due[bit] = t + limits.0[bit] as u64 + 1;
-                }
-                next_due = next_due.min(due[bit]);
-            }
-        }
+    let mut t = 0u64;
+    for &requested in start.iter().take(moves as usize) {
+        let input = model.apply_inhibitors(requested, stance, inhibitor_bits).0;
+        let (word, _) = guard.apply(t, input);
         total += model.step(&mut state, &mut stance, Activation(word), 0);
+        t += 1;
+    }
+    if iterative.is_empty() {
+        return Evaluation {
+            moves: t as u32,
+            total_ticks: total,
+        };
+    }
+    let period = iterative.len() as u64;
+    let mut boundaries: Vec<Boundary> = Vec::with_capacity(8);
+    // Actuators held through every pass since the last recorded boundary's (when the record is
+    // full, passes go unrecorded but still count).
+    let mut unrecorded_held = u16::MAX;
+    while t < moves {
+        let mut held_since = unrecorded_held;
+        let repeat = boundaries.iter().rposition(|b| {
+            held_since &= b.pass_held;
+            b.state == state
+                && b.previous == guard.previous
+                && (0..ACTUATORS)
+                    .filter(|&bit| (guard.previous & !held_since) >> bit & 1 == 1)
+                    .all(|bit| guard.due[bit] - t == b.due[bit] - b.t)
+        });
+        if let Some(index) = repeat {
+            let b = boundaries[index];
+            let held_through = boundaries[index..]
+                .iter()
+                .fold(unrecorded_held, |acc, x| acc & x.pass_held);
+            let released = guard.previous & !held_through;
+            let cycle = t - b.t;
+            let horizon = (0..ACTUATORS)
+                .filter(|&bit| held_through >> bit & 1 == 1)
+                .map(|bit| guard.due[bit])
+                .min()
+                .unwrap_or(u64::MAX)
+                .min(moves);
+            let cycles = horizon.saturating_sub(t) / cycle;
+            if cycles > 0 {
+                total += cycles as i64 * (total - b.total);
+                t += cycles * cycle;
+                for bit in 0..ACTUATORS {
+                    if released >> bit & 1 == 1 {
+                        guard.due[bit] += cycles * cycle;
+                    }
+                }
+                guard.next_due = (0..ACTUATORS)
+                    .filter(|&bit| guard.previous >> bit & 1 == 1)
+                    .map(|bit| guard.due[bit])
+                    .min()
+                    .unwrap_or(EventGuard::NEVER);
+                boundaries.clear();
+                unrecorded_held = u16::MAX;
+                continue;
+            }
+        }
+        let record = boundaries.len() < MAX_BOUNDARIES;
+        if record {
+            boundaries.push(Boundary {
+                state,
+                previous: guard.previous,
+                due: guard.due,
+                t,
+                total,
+                pass_held: u16::MAX,
+            });
+        }
+        let mut relaxed_any = false;
+        let mut pass_held = u16::MAX;
+        let pass = (moves - t).min(period) as usize;
+        for &requested in &iterative[..pass] {
+            let input = model.apply_inhibitors(requested, stance, inhibitor_bits).0;
+            pass_held &= input;
+            let (word, relaxed) = guard.apply(t, input);
+            relaxed_any |= relaxed;
+            total += model.step(&mut state, &mut stance, Activation(word), 0);
+            t += 1;
+        }
+        if relaxed_any {
+            // A relaxation breaks the repetition: only boundaries after it can repeat.
+            boundaries.clear();
+            unrecorded_held = u16::MAX;
+        } else if record && let Some(last) = boundaries.last_mut() {
+            last.pass_held = pass_held;
+        } else {
+            unrecorded_held &= pass_held;
+        }
     }
     Evaluation {
-        moves: played as u32,
+        moves: t as u32,
         total_ticks: total,
     }
 }
@@ -151,7 +211,6 @@ pub struct Evaluator {
     moves: u32,
     guard: GuardLimits,
     scratch: Phenotype,
-    window: Vec<u16>,
     key: Vec<u16>,
     cache: FxHashMap<Box<[u16]>, Evaluation>,
     stats: CacheStats,
@@ -164,7 +223,6 @@ impl Evaluator {
             moves,
             guard,
             scratch: Phenotype::default(),
-            window: Vec::new(),
             key: Vec::new(),
             cache: FxHashMap::default(),
             stats: CacheStats::default(),
@@ -190,28 +248,27 @@ impl Evaluator {
 
     /// The fitness of a chromosome: exactly `guard::evaluate_guarded` of its primitive form.
     pub fn evaluate(&mut self, model: &Model, chromosome: &Chromosome) -> Evaluation {
-        self.expression
-            .express_into(chromosome, Some(self.moves as usize), &mut self.scratch);
-        let p = &self.scratch;
-        self.key.clear();
-        self.key.push(p.neighbour_inhibitors);
-        self.key.push(p.start.len() as u16);
-        self.key.extend(p.start.iter().map(|a| a.0));
-        self.key.extend(p.iterative.iter().map(|a| a.0));
+        self.phenotype_key(chromosome);
         if let Some(&known) = self.cache.get(self.key.as_slice()) {
             self.stats.hits += 1;
             return known;
         }
         self.stats.misses += 1;
-        let tightest = self.guard.tightest();
-        let evaluation = if tightest == u16::MAX
-            || !holds_longer_than_in(
-                &p.start,
-                &p.iterative,
-                self.moves as usize,
-                tightest,
-                &mut self.window,
-            ) {
+        // Expand the key's runs: the start section, then the iterative section.
+        let p = &mut self.scratch;
+        p.start.clear();
+        p.iterative.clear();
+        p.neighbour_inhibitors = self.key[0];
+        let start_runs = self.key[1] as usize;
+        for (index, run) in self.key[2..].chunks_exact(2).enumerate() {
+            let section = if index < start_runs {
+                &mut p.start
+            } else {
+                &mut p.iterative
+            };
+            section.extend(std::iter::repeat_n(Activation(run[0]), run[1] as usize));
+        }
+        let evaluation = if self.guard.tightest() == u16::MAX {
             model.evaluate_sections(&p.start, &p.iterative, self.moves, p.neighbour_inhibitors)
         } else {
             guarded_ticks(
@@ -228,6 +285,80 @@ impl Evaluator {
         }
         self.cache.insert(self.key.as_slice().into(), evaluation);
         evaluation
+    }
+
+    /// The memory's key: the neighbour inhibitors, the number of start runs, then (activation,
+    /// count) runs of the start and iterative sections as `Expression::express_into` cut to the
+    /// evaluation's moves would expand them, equal neighbours merged. Equal keys expand to equal
+    /// lists, so they score the same.
+    fn phenotype_key(&mut self, chromosome: &Chromosome) {
+        let key = &mut self.key;
+        key.clear();
+        key.push(self.expression.neighbour_inhibitors(chromosome));
+        key.push(0);
+        let mut remaining = self.moves as usize;
+        let push = |key: &mut Vec<u16>, first_of_section: bool, a: Activation, n: usize| {
+            let len = key.len();
+            if !first_of_section && key[len - 2] == a.0 {
+                key[len - 1] += n as u16;
+            } else {
+                key.push(a.0);
+                key.push(n as u16);
+            }
+        };
+        let iterative_from;
+        match chromosome {
+            Chromosome::Fixed(c) => {
+                let masks = self.expression.coordinator_masks(c);
+                for &gene in &c.start {
+                    let n = (gene.repetitions as usize).min(remaining);
+                    if n > 0 {
+                        let first = key.len() == 2;
+                        push(
+                            key,
+                            first,
+                            self.expression.gene_activation(c, &masks, gene),
+                            n,
+                        );
+                        remaining -= n;
+                    }
+                }
+                iterative_from = key.len();
+                for &gene in &c.iterative {
+                    if remaining == 0 {
+                        break;
+                    }
+                    let n = (gene.repetitions as usize).min(remaining);
+                    if n > 0 {
+                        let first = key.len() == iterative_from;
+                        push(
+                            key,
+                            first,
+                            self.expression.gene_activation(c, &masks, gene),
+                            n,
+                        );
+                        remaining -= n;
+                    }
+                }
+            }
+            Chromosome::Variable(c) => {
+                for &a in c.start.iter().take(remaining) {
+                    let first = key.len() == 2;
+                    push(key, first, a, 1);
+                }
+                remaining -= c.start.len().min(remaining);
+                iterative_from = key.len();
+                for &a in c.iterative.iter().take(remaining) {
+                    let first = key.len() == iterative_from;
+                    push(key, first, a, 1);
+                }
+            }
+        }
+        if key.len() == iterative_from {
+            key.push(Activation::RELAX_ALL.0);
+            key.push(1);
+        }
+        key[1] = ((iterative_from - 2) / 2) as u16;
     }
 
     /// Every move's score in ticks, as `evaluate` counts them (inhibitors, then guard, then model).
@@ -258,24 +389,49 @@ mod tests {
     use crate::body::BodyPlan;
     use crate::capabilities::Capabilities;
     use crate::cga::chromosome::{FixedChromosome, VariableChromosome};
-    use crate::guard::{evaluate_guarded, longest_hold};
+    use crate::guard::evaluate_guarded;
     use proptest::prelude::*;
     use rand::SeedableRng;
     use rand_pcg::Pcg64;
 
     proptest! {
         #[test]
-        fn hold_test_matches_longest_hold(
-            start in proptest::collection::vec(0u16..16, 0..40),
-            iterative in proptest::collection::vec(0u16..16, 0..40),
-            moves in 0usize..150,
-            limit in 0u16..70,
+        fn pass_skipping_guard_equals_evaluate_guarded(
+            eight in any::<bool>(),
+            start in proptest::collection::vec(any::<u16>(), 0..4),
+            iterative in proptest::collection::vec(any::<u16>(), 1..5),
+            held in any::<u16>(),
+            limits in proptest::collection::vec(0u16..12, 16),
+            uniform in proptest::option::of(0u16..40),
+            moves in 0u32..400,
+            inhibitors in any::<u8>(),
+            odd_strokes in any::<bool>(),
         ) {
-            let start: Vec<Activation> = start.into_iter().map(Activation).collect();
-            let iterative: Vec<Activation> = iterative.into_iter().map(Activation).collect();
+            let plan = if eight { BodyPlan::Eight } else { BodyPlan::Six };
+            let mut caps = Capabilities::defaults(plan);
+            if odd_strokes {
+                // Strokes that do not divide into whole moves give cycles over several passes.
+                let patch = crate::capabilities::LegPatch {
+                    max_back: Some(25.0),
+                    vertical_rate: Some(6.0),
+                    ..Default::default()
+                };
+                caps = caps.patched(crate::capabilities::LegSelector::All, &patch).unwrap();
+            }
+            let model = Model::new(&caps).unwrap();
+            let mask = plan.activation_mask();
+            // Some actuators held in every activation, so the guard has work to do.
+            let start: Vec<Activation> = start.iter().map(|&w| Activation(w & mask)).collect();
+            let iterative: Vec<Activation> =
+                iterative.iter().map(|&w| Activation((w | held) & mask)).collect();
+            let limits = match uniform {
+                Some(limit) => GuardLimits::uniform(limit),
+                None => GuardLimits(limits.try_into().unwrap()),
+            };
+            let inhibitors = if eight { inhibitors as u16 } else { 0 };
             prop_assert_eq!(
-                holds_longer_than(&start, &iterative, moves, limit),
-                longest_hold(&start, &iterative, moves) > limit as u32
+                guarded_ticks(&model, &start, &iterative, moves, inhibitors, &limits),
+                evaluate_guarded(&model, &start, &iterative, moves, inhibitors, &limits)
             );
         }
     }

@@ -335,6 +335,115 @@ pub fn variable_crossover(
     }
 }
 
+/// Rotates one leg's command (its two bits) by one step along the cycle: over the active iterative
+/// genes (repetitions above 0) of a fixed chromosome, each takes the leg's bits of the gene before
+/// it (`forward`) or after it. Every other leg and the repetitions stay. Returns whether anything
+/// changed. (Improvement: a leg whose stroke is out of phase with its neighbours moves to the other
+/// phase in one step, where single-bit changes must cross unstable stances.)
+pub fn leg_shift(c: &mut FixedChromosome, leg: usize, forward: bool) -> bool {
+    let active: Vec<usize> = (0..c.iterative.len())
+        .filter(|&i| c.iterative[i].repetitions > 0)
+        .collect();
+    let words: Vec<u16> = active
+        .iter()
+        .map(|&i| c.iterative[i].activation.0)
+        .collect();
+    let shifted = shift_leg_words(&words, leg, forward);
+    for (&i, &w) in active.iter().zip(&shifted) {
+        c.iterative[i].activation = Activation(w);
+    }
+    shifted != words
+}
+
+/// Exchanges the roles of legs `a` and `b`: their commands in every gene, and their own control
+/// genes (coordinators; eight-legged neighbour inhibitors; six-legged pair inhibitors follow the
+/// legs, each pair keeping the lower-numbered leg as the one that may pull back). Returns whether
+/// anything changed. (Improvement: two legs whose rhythms belong to each other's group swap in one
+/// step.)
+pub fn leg_swap(plan: BodyPlan, c: &mut FixedChromosome, a: usize, b: usize) -> bool {
+    if a == b {
+        return false;
+    }
+    let before = c.clone();
+    for gene in c.start.iter_mut().chain(c.iterative.iter_mut()) {
+        gene.activation = Activation(swap_fields(gene.activation.0 as u32, 2, a, b) as u16);
+    }
+    match plan {
+        BodyPlan::Six => {
+            c.coordinators = swap_fields(c.coordinators, 2, a, b);
+            let mut inhibitors = 0u32;
+            let image = |leg: usize| {
+                if leg == a {
+                    b
+                } else if leg == b {
+                    a
+                } else {
+                    leg
+                }
+            };
+            for first in 0..6 {
+                for second in first + 1..6 {
+                    if c.inhibitors >> super::convert::pair_inhibitor_bit(first, second) & 1 == 1 {
+                        let (x, y) = (image(first), image(second));
+                        let (x, y) = (x.min(y), x.max(y));
+                        inhibitors |= 1 << super::convert::pair_inhibitor_bit(x, y);
+                    }
+                }
+            }
+            c.inhibitors = inhibitors;
+        }
+        BodyPlan::Eight => {
+            c.coordinators = swap_fields(c.coordinators, 4, a, b);
+            c.inhibitors = swap_fields(c.inhibitors, 1, a, b);
+        }
+    }
+    *c != before
+}
+
+/// `word` with its `width`-bit fields number `a` and `b` exchanged.
+fn swap_fields(word: u32, width: u32, a: usize, b: usize) -> u32 {
+    let mask = width_mask(width);
+    let (sa, sb) = (width * a as u32, width * b as u32);
+    let (fa, fb) = (word >> sa & mask, word >> sb & mask);
+    (word & !(mask << sa) & !(mask << sb)) | fa << sb | fb << sa
+}
+
+/// Leg swap on a variable-length chromosome (its activations only).
+pub fn variable_leg_swap(c: &mut VariableChromosome, a: usize, b: usize) -> bool {
+    let mut changed = false;
+    for act in c.start.iter_mut().chain(c.iterative.iter_mut()) {
+        let new = Activation(swap_fields(act.0 as u32, 2, a, b) as u16);
+        changed |= new != *act;
+        *act = new;
+    }
+    changed
+}
+
+/// The same rotation on a variable-length chromosome's iterative section.
+pub fn variable_leg_shift(c: &mut VariableChromosome, leg: usize, forward: bool) -> bool {
+    let words: Vec<u16> = c.iterative.iter().map(|a| a.0).collect();
+    let shifted = shift_leg_words(&words, leg, forward);
+    for (a, &w) in c.iterative.iter_mut().zip(&shifted) {
+        *a = Activation(w);
+    }
+    shifted != words
+}
+
+fn shift_leg_words(words: &[u16], leg: usize, forward: bool) -> Vec<u16> {
+    let n = words.len();
+    let mask = 0b11u16 << (2 * leg);
+    (0..n)
+        .map(|i| {
+            let from = if forward {
+                (i + n - 1) % n
+            } else {
+                (i + 1) % n
+            };
+            (words[i] & !mask) | (words[from] & mask)
+        })
+        .collect()
+}
+
 /// Mutation probabilities at the current temperature.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct MutationRates {
@@ -342,6 +451,8 @@ pub struct MutationRates {
     pub mutate: Probability,
     /// Repetitions move by one instead of having a bit flipped.
     pub repetition_step: bool,
+    /// Probability per individual of one leg shift.
+    pub leg_shift: Probability,
 }
 
 impl MutationRates {
@@ -358,6 +469,7 @@ impl MutationRates {
                 Probability::ZERO
             },
             repetition_step: settings.repetition_step,
+            leg_shift: settings.leg_shift_rate.scaled(temperature),
         }
     }
 }
@@ -386,7 +498,7 @@ pub fn mutate_repetitions(repetitions: u8, step: bool, rng: &mut Pcg64) -> u8 {
 
 /// Gene replace and gene mutate on a fixed chromosome: every gene (the two control genes
 /// included) may be replaced by a random gene; otherwise each of its parts may have one bit
-/// flipped. Returns whether anything changed.
+/// flipped. Returns whether it changed anything (a replacement may rarely draw the same gene).
 pub fn mutate_fixed(
     plan: BodyPlan,
     c: &mut FixedChromosome,
@@ -394,7 +506,7 @@ pub fn mutate_fixed(
     max_repetitions: u8,
     rng: &mut Pcg64,
 ) -> bool {
-    let before = c.clone();
+    let mut changed = false;
     let control = [
         (&mut c.coordinators, coordinator_bits(plan)),
         (&mut c.inhibitors, inhibitor_bits(plan)),
@@ -402,24 +514,38 @@ pub fn mutate_fixed(
     for (word, bits) in control {
         if chance(rng, rates.replace) {
             *word = rng.random::<u32>() & width_mask(bits);
+            changed = true;
         } else if chance(rng, rates.mutate) {
             *word = flip_one_bit(*word, bits, rng);
+            changed = true;
         }
     }
     for gene in c.start.iter_mut().chain(c.iterative.iter_mut()) {
         if chance(rng, rates.replace) {
             *gene = Gene::random(plan, max_repetitions, rng);
+            changed = true;
             continue;
         }
         if chance(rng, rates.mutate) {
             let word = flip_one_bit(gene.activation.0 as u32, plan.activation_bits(), rng);
             gene.activation = Activation(word as u16);
+            changed = true;
         }
         if chance(rng, rates.mutate) {
-            gene.repetitions = mutate_repetitions(gene.repetitions, rates.repetition_step, rng);
+            let old = gene.repetitions;
+            gene.repetitions = mutate_repetitions(old, rates.repetition_step, rng);
+            changed |= gene.repetitions != old;
         }
     }
-    *c != before
+    if chance(rng, rates.leg_shift) {
+        let leg = rng.random_range(0..plan.legs());
+        changed |= if rng.random_bool(0.5) {
+            leg_shift(c, leg, rng.random_bool(0.5))
+        } else {
+            leg_swap(plan, c, leg, rng.random_range(0..plan.legs()))
+        };
+    }
+    changed
 }
 
 /// Gene replace and gene mutate on a variable-length chromosome (its genes are activations).
@@ -437,6 +563,14 @@ pub fn mutate_variable(
         } else if chance(rng, rates.mutate) {
             *a = Activation(flip_one_bit(a.0 as u32, plan.activation_bits(), rng) as u16);
             changed = true;
+        }
+    }
+    if chance(rng, rates.leg_shift) {
+        let leg = rng.random_range(0..plan.legs());
+        if rng.random_bool(0.5) {
+            changed |= variable_leg_shift(c, leg, rng.random_bool(0.5));
+        } else {
+            changed |= variable_leg_swap(c, leg, rng.random_range(0..plan.legs()));
         }
     }
     changed
@@ -503,7 +637,7 @@ mod tests {
         FixedChromosome {
             coordinators: 0xA00 | base as u32,
             inhibitors: 0x100 | base as u32,
-            start: vec![gene(base)],
+            start: smallvec::smallvec![gene(base)],
             iterative: (0..12).map(|i| gene(base + i)).collect(),
         }
     }
@@ -515,7 +649,8 @@ mod tests {
         let picks: Vec<usize> = [0, 9, 10, 39].iter().map(|&t| wheel.index_of(t)).collect();
         assert_eq!(picks, vec![0, 0, 3, 3]);
         let windowed = Roulette::new(&[10, -5, 0, 30], SelectionScheme::WindowedRoulette);
-        assert_eq!(windowed.total(), 15 + 0 + 5 + 35);
+        // Weights 15, 0, 5 and 35 above the worst.
+        assert_eq!(windowed.total(), 55);
         assert_eq!(windowed.index_of(15), 2);
         let flat = Roulette::new(&[-1, -1], SelectionScheme::Roulette);
         assert_eq!((flat.index_of(0), flat.index_of(1)), (0, 1));
@@ -635,6 +770,7 @@ mod tests {
             replace: Probability::ZERO,
             mutate: Probability::ZERO,
             repetition_step: false,
+            leg_shift: Probability::ZERO,
         };
         assert!(!mutate_fixed(BodyPlan::Six, &mut c, none, 255, &mut rng));
         assert_eq!(c, original);
@@ -667,6 +803,7 @@ mod tests {
             replace: settings.mutation.mutate_rate,
             mutate: Probability::ZERO,
             repetition_step: false,
+            leg_shift: Probability::ZERO,
         };
         assert!(mutate_variable(BodyPlan::Six, &mut v, always, &mut rng));
         assert_eq!(v.iterative.len(), 3);

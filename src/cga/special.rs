@@ -8,7 +8,7 @@ use super::chromosome::{
 };
 use super::config::{GeneEvalSettings, VariableSettings};
 use super::fitness::Evaluator;
-use super::operators::{flip_one_bit, mutate_repetitions};
+use super::operators::{flip_one_bit, leg_shift, leg_swap, mutate_repetitions};
 use crate::activation::Activation;
 use crate::body::BodyPlan;
 use crate::model::Model;
@@ -153,8 +153,7 @@ pub fn clean_up_fixed(
     // Move zero-repetition genes out: active genes first, in their order.
     let (active, idle): (Vec<Gene>, Vec<Gene>) =
         c.iterative.iter().partition(|g| g.repetitions > 0);
-    c.iterative = active;
-    c.iterative.extend(idle);
+    c.iterative = active.into_iter().chain(idle).collect();
     // Refill idle slots with random genes while the thresholds are not met.
     let mut active = c.iterative.iter().filter(|g| g.repetitions > 0).count();
     let mut repetitions: u32 = c.iterative.iter().map(|g| g.repetitions as u32).sum();
@@ -235,6 +234,8 @@ pub struct DfsTargets {
     pub task_genes: bool,
     /// With task genes: repetitions move by one instead of having a bit flipped.
     pub repetition_step: bool,
+    /// With task genes: leg shifts are among the moves.
+    pub leg_shift: bool,
 }
 
 impl DfsTargets {
@@ -252,6 +253,7 @@ enum Change {
     Coordinators(u32),
     Inhibitors(u32),
     Gene(usize, Gene),
+    Whole(FixedChromosome),
 }
 
 /// The inhibitor/coordinator DFS: `iterations` times, a random bit of the inhibitors or the
@@ -285,21 +287,36 @@ pub fn control_dfs(
         let genes = c.start.len() + c.iterative.len();
         let task = targets.task_genes && genes > 0 && (!targets.control() || rng.random_bool(0.5));
         let undo = if task {
-            let index = rng.random_range(0..genes);
-            let gene = if index < c.start.len() {
-                &mut c.start[index]
+            let move_kind = rng.random_range(0..if targets.leg_shift { 4 } else { 2 });
+            if move_kind >= 2 {
+                let before = c.clone();
+                let leg = rng.random_range(0..plan.legs());
+                if move_kind == 2 {
+                    leg_shift(c, leg, rng.random_bool(0.5));
+                } else {
+                    leg_swap(plan, c, leg, rng.random_range(0..plan.legs()));
+                }
+                Change::Whole(before)
             } else {
-                &mut c.iterative[index - c.start.len()]
-            };
-            let old = *gene;
-            if rng.random_bool(0.5) {
-                let word = flip_one_bit(gene.activation.0 as u32, plan.activation_bits(), rng);
-                gene.activation = Activation(word as u16);
-            } else {
-                gene.repetitions =
-                    mutate_repetitions(gene.repetitions, targets.repetition_step, rng);
+                let index = rng.random_range(0..genes);
+                let gene = if index < c.start.len() {
+                    &mut c.start[index]
+                } else {
+                    &mut c.iterative[index - c.start.len()]
+                };
+                let old = *gene;
+                if move_kind == 0 {
+                    // A leg's two bits are one command (lift, pull back): change it to one of the
+                    // three others, so a pushing leg can become a swinging one in one step.
+                    let leg = rng.random_range(0..plan.legs());
+                    let other = rng.random_range(1..4u16);
+                    gene.activation = Activation(gene.activation.0 ^ (other << (2 * leg)));
+                } else {
+                    gene.repetitions =
+                        mutate_repetitions(gene.repetitions, targets.repetition_step, rng);
+                }
+                Change::Gene(index, old)
             }
-            Change::Gene(index, old)
         } else {
             let flip_inhibitors = match (targets.coordinators, targets.inhibitors) {
                 (true, true) => rng.random_bool(0.5),
@@ -328,6 +345,7 @@ pub fn control_dfs(
         match undo {
             Change::Coordinators(old) => c.coordinators = old,
             Change::Inhibitors(old) => c.inhibitors = old,
+            Change::Whole(old) => *c = old,
             Change::Gene(index, old) => {
                 if index < c.start.len() {
                     c.start[index] = old;
@@ -384,8 +402,8 @@ mod tests {
         let mut c = FixedChromosome {
             coordinators: 0,
             inhibitors: 0,
-            start: vec![Gene::new(a, 0)],
-            iterative: vec![
+            start: smallvec::smallvec![Gene::new(a, 0)],
+            iterative: smallvec::smallvec![
                 Gene::new(a, 9),
                 Gene::new(Activation(0), 0),
                 Gene::new(lift_all, 3),
@@ -413,8 +431,8 @@ mod tests {
             }
         );
         assert_eq!(
-            c.iterative,
-            vec![
+            c.iterative.as_slice(),
+            [
                 Gene::new(a, 2),
                 Gene::new(b, 2),
                 Gene::new(Activation(0), 0),
@@ -436,8 +454,8 @@ mod tests {
         let mut c = FixedChromosome {
             coordinators: 0,
             inhibitors: 0,
-            start: vec![],
-            iterative: vec![
+            start: smallvec::smallvec![],
+            iterative: smallvec::smallvec![
                 Gene::new(Activation(0x555), 5),
                 Gene::new(Activation(0), 0),
                 Gene::new(Activation(0), 0),
@@ -504,8 +522,8 @@ mod tests {
         let mut chromosome = Chromosome::Fixed(FixedChromosome {
             coordinators: 0,
             inhibitors: 0x7fff,
-            start: vec![],
-            iterative: vec![Gene::new(a, 2), Gene::new(b, 2)],
+            start: smallvec::smallvec![],
+            iterative: smallvec::smallvec![Gene::new(a, 2), Gene::new(b, 2)],
         });
         let start = evaluator.evaluate(&model, &chromosome).total_ticks;
         let mut rng = Pcg64::seed_from_u64(4);
@@ -514,6 +532,7 @@ mod tests {
             inhibitors: true,
             task_genes: false,
             repetition_step: false,
+            leg_shift: false,
         };
         let (mut fitness, evaluations) = control_dfs(
             BodyPlan::Six,

@@ -7,6 +7,7 @@ mod learner_thread;
 mod logging;
 mod optimum;
 mod run;
+mod evolve;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -38,6 +39,8 @@ enum Command {
     Bench(bench::Args),
     /// The certified best long-run fitness of the model, with a witness gait.
     Optimum(optimum::Args),
+    /// Evolve gaits offline with the cyclic genetic algorithm (one or many seeds).
+    Evolve(evolve::Args),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +51,7 @@ fn main() -> ExitCode {
         Command::Evaluate(args) => evaluate::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Optimum(args) => optimum::run(args),
+        Command::Evolve(args) => evolve::run(args),
     };
     match result {
         Ok(code) => code,
