@@ -140,7 +140,7 @@ pub enum OptimumError {
 pub fn solve(model: &Model, limits: &OptimumLimits) -> Result<Solution, OptimumError> {
     match solve_exact(model, limits)? {
         Ok(optimum) => Ok(Solution::Exact(optimum)),
-        Err(reason) => Ok(Solution::Bounded(bound::bounded(model, reason))),
+        Err(reason) => Ok(Solution::Bounded(bound::bounded(model, reason, limits))),
     }
 }
 

@@ -50,14 +50,17 @@ fn bound_json(bound: &UpperBound) -> serde_json::Value {
         "fitness": bound.fitness(),
         "ticks_per_move": bound.ticks(),
         "per_move_ticks": bound.per_move_ticks,
+        "duty_ticks": bound.duty_ticks,
+        "duty_prices": bound.duty_prices,
     })
 }
 
 fn describe_bound(bound: &UpperBound) -> String {
     format!(
-        "upper bound {:.6} u per move (per-move bound {:.6})",
+        "upper bound {:.6} u per move (per-move bound {:.6}, duty-factor bound {:.6})",
         bound.fitness(),
         bound.per_move_ticks as f64 / TICKS_PER_UNIT as f64,
+        bound.duty_ticks as f64 / TICKS_PER_UNIT as f64,
     )
 }
 
