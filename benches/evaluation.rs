@@ -1,0 +1,93 @@
+//! One 100-move fitness evaluation, six and eight legs: the reference gaits and random gaits shaped
+//! like expanded 13-gene chromosomes. Throughput is in moves, so criterion's time per element is
+//! the time per move. docs/performance.md reports the numbers.
+
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use gaitd::activation::Activation;
+use gaitd::body::BodyPlan;
+use gaitd::capabilities::Capabilities;
+use gaitd::gait::reference;
+use gaitd::model::{MOVES_PER_EVALUATION, Model};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use std::hint::black_box;
+
+/// Random primitive gaits shaped like expanded fixed-length chromosomes: a start of 1-3
+/// activations, an iterative section of 4-40 built from genes repeated 1-4 times.
+fn gaits(plan: BodyPlan, count: usize) -> Vec<(Vec<Activation>, Vec<Activation>)> {
+    let mut rng = Pcg64Mcg::seed_from_u64(0x9a17_d000 + plan.legs() as u64);
+    (0..count)
+        .map(|_| {
+            let start_len = rng.random_range(1..=3);
+            let start = (0..start_len)
+                .map(|_| Activation(rng.random::<u16>() & plan.activation_mask()))
+                .collect();
+            let mut iterative = Vec::new();
+            let target = rng.random_range(4..=40);
+            while iterative.len() < target {
+                let gene = Activation(rng.random::<u16>() & plan.activation_mask());
+                let repetitions = rng.random_range(1..=4);
+                for _ in 0..repetitions.min(target - iterative.len()) {
+                    iterative.push(gene);
+                }
+            }
+            (start, iterative)
+        })
+        .collect()
+}
+
+fn evaluation(c: &mut Criterion) {
+    for plan in BodyPlan::ALL {
+        let model = Model::new(&Capabilities::defaults(plan)).unwrap();
+        let mut group = c.benchmark_group(format!("evaluate_{}_legs", plan.legs()));
+        group.throughput(Throughput::Elements(MOVES_PER_EVALUATION as u64));
+        let references = match plan {
+            BodyPlan::Six => vec![("tripod", reference::tripod())],
+            BodyPlan::Eight => vec![
+                ("quadripod", reference::quadripod()),
+                ("wave", reference::wave()),
+            ],
+        };
+        for (name, gait) in references {
+            group.bench_function(name, |b| {
+                b.iter(|| {
+                    model.evaluate_sections(
+                        black_box(gait.start()),
+                        black_box(gait.iterative()),
+                        MOVES_PER_EVALUATION,
+                        0,
+                    )
+                })
+            });
+        }
+        let random = gaits(plan, 1024);
+        let mut next = 0usize;
+        group.bench_function("random", |b| {
+            b.iter_batched(
+                || {
+                    next = (next + 1) % random.len();
+                    &random[next]
+                },
+                |(start, iterative)| {
+                    model.evaluate_sections(start, iterative, MOVES_PER_EVALUATION, 0)
+                },
+                BatchSize::SmallInput,
+            )
+        });
+        let mut next = 0usize;
+        group.bench_function("random_naive", |b| {
+            b.iter_batched(
+                || {
+                    next = (next + 1) % random.len();
+                    &random[next]
+                },
+                |(start, iterative)| model.evaluate_naive(start, iterative, MOVES_PER_EVALUATION, 0),
+                BatchSize::SmallInput,
+            )
+        });
+        group.finish();
+    }
+}
+
+criterion_group!(benches, evaluation);
+criterion_main!(benches);
