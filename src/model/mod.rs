@@ -104,7 +104,10 @@ pub struct Model {
     horizontal: Vec<Axis>,
     /// First row of each leg's block in `transitions`.
     leg_base_row: [u32; MAX_LEGS],
+    /// Padded with unused entries to a power of two, so `index & transition_mask` needs no bounds
+    /// check in the hot loop.
     transitions: Vec<Transition>,
+    transition_mask: usize,
     stances: Vec<StanceInfo>,
     stance_scores: Vec<StanceScore>,
     initial: RobotState,
@@ -209,6 +212,9 @@ impl Model {
             }
         }
 
+        let transition_mask = transitions.len().next_power_of_two() - 1;
+        transitions.resize(transition_mask + 1, Transition::default());
+
         let stances = StanceInfo::table(plan);
         let stance_scores = stances
             .iter()
@@ -261,6 +267,7 @@ impl Model {
             horizontal,
             leg_base_row,
             transitions,
+            transition_mask,
             stances,
             stance_scores,
             initial,
@@ -373,44 +380,7 @@ impl Model {
         activation: Activation,
         inhibitor_bits: u16,
     ) -> i64 {
-        match self.plan {
-            BodyPlan::Six => self.step_n::<6>(state, stance, activation, inhibitor_bits),
-            BodyPlan::Eight => self.step_n::<8>(state, stance, activation, inhibitor_bits),
-        }
-    }
-
-    #[inline(always)]
-    fn step_n<const LEGS: usize>(
-        &self,
-        state: &mut RobotState,
-        stance: &mut u16,
-        activation: Activation,
-        inhibitor_bits: u16,
-    ) -> i64 {
-        let word = self.apply_inhibitors(activation, *stance, inhibitor_bits).0 as usize;
-        let mut new_stance = 0u16;
-        let mut right_sum = 0i64;
-        let mut left_sum = 0i64;
-        let transitions = &self.transitions[..];
-        for leg in 0..LEGS {
-            let action = (word >> (2 * leg)) & 3;
-            let entry = transitions[(state[leg] as usize) * 4 + action];
-            state[leg] = entry.next_row_grounded & !GROUNDED_BIT;
-            new_stance |= ((entry.next_row_grounded >> 31) as u16) << leg;
-            if leg % 2 == 0 {
-                right_sum += entry.grounded_displacement as i64;
-            } else {
-                left_sum += entry.grounded_displacement as i64;
-            }
-        }
-        *stance = new_stance;
-        let score = &self.stance_scores[new_stance as usize];
-        let asymmetry =
-            (right_sum * score.right_multiplier - left_sum * score.left_multiplier).abs();
-        let scored =
-            (right_sum + left_sum) * score.forward_multiplier - asymmetry - score.balance_ticks;
-        // An unstable stance has all multipliers zero, so it scores exactly 0.
-        scored
+        self.run(state, stance, std::slice::from_ref(&activation), inhibitor_bits)
     }
 
     /// Runs a sequence of activations from a state, returning the summed score.
@@ -422,10 +392,68 @@ impl Model {
         sequence: &[Activation],
         inhibitor_bits: u16,
     ) -> i64 {
+        match (self.plan, inhibitor_bits == 0) {
+            (BodyPlan::Six, true) => self.run_n::<6, false>(state, stance, sequence, 0),
+            (BodyPlan::Six, false) => {
+                self.run_n::<6, true>(state, stance, sequence, inhibitor_bits)
+            }
+            (BodyPlan::Eight, true) => self.run_n::<8, false>(state, stance, sequence, 0),
+            (BodyPlan::Eight, false) => {
+                self.run_n::<8, true>(state, stance, sequence, inhibitor_bits)
+            }
+        }
+    }
+
+    /// The hot loop, specialised by leg count and by whether inhibitors can act (without them the
+    /// activation does not depend on the previous stance, which shortens the chain from one move
+    /// to the next). The state lives in registers for the whole sequence.
+    #[inline(always)]
+    fn run_n<const LEGS: usize, const INHIBIT: bool>(
+        &self,
+        state: &mut RobotState,
+        stance: &mut u16,
+        sequence: &[Activation],
+        inhibitor_bits: u16,
+    ) -> i64 {
+        let transitions = &self.transitions[..=self.transition_mask];
+        let mask = self.transition_mask;
+        let scores = &self.stance_scores[..1 << LEGS];
+        let mut rows: [u32; LEGS] = std::array::from_fn(|leg| state[leg]);
+        let mut current_stance = *stance;
         let mut total = 0i64;
         for &activation in sequence {
-            total += self.step(state, stance, activation, inhibitor_bits);
+            let word = if INHIBIT {
+                let blocked = scores[current_stance as usize & ((1 << LEGS) - 1)]
+                    .blocked_lift_bits
+                    & inhibitor_bits;
+                activation.0 & !blocked
+            } else {
+                activation.0
+            } as usize;
+            let mut new_stance = 0u16;
+            let mut right_sum = 0i64;
+            let mut left_sum = 0i64;
+            for (leg, row) in rows.iter_mut().enumerate() {
+                let action = (word >> (2 * leg)) & 3;
+                let entry = transitions[(*row as usize * 4 + action) & mask];
+                *row = entry.next_row_grounded & !GROUNDED_BIT;
+                new_stance |= ((entry.next_row_grounded >> 31) as u16) << leg;
+                if leg % 2 == 0 {
+                    right_sum += entry.grounded_displacement as i64;
+                } else {
+                    left_sum += entry.grounded_displacement as i64;
+                }
+            }
+            current_stance = new_stance;
+            let score = &scores[new_stance as usize & ((1 << LEGS) - 1)];
+            let asymmetry =
+                (right_sum * score.right_multiplier - left_sum * score.left_multiplier).abs();
+            // An unstable stance has all multipliers zero, so it scores exactly 0.
+            total +=
+                (right_sum + left_sum) * score.forward_multiplier - asymmetry - score.balance_ticks;
         }
+        state[..LEGS].copy_from_slice(&rows);
+        *stance = current_stance;
         total
     }
 
@@ -442,7 +470,6 @@ impl Model {
         moves: u32,
         neighbour_inhibitors: u16,
     ) -> Evaluation {
-        const MAX_REMEMBERED_PASSES: usize = 128;
         let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
         let mut state = self.initial;
         let mut stance = self.initial_stance;
@@ -456,14 +483,18 @@ impl Model {
                 total_ticks: total,
             };
         }
-        let mut seen_states = [[0u32; MAX_LEGS]; MAX_REMEMBERED_PASSES];
-        let mut seen_at = [(0usize, 0i64); MAX_REMEMBERED_PASSES];
-        let mut seen = 0usize;
+        // Brent's cycle detection on the pass-boundary states: one remembered state, compared
+        // once per pass, catches every repetition within twice its first occurrence.
+        let (mut checkpoint, mut checkpoint_done, mut checkpoint_total) = (state, done, total);
+        let (mut power, mut passes) = (1usize, 0usize);
         while done < moves_total {
-            if let Some(previous) = seen_states[..seen].iter().position(|s| *s == state) {
-                let (moves_then, total_then) = seen_at[previous];
-                let period_moves = done - moves_then;
-                let period_ticks = total - total_then;
+            let n = iterative.len().min(moves_total - done);
+            total += self.run(&mut state, &mut stance, &iterative[..n], inhibitor_bits);
+            done += n;
+            passes += 1;
+            if done < moves_total && state == checkpoint {
+                let period_moves = done - checkpoint_done;
+                let period_ticks = total - checkpoint_total;
                 let repeats = (moves_total - done) / period_moves;
                 total += repeats as i64 * period_ticks;
                 done += repeats * period_moves;
@@ -474,14 +505,11 @@ impl Model {
                 }
                 break;
             }
-            if seen < MAX_REMEMBERED_PASSES {
-                seen_states[seen] = state;
-                seen_at[seen] = (done, total);
-                seen += 1;
+            if passes == power {
+                (checkpoint, checkpoint_done, checkpoint_total) = (state, done, total);
+                power *= 2;
+                passes = 0;
             }
-            let n = iterative.len().min(moves_total - done);
-            total += self.run(&mut state, &mut stance, &iterative[..n], inhibitor_bits);
-            done += n;
         }
         Evaluation {
             moves: moves_total as u32,
