@@ -8,6 +8,7 @@
 //! single result. docs/model.md states the model in full.
 
 pub mod automaton;
+mod kernel;
 pub mod optimum;
 pub mod stance;
 
@@ -104,12 +105,11 @@ pub struct Model {
     horizontal: Vec<Axis>,
     /// First row of each leg's block in `transitions`.
     leg_base_row: [u32; MAX_LEGS],
-    /// Padded with unused entries to a power of two, so `index & transition_mask` needs no bounds
-    /// check in the hot loop.
     transitions: Vec<Transition>,
-    transition_mask: usize,
     stances: Vec<StanceInfo>,
     stance_scores: Vec<StanceScore>,
+    /// The fast kernel of `evaluate_sections`, when its tables are small enough.
+    kernel: Option<kernel::Kernel>,
     initial: RobotState,
     initial_stance: u16,
 }
@@ -128,6 +128,61 @@ impl Evaluation {
             return 0.0;
         }
         self.total_ticks as f64 / (self.moves as f64 * TICKS_PER_UNIT as f64)
+    }
+}
+
+/// The start section once, then the iterative section until `moves`, with `run` playing a
+/// sequence from a state and returning its score. Once the state at the start of an iterative pass
+/// repeats, the rest is whole repetitions of the same passes, added by multiplication; Brent's
+/// cycle detection finds the repetition with one remembered state, compared once per pass, within
+/// twice its first occurrence.
+#[inline(always)]
+fn evaluate_with<S: Copy + PartialEq>(
+    start: &[Activation],
+    iterative: &[Activation],
+    moves: u32,
+    state: &mut S,
+    mut run: impl FnMut(&mut S, &[Activation]) -> i64,
+) -> Evaluation {
+    let moves_total = moves as usize;
+    let head = start.len().min(moves_total);
+    let mut total = run(state, &start[..head]);
+    let mut done = head;
+    if done == moves_total || iterative.is_empty() {
+        return Evaluation {
+            moves: done as u32,
+            total_ticks: total,
+        };
+    }
+    let (mut checkpoint, mut checkpoint_done, mut checkpoint_total) = (*state, done, total);
+    let (mut power, mut passes) = (1usize, 0usize);
+    while done < moves_total {
+        let n = iterative.len().min(moves_total - done);
+        total += run(state, &iterative[..n]);
+        done += n;
+        passes += 1;
+        if done < moves_total && *state == checkpoint {
+            let period_moves = done - checkpoint_done;
+            let period_ticks = total - checkpoint_total;
+            let repeats = (moves_total - done) / period_moves;
+            total += repeats as i64 * period_ticks;
+            done += repeats * period_moves;
+            while done < moves_total {
+                let n = iterative.len().min(moves_total - done);
+                total += run(state, &iterative[..n]);
+                done += n;
+            }
+            break;
+        }
+        if passes == power {
+            (checkpoint, checkpoint_done, checkpoint_total) = (*state, done, total);
+            power *= 2;
+            passes = 0;
+        }
+    }
+    Evaluation {
+        moves: moves_total as u32,
+        total_ticks: total,
     }
 }
 
@@ -212,9 +267,6 @@ impl Model {
             }
         }
 
-        let transition_mask = transitions.len().next_power_of_two() - 1;
-        transitions.resize(transition_mask + 1, Transition::default());
-
         let stances = StanceInfo::table(plan);
         let stance_scores = stances
             .iter()
@@ -259,7 +311,7 @@ impl Model {
             }
         }
 
-        Ok(Model {
+        let mut model = Model {
             plan,
             capabilities: capabilities.clone(),
             weights,
@@ -267,12 +319,14 @@ impl Model {
             horizontal,
             leg_base_row,
             transitions,
-            transition_mask,
             stances,
             stance_scores,
+            kernel: None,
             initial,
             initial_stance,
-        })
+        };
+        model.kernel = kernel::Kernel::build(&model);
+        Ok(model)
     }
 
     pub fn plan(&self) -> BodyPlan {
@@ -371,8 +425,8 @@ impl Model {
         Activation(activation.0 & !blocked)
     }
 
-    /// One move (steps 1-5): updates `state` and `stance`, returns the move's score in ticks.
-    #[inline(always)]
+    /// One move (steps 1-5): updates `state` and `stance`, returns the move's score in ticks. This
+    /// is the reference implementation: a plain loop over the legs.
     pub fn step(
         &self,
         state: &mut RobotState,
@@ -380,81 +434,39 @@ impl Model {
         activation: Activation,
         inhibitor_bits: u16,
     ) -> i64 {
-        self.run(state, stance, std::slice::from_ref(&activation), inhibitor_bits)
-    }
-
-    /// Runs a sequence of activations from a state, returning the summed score.
-    #[inline]
-    fn run(
-        &self,
-        state: &mut RobotState,
-        stance: &mut u16,
-        sequence: &[Activation],
-        inhibitor_bits: u16,
-    ) -> i64 {
-        match (self.plan, inhibitor_bits == 0) {
-            (BodyPlan::Six, true) => self.run_n::<6, false>(state, stance, sequence, 0),
-            (BodyPlan::Six, false) => {
-                self.run_n::<6, true>(state, stance, sequence, inhibitor_bits)
+        let word = self.apply_inhibitors(activation, *stance, inhibitor_bits);
+        let mut new_stance = 0u16;
+        let mut right_sum = 0i64;
+        let mut left_sum = 0i64;
+        for (leg, row) in state.iter_mut().enumerate().take(self.plan.legs()) {
+            let entry = self.transitions[*row as usize * 4 + word.leg_action(leg)];
+            *row = entry.next_row_grounded & !GROUNDED_BIT;
+            if entry.next_row_grounded & GROUNDED_BIT != 0 {
+                new_stance |= 1 << leg;
             }
-            (BodyPlan::Eight, true) => self.run_n::<8, false>(state, stance, sequence, 0),
-            (BodyPlan::Eight, false) => {
-                self.run_n::<8, true>(state, stance, sequence, inhibitor_bits)
-            }
-        }
-    }
-
-    /// The hot loop, specialised by leg count and by whether inhibitors can act (without them the
-    /// activation does not depend on the previous stance, which shortens the chain from one move
-    /// to the next). The state lives in registers for the whole sequence.
-    #[inline(always)]
-    fn run_n<const LEGS: usize, const INHIBIT: bool>(
-        &self,
-        state: &mut RobotState,
-        stance: &mut u16,
-        sequence: &[Activation],
-        inhibitor_bits: u16,
-    ) -> i64 {
-        let transitions = &self.transitions[..=self.transition_mask];
-        let mask = self.transition_mask;
-        let scores = &self.stance_scores[..1 << LEGS];
-        let mut rows: [u32; LEGS] = std::array::from_fn(|leg| state[leg]);
-        let mut current_stance = *stance;
-        let mut total = 0i64;
-        for &activation in sequence {
-            let word = if INHIBIT {
-                let blocked = scores[current_stance as usize & ((1 << LEGS) - 1)]
-                    .blocked_lift_bits
-                    & inhibitor_bits;
-                activation.0 & !blocked
+            if leg % 2 == 0 {
+                right_sum += entry.grounded_displacement as i64;
             } else {
-                activation.0
-            } as usize;
-            let mut new_stance = 0u16;
-            let mut right_sum = 0i64;
-            let mut left_sum = 0i64;
-            for (leg, row) in rows.iter_mut().enumerate() {
-                let action = (word >> (2 * leg)) & 3;
-                let entry = transitions[(*row as usize * 4 + action) & mask];
-                *row = entry.next_row_grounded & !GROUNDED_BIT;
-                new_stance |= ((entry.next_row_grounded >> 31) as u16) << leg;
-                if leg % 2 == 0 {
-                    right_sum += entry.grounded_displacement as i64;
-                } else {
-                    left_sum += entry.grounded_displacement as i64;
-                }
+                left_sum += entry.grounded_displacement as i64;
             }
-            current_stance = new_stance;
-            let score = &scores[new_stance as usize & ((1 << LEGS) - 1)];
-            let asymmetry =
-                (right_sum * score.right_multiplier - left_sum * score.left_multiplier).abs();
-            // An unstable stance has all multipliers zero, so it scores exactly 0.
-            total +=
-                (right_sum + left_sum) * score.forward_multiplier - asymmetry - score.balance_ticks;
         }
-        state[..LEGS].copy_from_slice(&rows);
-        *stance = current_stance;
-        total
+        *stance = new_stance;
+        // An unstable stance has all multipliers zero, so it scores exactly 0.
+        kernel::score_ticks(&self.stance_scores[new_stance as usize], right_sum, left_sum)
+    }
+
+    /// Runs a sequence of activations with the reference step, returning the summed score.
+    fn run_reference(
+        &self,
+        state: &mut RobotState,
+        stance: &mut u16,
+        sequence: &[Activation],
+        inhibitor_bits: u16,
+    ) -> i64 {
+        sequence
+            .iter()
+            .map(|&a| self.step(state, stance, a, inhibitor_bits))
+            .sum()
     }
 
     /// Fitness of a primitive gait: the start section once, then the iterative section repeated
@@ -471,49 +483,19 @@ impl Model {
         neighbour_inhibitors: u16,
     ) -> Evaluation {
         let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
-        let mut state = self.initial;
-        let mut stance = self.initial_stance;
-        let moves_total = moves as usize;
-        let head = start.len().min(moves_total);
-        let mut total = self.run(&mut state, &mut stance, &start[..head], inhibitor_bits);
-        let mut done = head;
-        if done == moves_total || iterative.is_empty() {
-            return Evaluation {
-                moves: done as u32,
-                total_ticks: total,
-            };
-        }
-        // Brent's cycle detection on the pass-boundary states: one remembered state, compared
-        // once per pass, catches every repetition within twice its first occurrence.
-        let (mut checkpoint, mut checkpoint_done, mut checkpoint_total) = (state, done, total);
-        let (mut power, mut passes) = (1usize, 0usize);
-        while done < moves_total {
-            let n = iterative.len().min(moves_total - done);
-            total += self.run(&mut state, &mut stance, &iterative[..n], inhibitor_bits);
-            done += n;
-            passes += 1;
-            if done < moves_total && state == checkpoint {
-                let period_moves = done - checkpoint_done;
-                let period_ticks = total - checkpoint_total;
-                let repeats = (moves_total - done) / period_moves;
-                total += repeats as i64 * period_ticks;
-                done += repeats * period_moves;
-                while done < moves_total {
-                    let n = iterative.len().min(moves_total - done);
-                    total += self.run(&mut state, &mut stance, &iterative[..n], inhibitor_bits);
-                    done += n;
-                }
-                break;
+        match &self.kernel {
+            Some(kernel) => {
+                let mut state = kernel.initial();
+                evaluate_with(start, iterative, moves, &mut state, |state, sequence| {
+                    kernel.run(self.plan, state, sequence, inhibitor_bits)
+                })
             }
-            if passes == power {
-                (checkpoint, checkpoint_done, checkpoint_total) = (state, done, total);
-                power *= 2;
-                passes = 0;
+            None => {
+                let mut state = (self.initial, self.initial_stance);
+                evaluate_with(start, iterative, moves, &mut state, |state, sequence| {
+                    self.run_reference(&mut state.0, &mut state.1, sequence, inhibitor_bits)
+                })
             }
-        }
-        Evaluation {
-            moves: moves_total as u32,
-            total_ticks: total,
         }
     }
 

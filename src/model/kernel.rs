@@ -1,0 +1,261 @@
+//! The fast evaluation kernel: the same moves and scores as [`Model::step`], with the legs taken in
+//! pairs (the two legs of a segment) and the score looked up in one dense table.
+//!
+//! Each pair's table maps (pair state, the pair's four actuator bits) to the next pair state and
+//! an additive `key`: the pair's grounded bits and its grounded feet's backward movements, placed
+//! so that the keys of all pairs add up to the index of the move's score in the score table
+//! (stance, right sum, left sum). A move is then one load and two adds per pair and one load for
+//! the score. Scores are held in units of their greatest common divisor so they fit 32 bits; the
+//! total is multiplied back, so every result is exactly that of the reference step. Capabilities
+//! whose tables would be too large get no kernel and evaluate with the reference step.
+
+use super::{GROUNDED_BIT, Model, StanceScore, Transition};
+use crate::activation::Activation;
+use crate::body::BodyPlan;
+
+/// Largest pair table (entries of 8 bytes) and score table (entries of 4 bytes) the kernel builds.
+const MAX_PAIR_ENTRIES: usize = 1 << 14;
+const MAX_SCORE_ENTRIES: usize = 1 << 16;
+
+/// Most pairs (eight legs).
+pub(super) const MAX_PAIRS: usize = 4;
+
+/// The kernel's robot state: per pair, the first entry of its current state's row.
+pub(super) type PairState = [u32; MAX_PAIRS];
+
+#[derive(Copy, Clone, Debug, Default)]
+struct PairEntry {
+    /// First entry of the next state's row (the row's 16 entries are the 16 actions); top bits:
+    /// the pair's grounded legs (bit 30 the right leg, bit 31 the left), for the inhibitors.
+    next_row: u32,
+    key: i32,
+}
+
+const ROW_MASK: u32 = (1 << 30) - 1;
+
+#[derive(Clone, Debug)]
+pub(super) struct Kernel {
+    pairs: usize,
+    /// All pairs' rows, padded to a power of two so `index & entry_mask` needs no bounds check.
+    entries: Vec<PairEntry>,
+    entry_mask: usize,
+    /// Score by key, in `score_unit` ticks; padded to a power of two.
+    scores: Vec<i32>,
+    score_mask: usize,
+    score_unit: i64,
+    /// Added to the sum of the pairs' keys (offsets that make the side sums non-negative).
+    key_base: i32,
+    initial: PairState,
+    /// Per stance, the vertical-actuator bits a neighbour inhibitor blocks (see `StanceScore`).
+    blocked_lift_bits: Vec<u16>,
+    /// Per row (entry index / 16), the grounded bits of its state (right leg bit 0, left bit 1).
+    row_stance: Vec<u8>,
+}
+
+fn gcd(a: i64, b: i64) -> i64 {
+    let (mut a, mut b) = (a.unsigned_abs(), b.unsigned_abs());
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a as i64
+}
+
+impl Kernel {
+    /// The kernel for a model, or `None` when its tables would be too large.
+    pub(super) fn build(model: &Model) -> Option<Kernel> {
+        let legs = model.plan.legs();
+        let pairs = legs / 2;
+        let leg_rows = |leg: usize| {
+            let base = model.leg_base_row[leg] as usize * 4;
+            &model.transitions[base..base + model.leg_states(leg) * 4]
+        };
+        let unit = (0..legs)
+            .flat_map(|leg| leg_rows(leg).iter().map(|t| t.grounded_displacement as i64))
+            .fold(0, gcd)
+            .max(1);
+        // Largest |sum of displacements| per side, in units.
+        let mut reach = [0i64; 2];
+        for leg in 0..legs {
+            reach[leg % 2] += leg_rows(leg)
+                .iter()
+                .map(|t| (t.grounded_displacement as i64 / unit).abs())
+                .max()
+                .unwrap_or(0);
+        }
+        let (right_span, left_span) = (2 * reach[0] + 1, 2 * reach[1] + 1);
+        let stance_span = right_span * left_span;
+        let score_len = (stance_span << legs) as usize;
+        if score_len > MAX_SCORE_ENTRIES {
+            return None;
+        }
+
+        // Scores in ticks at every key, then in units of their common divisor.
+        let mut ticks = vec![0i64; score_len];
+        for (stance, score) in model.stance_scores.iter().enumerate() {
+            for right in -reach[0]..=reach[0] {
+                for left in -reach[1]..=reach[1] {
+                    let key = stance as i64 * stance_span
+                        + (right + reach[0]) * left_span
+                        + (left + reach[1]);
+                    ticks[key as usize] = score_ticks(score, right * unit, left * unit);
+                }
+            }
+        }
+        let score_unit = ticks.iter().copied().fold(0, gcd).max(1);
+        let mut scores: Vec<i32> = Vec::with_capacity(score_len.next_power_of_two());
+        for t in ticks {
+            scores.push(i32::try_from(t / score_unit).ok()?);
+        }
+        scores.resize(score_len.next_power_of_two(), 0);
+
+        let key_of = |leg: usize, t: &Transition| -> i64 {
+            let grounded = (t.next_row_grounded >> 31) as i64;
+            let displacement = t.grounded_displacement as i64 / unit;
+            (grounded << leg) * stance_span
+                + if leg % 2 == 0 {
+                    displacement * left_span
+                } else {
+                    displacement
+                }
+        };
+        let mut entries: Vec<PairEntry> = Vec::new();
+        let mut row_stance: Vec<u8> = Vec::new();
+        let grounded_at = |leg: usize, local: usize| {
+            let v = local / model.horizontal[leg].len();
+            (model.vertical[leg].positions[v] <= 0) as u8
+        };
+        let mut initial = [0u32; MAX_PAIRS];
+        for (pair, slot) in initial.iter_mut().enumerate().take(pairs) {
+            let (right, left) = (2 * pair, 2 * pair + 1);
+            let (right_states, left_states) = (model.leg_states(right), model.leg_states(left));
+            if right_states * left_states * 16 > MAX_PAIR_ENTRIES {
+                return None;
+            }
+            let base = entries.len() as u32;
+            *slot = base;
+            for r in 0..right_states {
+                for l in 0..left_states {
+                    row_stance.push(grounded_at(right, r) | grounded_at(left, l) << 1);
+                    for action in 0..16 {
+                        let tr = leg_rows(right)[r * 4 + (action & 3)];
+                        let tl = leg_rows(left)[l * 4 + (action >> 2)];
+                        let next_r = ((tr.next_row_grounded & !GROUNDED_BIT)
+                            - model.leg_base_row[right]) as usize;
+                        let next_l = ((tl.next_row_grounded & !GROUNDED_BIT)
+                            - model.leg_base_row[left]) as usize;
+                        let next_row = base + ((next_r * left_states + next_l) * 16) as u32;
+                        entries.push(PairEntry {
+                            next_row: next_row
+                                | (tr.next_row_grounded >> 31) << 30
+                                | (tl.next_row_grounded >> 31) << 31,
+                            key: i32::try_from(key_of(right, &tr) + key_of(left, &tl)).ok()?,
+                        });
+                    }
+                }
+            }
+        }
+        if entries.len() > ROW_MASK as usize {
+            return None;
+        }
+        let entry_mask = entries.len().next_power_of_two() - 1;
+        entries.resize(entry_mask + 1, PairEntry::default());
+        Some(Kernel {
+            pairs,
+            entries,
+            entry_mask,
+            score_mask: scores.len() - 1,
+            scores,
+            score_unit,
+            key_base: i32::try_from(reach[0] * left_span + reach[1]).ok()?,
+            initial,
+            blocked_lift_bits: model
+                .stance_scores
+                .iter()
+                .map(|s| s.blocked_lift_bits)
+                .collect(),
+            row_stance,
+        })
+    }
+
+    pub(super) fn initial(&self) -> PairState {
+        self.initial
+    }
+
+    /// Runs a sequence from `state`; returns the summed score in ticks.
+    #[inline]
+    pub(super) fn run(
+        &self,
+        plan: BodyPlan,
+        state: &mut PairState,
+        sequence: &[Activation],
+        inhibitor_bits: u16,
+    ) -> i64 {
+        let units = match (plan, inhibitor_bits == 0) {
+            (BodyPlan::Six, true) => self.run_pairs::<3, false>(state, sequence, 0),
+            (BodyPlan::Six, false) => {
+                self.run_pairs::<3, true>(state, sequence, inhibitor_bits)
+            }
+            (BodyPlan::Eight, true) => self.run_pairs::<4, false>(state, sequence, 0),
+            (BodyPlan::Eight, false) => {
+                self.run_pairs::<4, true>(state, sequence, inhibitor_bits)
+            }
+        };
+        units * self.score_unit
+    }
+
+    /// The loop, specialised by pair count and by whether inhibitors can act: without them the
+    /// stance is not needed from one move to the next, only the keys.
+    #[inline(always)]
+    fn run_pairs<const PAIRS: usize, const INHIBIT: bool>(
+        &self,
+        state: &mut PairState,
+        sequence: &[Activation],
+        inhibitor_bits: u16,
+    ) -> i64 {
+        debug_assert_eq!(PAIRS, self.pairs);
+        let entries = &self.entries[..=self.entry_mask];
+        let scores = &self.scores[..=self.score_mask];
+        let blocked = &self.blocked_lift_bits[..1 << (2 * PAIRS)];
+        let mut rows: [u32; PAIRS] = std::array::from_fn(|pair| state[pair]);
+        let mut current_stance = if INHIBIT { self.stance_of(&rows) } else { 0 };
+        let mut total = 0i64;
+        for &activation in sequence {
+            let word = if INHIBIT {
+                let stance_index = current_stance as usize & ((1 << (2 * PAIRS)) - 1);
+                activation.0 & !(blocked[stance_index] & inhibitor_bits)
+            } else {
+                activation.0
+            } as usize;
+            let mut key = self.key_base;
+            let mut new_stance = 0u32;
+            for (pair, row) in rows.iter_mut().enumerate() {
+                let action = (word >> (4 * pair)) & 15;
+                let entry = entries[(*row as usize + action) & self.entry_mask];
+                *row = entry.next_row & ROW_MASK;
+                key += entry.key;
+                if INHIBIT {
+                    new_stance |= (entry.next_row >> 30) << (2 * pair);
+                }
+            }
+            if INHIBIT {
+                current_stance = new_stance as u16;
+            }
+            total += scores[key as usize & self.score_mask] as i64;
+        }
+        state[..PAIRS].copy_from_slice(&rows);
+        total
+    }
+
+    /// The grounded legs of a state.
+    fn stance_of<const PAIRS: usize>(&self, rows: &[u32; PAIRS]) -> u16 {
+        rows.iter().enumerate().fold(0u16, |stance, (pair, &row)| {
+            stance | (self.row_stance[row as usize >> 4] as u16) << (2 * pair)
+        })
+    }
+}
+
+/// The reference score of a move (step 5), in ticks.
+pub(super) fn score_ticks(score: &StanceScore, right_sum: i64, left_sum: i64) -> i64 {
+    let asymmetry = (right_sum * score.right_multiplier - left_sum * score.left_multiplier).abs();
+    (right_sum + left_sum) * score.forward_multiplier - asymmetry - score.balance_ticks
+}
