@@ -5,7 +5,7 @@
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use gaitd::activation::Activation;
 use gaitd::body::BodyPlan;
-use gaitd::capabilities::Capabilities;
+use gaitd::capabilities::{Capabilities, LegPatch, LegSelector};
 use gaitd::gait::reference;
 use gaitd::model::{MOVES_PER_EVALUATION, Model};
 use rand::{RngExt, SeedableRng};
@@ -36,9 +36,24 @@ fn gaits(plan: BodyPlan, count: usize) -> Vec<(Vec<Activation>, Vec<Activation>)
         .collect()
 }
 
+/// Capabilities as measured on a damaged robot: values in hundredths, too fine for the kernel's
+/// dense score table, so scores come from the formula.
+fn measured(plan: BodyPlan) -> Capabilities {
+    let patch = LegPatch {
+        max_back: Some(13.73),
+        horizontal_rate: Some(6.81),
+        vertical_rate: Some(9.37),
+        ..LegPatch::default()
+    };
+    Capabilities::defaults(plan)
+        .patched(LegSelector::One(3), &patch)
+        .unwrap()
+}
+
 fn evaluation(c: &mut Criterion) {
     for plan in BodyPlan::ALL {
         let model = Model::new(&Capabilities::defaults(plan)).unwrap();
+        let damaged = Model::new(&measured(plan)).unwrap();
         let mut group = c.benchmark_group(format!("evaluate_{}_legs", plan.legs()));
         group.throughput(Throughput::Elements(MOVES_PER_EVALUATION as u64));
         let references = match plan {
@@ -74,6 +89,34 @@ fn evaluation(c: &mut Criterion) {
                 BatchSize::SmallInput,
             )
         });
+        let mut next = 0usize;
+        group.bench_function("random_measured_capabilities", |b| {
+            b.iter_batched(
+                || {
+                    next = (next + 1) % random.len();
+                    &random[next]
+                },
+                |(start, iterative)| {
+                    damaged.evaluate_sections(start, iterative, MOVES_PER_EVALUATION, 0)
+                },
+                BatchSize::SmallInput,
+            )
+        });
+        if plan == BodyPlan::Eight {
+            let mut next = 0usize;
+            group.bench_function("random_inhibited", |b| {
+                b.iter_batched(
+                    || {
+                        next = (next + 1) % random.len();
+                        (&random[next], (next as u16).wrapping_mul(0x9e37) & 0xff)
+                    },
+                    |((start, iterative), inhibitors)| {
+                        model.evaluate_sections(start, iterative, MOVES_PER_EVALUATION, inhibitors)
+                    },
+                    BatchSize::SmallInput,
+                )
+            });
+        }
         let mut next = 0usize;
         group.bench_function("random_naive", |b| {
             b.iter_batched(

@@ -2,20 +2,22 @@
 //! pairs (the two legs of a segment) and the score looked up in one dense table.
 //!
 //! Each pair's table maps (pair state, the pair's four actuator bits) to the next pair state and
-//! an additive `key`: the pair's grounded bits and its grounded feet's backward movements, placed
-//! so that the keys of all pairs add up to the index of the move's score in the score table
-//! (stance, right sum, left sum). A move is then one load and two adds per pair and one load for
-//! the score. Scores are held in units of their greatest common divisor so they fit 32 bits; the
-//! total is multiplied back, so every result is exactly that of the reference step. Capabilities
-//! whose tables would be too large get no kernel and evaluate with the reference step.
+//! an additive `key`: the pair's grounded bits and its grounded feet's backward movements in
+//! separate bit fields (stance | right sum + offset | left sum + offset), so that the keys of all
+//! pairs add up to the move's whole key. A move is then one load and two adds per pair, and the
+//! score is either one load from a dense table indexed by the key (when the displacements are
+//! coarse enough for it to be small; scores are then held in units of their greatest common
+//! divisor so they fit 32 bits, and the total is multiplied back) or the reference formula on the
+//! key's fields. Every result is exactly that of the reference step. Capabilities whose pair
+//! tables would be too large get no kernel and evaluate with the reference step.
 
 use super::{GROUNDED_BIT, Model, StanceScore, Transition};
 use crate::activation::Activation;
 use crate::body::BodyPlan;
 
 /// Largest pair table (entries of 8 bytes) and score table (entries of 4 bytes) the kernel builds.
-const MAX_PAIR_ENTRIES: usize = 1 << 14;
-const MAX_SCORE_ENTRIES: usize = 1 << 16;
+const MAX_PAIR_ENTRIES: usize = 1 << 16;
+const MAX_SCORE_ENTRIES: usize = 1 << 18;
 
 /// Most pairs (eight legs).
 pub(super) const MAX_PAIRS: usize = 4;
@@ -23,12 +25,36 @@ pub(super) const MAX_PAIRS: usize = 4;
 /// The kernel's robot state: per pair, the first entry of its current state's row.
 pub(super) type PairState = [u32; MAX_PAIRS];
 
+/// Where the key keeps its fields: left sum (plus offset) in the low `right_shift` bits, right sum
+/// (plus offset) above it up to `stance_shift`, the stance above that.
+#[derive(Copy, Clone, Debug)]
+struct KeyFields {
+    right_shift: u32,
+    stance_shift: u32,
+    right_offset: i64,
+    left_offset: i64,
+    /// Ticks per displacement unit of the sums.
+    unit: i64,
+}
+
+impl KeyFields {
+    /// The reference score of a move from its key.
+    #[inline(always)]
+    fn score(&self, scores: &[StanceScore], key: i64) -> i64 {
+        let stance = (key >> self.stance_shift) as usize;
+        let right = ((key >> self.right_shift) & ((1 << (self.stance_shift - self.right_shift)) - 1))
+            - self.right_offset;
+        let left = (key & ((1 << self.right_shift) - 1)) - self.left_offset;
+        score_ticks(&scores[stance], right * self.unit, left * self.unit)
+    }
+}
+
 #[derive(Copy, Clone, Debug, Default)]
 struct PairEntry {
+    key: i64,
     /// First entry of the next state's row (the row's 16 entries are the 16 actions); top bits:
     /// the pair's grounded legs (bit 30 the right leg, bit 31 the left), for the inhibitors.
     next_row: u32,
-    key: i32,
 }
 
 const ROW_MASK: u32 = (1 << 30) - 1;
@@ -39,12 +65,15 @@ pub(super) struct Kernel {
     /// All pairs' rows, padded to a power of two so `index & entry_mask` needs no bounds check.
     entries: Vec<PairEntry>,
     entry_mask: usize,
-    /// Score by key, in `score_unit` ticks; padded to a power of two.
+    /// Score by key, in `score_unit` ticks, when small enough (empty otherwise).
     scores: Vec<i32>,
-    score_mask: usize,
     score_unit: i64,
+    /// Per stance, the multipliers of the reference formula (for keys without a dense table),
+    /// with the right and left multipliers already times the displacement unit.
+    stance_scores: Vec<StanceScore>,
+    fields: KeyFields,
     /// Added to the sum of the pairs' keys (offsets that make the side sums non-negative).
-    key_base: i32,
+    key_base: i64,
     initial: PairState,
     /// Per stance, the vertical-actuator bits a neighbour inhibitor blocks (see `StanceScore`).
     blocked_lift_bits: Vec<u16>,
@@ -82,38 +111,53 @@ impl Kernel {
                 .max()
                 .unwrap_or(0);
         }
-        let (right_span, left_span) = (2 * reach[0] + 1, 2 * reach[1] + 1);
-        let stance_span = right_span * left_span;
-        let score_len = (stance_span << legs) as usize;
-        if score_len > MAX_SCORE_ENTRIES {
+        let bits = |span: i64| 64 - (span as u64).leading_zeros();
+        let right_shift = bits(2 * reach[1] + 1);
+        let stance_shift = right_shift + bits(2 * reach[0] + 1);
+        if stance_shift as usize + legs > 62 {
             return None;
         }
+        let fields = KeyFields {
+            right_shift,
+            stance_shift,
+            right_offset: reach[0],
+            left_offset: reach[1],
+            unit,
+        };
+        let key_base = (reach[0] << right_shift) + reach[1];
 
-        // Scores in ticks at every key, then in units of their common divisor.
-        let mut ticks = vec![0i64; score_len];
-        for (stance, score) in model.stance_scores.iter().enumerate() {
-            for right in -reach[0]..=reach[0] {
-                for left in -reach[1]..=reach[1] {
-                    let key = stance as i64 * stance_span
-                        + (right + reach[0]) * left_span
-                        + (left + reach[1]);
-                    ticks[key as usize] = score_ticks(score, right * unit, left * unit);
-                }
-            }
-        }
-        let score_unit = ticks.iter().copied().fold(0, gcd).max(1);
-        let mut scores: Vec<i32> = Vec::with_capacity(score_len.next_power_of_two());
-        for t in ticks {
-            scores.push(i32::try_from(t / score_unit).ok()?);
-        }
-        scores.resize(score_len.next_power_of_two(), 0);
+        // A dense table of scores in units of their common divisor, where it is small enough.
+        let score_len = 1usize << (stance_shift as usize + legs);
+        let scores = if score_len <= MAX_SCORE_ENTRIES {
+            let ticks: Vec<i64> = (0..score_len as i64)
+                .map(|key| {
+                    let right = (key >> right_shift) & ((1 << (stance_shift - right_shift)) - 1);
+                    let left = key & ((1 << right_shift) - 1);
+                    // Keys outside the fields' ranges never occur; give them 0.
+                    if right > 2 * reach[0] || left > 2 * reach[1] {
+                        0
+                    } else {
+                        fields.score(&model.stance_scores, key)
+                    }
+                })
+                .collect();
+            let score_unit = ticks.iter().copied().fold(0, gcd).max(1);
+            ticks
+                .iter()
+                .map(|&t| i32::try_from(t / score_unit).ok())
+                .collect::<Option<Vec<i32>>>()
+                .map(|scores| (scores, score_unit))
+        } else {
+            None
+        };
+        let (scores, score_unit) = scores.unwrap_or((Vec::new(), 1));
 
         let key_of = |leg: usize, t: &Transition| -> i64 {
             let grounded = (t.next_row_grounded >> 31) as i64;
             let displacement = t.grounded_displacement as i64 / unit;
-            (grounded << leg) * stance_span
+            (grounded << leg << stance_shift)
                 + if leg % 2 == 0 {
-                    displacement * left_span
+                    displacement << right_shift
                 } else {
                     displacement
                 }
@@ -148,7 +192,7 @@ impl Kernel {
                             next_row: next_row
                                 | (tr.next_row_grounded >> 31) << 30
                                 | (tl.next_row_grounded >> 31) << 31,
-                            key: i32::try_from(key_of(right, &tr) + key_of(left, &tl)).ok()?,
+                            key: key_of(right, &tr) + key_of(left, &tl),
                         });
                     }
                 }
@@ -163,10 +207,11 @@ impl Kernel {
             pairs,
             entries,
             entry_mask,
-            score_mask: scores.len() - 1,
             scores,
             score_unit,
-            key_base: i32::try_from(reach[0] * left_span + reach[1]).ok()?,
+            stance_scores: model.stance_scores.clone(),
+            fields,
+            key_base,
             initial,
             blocked_lift_bits: model
                 .stance_scores
@@ -175,6 +220,11 @@ impl Kernel {
                 .collect(),
             row_stance,
         })
+    }
+
+    /// Whether scores come from the dense table.
+    pub(super) fn is_dense(&self) -> bool {
+        !self.scores.is_empty()
     }
 
     pub(super) fn initial(&self) -> PairState {
@@ -190,23 +240,28 @@ impl Kernel {
         sequence: &[Activation],
         inhibitor_bits: u16,
     ) -> i64 {
-        let units = match (plan, inhibitor_bits == 0) {
-            (BodyPlan::Six, true) => self.run_pairs::<3, false>(state, sequence, 0),
-            (BodyPlan::Six, false) => {
-                self.run_pairs::<3, true>(state, sequence, inhibitor_bits)
+        let i = inhibitor_bits;
+        match (plan, i == 0, self.is_dense()) {
+            (BodyPlan::Six, true, true) => self.run_pairs::<3, false, true>(state, sequence, 0),
+            (BodyPlan::Six, false, true) => self.run_pairs::<3, true, true>(state, sequence, i),
+            (BodyPlan::Six, true, false) => self.run_pairs::<3, false, false>(state, sequence, 0),
+            (BodyPlan::Six, false, false) => self.run_pairs::<3, true, false>(state, sequence, i),
+            (BodyPlan::Eight, true, true) => self.run_pairs::<4, false, true>(state, sequence, 0),
+            (BodyPlan::Eight, false, true) => self.run_pairs::<4, true, true>(state, sequence, i),
+            (BodyPlan::Eight, true, false) => {
+                self.run_pairs::<4, false, false>(state, sequence, 0)
             }
-            (BodyPlan::Eight, true) => self.run_pairs::<4, false>(state, sequence, 0),
-            (BodyPlan::Eight, false) => {
-                self.run_pairs::<4, true>(state, sequence, inhibitor_bits)
+            (BodyPlan::Eight, false, false) => {
+                self.run_pairs::<4, true, false>(state, sequence, i)
             }
-        };
-        units * self.score_unit
+        }
     }
 
-    /// The loop, specialised by pair count and by whether inhibitors can act: without them the
-    /// stance is not needed from one move to the next, only the keys.
+    /// The loop, specialised by pair count, by whether inhibitors can act (without them the
+    /// stance is not needed from one move to the next, only the keys) and by whether scores come
+    /// from the dense table (in `score_unit` ticks) or the formula (in ticks).
     #[inline(always)]
-    fn run_pairs<const PAIRS: usize, const INHIBIT: bool>(
+    fn run_pairs<const PAIRS: usize, const INHIBIT: bool, const DENSE: bool>(
         &self,
         state: &mut PairState,
         sequence: &[Activation],
@@ -214,7 +269,8 @@ impl Kernel {
     ) -> i64 {
         debug_assert_eq!(PAIRS, self.pairs);
         let entries = &self.entries[..=self.entry_mask];
-        let scores = &self.scores[..=self.score_mask];
+        let scores = &self.scores[..];
+        let score_mask = scores.len().wrapping_sub(1);
         let blocked = &self.blocked_lift_bits[..1 << (2 * PAIRS)];
         let mut rows: [u32; PAIRS] = std::array::from_fn(|pair| state[pair]);
         let mut current_stance = if INHIBIT { self.stance_of(&rows) } else { 0 };
@@ -240,10 +296,14 @@ impl Kernel {
             if INHIBIT {
                 current_stance = new_stance as u16;
             }
-            total += scores[key as usize & self.score_mask] as i64;
+            total += if DENSE {
+                scores[key as usize & score_mask] as i64
+            } else {
+                self.fields.score(&self.stance_scores, key)
+            };
         }
         state[..PAIRS].copy_from_slice(&rows);
-        total
+        if DENSE { total * self.score_unit } else { total }
     }
 
     /// The grounded legs of a state.

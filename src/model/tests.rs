@@ -152,3 +152,65 @@ fn neighbour_inhibitor_blocks_lift_next_to_airborne_leg() {
     let applied = eight.apply_inhibitors(lift_0_and_1, 0xff & !0b10, eight.inhibitor_bits(0b11));
     assert!(!applied.lifts(0) && applied.lifts(1));
 }
+
+mod fast_equals_naive {
+    //! The fast evaluator (pair kernel, cycle skipping) against the reference step, for any
+    //! gait, inhibitors and capabilities.
+    use super::*;
+    use proptest::prelude::*;
+
+    fn leg_capabilities() -> impl Strategy<Value = LegCapabilities> {
+        // Half-unit steps, including legs that never ground, never move or move in fractions.
+        let rate = prop_oneof![1 => Just(0u32), 6 => 2u32..=24];
+        (0u32..=40, 0u32..=40, 0u32..=50, rate.clone(), rate).prop_map(
+            |(up, down, back, vertical, horizontal)| {
+                let max_up = up as f64 / 2.0;
+                LegCapabilities {
+                    max_up,
+                    max_down: (down as f64 / 2.0 - 5.0).min(max_up),
+                    max_back: back as f64 / 2.0,
+                    vertical_rate: vertical as f64 / 2.0,
+                    horizontal_rate: horizontal as f64 / 2.0,
+                }
+            },
+        )
+    }
+
+    fn case() -> impl Strategy<Value = (Capabilities, Vec<u16>, Vec<u16>, u16, u32)> {
+        prop_oneof![Just(BodyPlan::Six), Just(BodyPlan::Eight)].prop_flat_map(|plan| {
+            let legs = plan.legs();
+            let mask = plan.activation_mask();
+            (
+                prop::collection::vec(
+                    prop_oneof![
+                        3 => Just(LegCapabilities::default()),
+                        1 => Just(LegCapabilities::disabled()),
+                        4 => leg_capabilities(),
+                    ],
+                    legs,
+                )
+                .prop_map(move |legs| Capabilities::new(plan, legs).expect("valid by construction")),
+                prop::collection::vec(any::<u16>().prop_map(move |w| w & mask), 0..5),
+                prop::collection::vec(any::<u16>().prop_map(move |w| w & mask), 1..41),
+                any::<u16>().prop_map(move |m| m & plan.leg_mask()),
+                0u32..=150,
+            )
+        })
+    }
+
+    proptest! {
+        #[test]
+        fn fast_equals_naive((caps, start, iterative, inhibitors, moves) in case()) {
+            // Extents too fine for their rates are refused by the model; nothing to compare.
+            let Ok(model) = Model::new(&caps) else { return Ok(()) };
+            let start: Vec<Activation> = start.into_iter().map(Activation).collect();
+            let iterative: Vec<Activation> = iterative.into_iter().map(Activation).collect();
+            for inhibitors in [0, inhibitors] {
+                prop_assert_eq!(
+                    model.evaluate_sections(&start, &iterative, moves, inhibitors),
+                    model.evaluate_naive(&start, &iterative, moves, inhibitors)
+                );
+            }
+        }
+    }
+}
