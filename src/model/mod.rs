@@ -8,6 +8,7 @@
 //! single result. docs/model.md states the model in full.
 
 pub mod automaton;
+mod kernel;
 pub mod optimum;
 pub mod stance;
 
@@ -107,6 +108,8 @@ pub struct Model {
     transitions: Vec<Transition>,
     stances: Vec<StanceInfo>,
     stance_scores: Vec<StanceScore>,
+    /// The fast kernel of `evaluate_sections`, when its tables are small enough.
+    kernel: Option<kernel::Kernel>,
     initial: RobotState,
     initial_stance: u16,
 }
@@ -125,6 +128,61 @@ impl Evaluation {
             return 0.0;
         }
         self.total_ticks as f64 / (self.moves as f64 * TICKS_PER_UNIT as f64)
+    }
+}
+
+/// The start section once, then the iterative section until `moves`, with `run` playing a
+/// sequence from a state and returning its score. Once the state at the start of an iterative pass
+/// repeats, the rest is whole repetitions of the same passes, added by multiplication; Brent's
+/// cycle detection finds the repetition with one remembered state, compared once per pass, within
+/// twice its first occurrence.
+#[inline(always)]
+fn evaluate_with<S: Copy + PartialEq>(
+    start: &[Activation],
+    iterative: &[Activation],
+    moves: u32,
+    state: &mut S,
+    mut run: impl FnMut(&mut S, &[Activation]) -> i64,
+) -> Evaluation {
+    let moves_total = moves as usize;
+    let head = start.len().min(moves_total);
+    let mut total = run(state, &start[..head]);
+    let mut done = head;
+    if done == moves_total || iterative.is_empty() {
+        return Evaluation {
+            moves: done as u32,
+            total_ticks: total,
+        };
+    }
+    let (mut checkpoint, mut checkpoint_done, mut checkpoint_total) = (*state, done, total);
+    let (mut power, mut passes) = (1usize, 0usize);
+    while done < moves_total {
+        let n = iterative.len().min(moves_total - done);
+        total += run(state, &iterative[..n]);
+        done += n;
+        passes += 1;
+        if done < moves_total && *state == checkpoint {
+            let period_moves = done - checkpoint_done;
+            let period_ticks = total - checkpoint_total;
+            let repeats = (moves_total - done) / period_moves;
+            total += repeats as i64 * period_ticks;
+            done += repeats * period_moves;
+            while done < moves_total {
+                let n = iterative.len().min(moves_total - done);
+                total += run(state, &iterative[..n]);
+                done += n;
+            }
+            break;
+        }
+        if passes == power {
+            (checkpoint, checkpoint_done, checkpoint_total) = (*state, done, total);
+            power *= 2;
+            passes = 0;
+        }
+    }
+    Evaluation {
+        moves: moves_total as u32,
+        total_ticks: total,
     }
 }
 
@@ -253,7 +311,7 @@ impl Model {
             }
         }
 
-        Ok(Model {
+        let mut model = Model {
             plan,
             capabilities: capabilities.clone(),
             weights,
@@ -263,9 +321,12 @@ impl Model {
             transitions,
             stances,
             stance_scores,
+            kernel: None,
             initial,
             initial_stance,
-        })
+        };
+        model.kernel = kernel::Kernel::build(&model);
+        Ok(model)
     }
 
     pub fn plan(&self) -> BodyPlan {
@@ -364,8 +425,8 @@ impl Model {
         Activation(activation.0 & !blocked)
     }
 
-    /// One move (steps 1-5): updates `state` and `stance`, returns the move's score in ticks.
-    #[inline(always)]
+    /// One move (steps 1-5): updates `state` and `stance`, returns the move's score in ticks. This
+    /// is the reference implementation: a plain loop over the legs.
     pub fn step(
         &self,
         state: &mut RobotState,
@@ -373,30 +434,16 @@ impl Model {
         activation: Activation,
         inhibitor_bits: u16,
     ) -> i64 {
-        match self.plan {
-            BodyPlan::Six => self.step_n::<6>(state, stance, activation, inhibitor_bits),
-            BodyPlan::Eight => self.step_n::<8>(state, stance, activation, inhibitor_bits),
-        }
-    }
-
-    #[inline(always)]
-    fn step_n<const LEGS: usize>(
-        &self,
-        state: &mut RobotState,
-        stance: &mut u16,
-        activation: Activation,
-        inhibitor_bits: u16,
-    ) -> i64 {
-        let word = self.apply_inhibitors(activation, *stance, inhibitor_bits).0 as usize;
+        let word = self.apply_inhibitors(activation, *stance, inhibitor_bits);
         let mut new_stance = 0u16;
         let mut right_sum = 0i64;
         let mut left_sum = 0i64;
-        let transitions = &self.transitions[..];
-        for leg in 0..LEGS {
-            let action = (word >> (2 * leg)) & 3;
-            let entry = transitions[(state[leg] as usize) * 4 + action];
-            state[leg] = entry.next_row_grounded & !GROUNDED_BIT;
-            new_stance |= ((entry.next_row_grounded >> 31) as u16) << leg;
+        for (leg, row) in state.iter_mut().enumerate().take(self.plan.legs()) {
+            let entry = self.transitions[*row as usize * 4 + word.leg_action(leg)];
+            *row = entry.next_row_grounded & !GROUNDED_BIT;
+            if entry.next_row_grounded & GROUNDED_BIT != 0 {
+                new_stance |= 1 << leg;
+            }
             if leg % 2 == 0 {
                 right_sum += entry.grounded_displacement as i64;
             } else {
@@ -404,29 +451,22 @@ impl Model {
             }
         }
         *stance = new_stance;
-        let score = &self.stance_scores[new_stance as usize];
-        let asymmetry =
-            (right_sum * score.right_multiplier - left_sum * score.left_multiplier).abs();
-        let scored =
-            (right_sum + left_sum) * score.forward_multiplier - asymmetry - score.balance_ticks;
         // An unstable stance has all multipliers zero, so it scores exactly 0.
-        scored
+        kernel::score_ticks(&self.stance_scores[new_stance as usize], right_sum, left_sum)
     }
 
-    /// Runs a sequence of activations from a state, returning the summed score.
-    #[inline]
-    fn run(
+    /// Runs a sequence of activations with the reference step, returning the summed score.
+    fn run_reference(
         &self,
         state: &mut RobotState,
         stance: &mut u16,
         sequence: &[Activation],
         inhibitor_bits: u16,
     ) -> i64 {
-        let mut total = 0i64;
-        for &activation in sequence {
-            total += self.step(state, stance, activation, inhibitor_bits);
-        }
-        total
+        sequence
+            .iter()
+            .map(|&a| self.step(state, stance, a, inhibitor_bits))
+            .sum()
     }
 
     /// Fitness of a primitive gait: the start section once, then the iterative section repeated
@@ -442,50 +482,20 @@ impl Model {
         moves: u32,
         neighbour_inhibitors: u16,
     ) -> Evaluation {
-        const MAX_REMEMBERED_PASSES: usize = 128;
         let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
-        let mut state = self.initial;
-        let mut stance = self.initial_stance;
-        let moves_total = moves as usize;
-        let head = start.len().min(moves_total);
-        let mut total = self.run(&mut state, &mut stance, &start[..head], inhibitor_bits);
-        let mut done = head;
-        if done == moves_total || iterative.is_empty() {
-            return Evaluation {
-                moves: done as u32,
-                total_ticks: total,
-            };
-        }
-        let mut seen_states = [[0u32; MAX_LEGS]; MAX_REMEMBERED_PASSES];
-        let mut seen_at = [(0usize, 0i64); MAX_REMEMBERED_PASSES];
-        let mut seen = 0usize;
-        while done < moves_total {
-            if let Some(previous) = seen_states[..seen].iter().position(|s| *s == state) {
-                let (moves_then, total_then) = seen_at[previous];
-                let period_moves = done - moves_then;
-                let period_ticks = total - total_then;
-                let repeats = (moves_total - done) / period_moves;
-                total += repeats as i64 * period_ticks;
-                done += repeats * period_moves;
-                while done < moves_total {
-                    let n = iterative.len().min(moves_total - done);
-                    total += self.run(&mut state, &mut stance, &iterative[..n], inhibitor_bits);
-                    done += n;
-                }
-                break;
+        match &self.kernel {
+            Some(kernel) => {
+                let mut state = kernel.initial();
+                evaluate_with(start, iterative, moves, &mut state, |state, sequence| {
+                    kernel.run(self.plan, state, sequence, inhibitor_bits)
+                })
             }
-            if seen < MAX_REMEMBERED_PASSES {
-                seen_states[seen] = state;
-                seen_at[seen] = (done, total);
-                seen += 1;
+            None => {
+                let mut state = (self.initial, self.initial_stance);
+                evaluate_with(start, iterative, moves, &mut state, |state, sequence| {
+                    self.run_reference(&mut state.0, &mut state.1, sequence, inhibitor_bits)
+                })
             }
-            let n = iterative.len().min(moves_total - done);
-            total += self.run(&mut state, &mut stance, &iterative[..n], inhibitor_bits);
-            done += n;
-        }
-        Evaluation {
-            moves: moves_total as u32,
-            total_ticks: total,
         }
     }
 
