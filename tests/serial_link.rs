@@ -77,6 +77,7 @@ fn settings(period_ms: u64) -> StreamerSettings {
     StreamerSettings {
         period: Duration::from_millis(period_ms),
         switch: SwitchPolicy::CycleEnd,
+        spin: Duration::ZERO,
         ..StreamerSettings::default()
     }
 }

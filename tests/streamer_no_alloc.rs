@@ -70,6 +70,7 @@ fn the_streaming_loop_neither_allocates_nor_frees() {
     let settings = StreamerSettings {
         period: Duration::from_millis(2),
         late_threshold: Duration::from_millis(1),
+        spin: Duration::ZERO,
         ..StreamerSettings::default()
     };
     let (mut sender, handle) = Streamer::spawn(

@@ -14,8 +14,27 @@ pub trait Clock: Send {
 
 /// CLOCK_MONOTONIC with `clock_nanosleep(TIMER_ABSTIME)`: sleeping to absolute deadlines means an
 /// overslept tick does not push the later ones back, so the schedule cannot drift.
+///
+/// With a spin margin the thread sleeps to `deadline - spin` and busy-waits the rest. On a kernel
+/// without full preemption a woken thread waits until the CPU's current task leaves the kernel,
+/// which can take milliseconds; a thread that is already running when the deadline comes does not
+/// need that wake-up. It costs `spin / period` of a core.
 #[derive(Copy, Clone, Debug, Default)]
-pub struct MonotonicClock;
+pub struct MonotonicClock {
+    spin_ns: u64,
+}
+
+impl MonotonicClock {
+    pub const fn new() -> Self {
+        MonotonicClock { spin_ns: 0 }
+    }
+
+    pub const fn with_spin(spin: std::time::Duration) -> Self {
+        MonotonicClock {
+            spin_ns: spin.as_nanos() as u64,
+        }
+    }
+}
 
 /// Nanoseconds of CLOCK_MONOTONIC (the scale of [`MonotonicClock`] and of the heartbeat).
 pub fn monotonic_now_ns() -> u64 {
@@ -30,9 +49,10 @@ impl Clock for MonotonicClock {
     }
 
     fn sleep_until_ns(&mut self, deadline_ns: u64) {
+        let wake_ns = deadline_ns.saturating_sub(self.spin_ns);
         let request = nix::sys::time::TimeSpec::new(
-            (deadline_ns / 1_000_000_000) as _,
-            (deadline_ns % 1_000_000_000) as _,
+            (wake_ns / 1_000_000_000) as _,
+            (wake_ns % 1_000_000_000) as _,
         );
         // A signal interrupts the sleep with EINTR; sleeping again to the same absolute deadline
         // is exactly right.
@@ -41,6 +61,9 @@ impl Clock for MonotonicClock {
             ClockNanosleepFlags::TIMER_ABSTIME,
             &request,
         ) {}
+        while self.spin_ns > 0 && monotonic_now_ns() < deadline_ns {
+            std::hint::spin_loop();
+        }
     }
 }
 
@@ -84,10 +107,14 @@ mod tests {
 
     #[test]
     fn monotonic_sleep_reaches_its_absolute_deadline() {
-        let mut clock = MonotonicClock;
+        let mut clock = MonotonicClock::new();
         let deadline = clock.now_ns() + 2_000_000;
         clock.sleep_until_ns(deadline);
         assert!(clock.now_ns() >= deadline);
+        let mut spinning = MonotonicClock::with_spin(std::time::Duration::from_millis(1));
+        let deadline = spinning.now_ns() + 2_000_000;
+        spinning.sleep_until_ns(deadline);
+        assert!(spinning.now_ns() >= deadline);
         // A deadline in the past returns at once.
         clock.sleep_until_ns(deadline - 1_000_000);
     }

@@ -198,6 +198,20 @@ mod tests {
     }
 
     #[test]
+    fn every_single_and_double_bit_error_is_detected() {
+        for word in (0..=u16::MAX).step_by(331) {
+            let frame = u32::from_le_bytes(encode_framed(Activation(word)));
+            for i in 0..32 {
+                for j in i..32 {
+                    // i == j: one flipped bit; otherwise two.
+                    let damaged = (frame ^ (1 << i | 1 << j)).to_le_bytes();
+                    assert!(!is_valid_frame(damaged), "{word:#06x} bits {i} {j}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn a_clean_twelve_bit_stream_locks_only_on_true_frames_from_any_offset() {
         // Exhaustive over every pair of consecutive 12-bit activations would be 2^24 streams; the
         // argument only needs each activation once as the first and as the second frame.

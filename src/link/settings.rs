@@ -76,6 +76,9 @@ pub struct RawStreamer {
     /// Without the privilege (root, CAP_SYS_NICE or RLIMIT_RTPRIO) the streamer logs a warning
     /// and runs at normal priority.
     pub realtime_priority: Option<u64>,
+    /// Wake this long before each deadline and busy-wait the rest, in us (default 2000); at most a
+    /// quarter of the period.
+    pub spin_us: Option<u64>,
 }
 
 /// `[guard]`, as written.
@@ -221,6 +224,11 @@ impl Default for ReconnectPolicy {
 /// cannot delay a tick. The thread sleeps all but microseconds of each period.
 pub const DEFAULT_REALTIME_PRIORITY: u8 = 10;
 
+/// Busy-wait margin before each deadline by default: on this project's machines (a kernel with
+/// `Dynamic Preempt: none`, shared with compilers) it took the 10-minute p99 lateness from
+/// milliseconds to microseconds (docs/performance.md), for 2 % of one core at 100 ms.
+pub const DEFAULT_SPIN_US: u64 = 2000;
+
 /// The streamer's timing and switching, validated.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub struct StreamerSettings {
@@ -229,6 +237,8 @@ pub struct StreamerSettings {
     pub late_threshold: Duration,
     /// SCHED_FIFO priority for the streamer thread, if any.
     pub realtime_priority: Option<u8>,
+    /// Busy-wait margin before each deadline (see `clock::MonotonicClock`); zero for none.
+    pub spin: Duration,
 }
 
 impl Default for StreamerSettings {
@@ -238,6 +248,7 @@ impl Default for StreamerSettings {
             switch: SwitchPolicy::CycleEnd,
             late_threshold: Duration::from_millis(1),
             realtime_priority: Some(DEFAULT_REALTIME_PRIORITY),
+            spin: Duration::from_micros(DEFAULT_SPIN_US),
         }
     }
 }
@@ -365,11 +376,25 @@ impl RawLinkConfig {
                 ));
             }
         };
+        let spin_us = raw
+            .spin_us
+            .unwrap_or(DEFAULT_SPIN_US.min(period.as_micros() as u64 / 4));
+        if Duration::from_micros(spin_us) * 4 > period {
+            return Err(invalid(
+                "streamer.spin_us",
+                spin_us,
+                format!(
+                    "must be at most a quarter of the period ({} us)",
+                    period.as_micros() / 4
+                ),
+            ));
+        }
         Ok(StreamerSettings {
             period,
             switch,
             late_threshold: Duration::from_micros(late_us),
             realtime_priority,
+            spin: Duration::from_micros(spin_us),
         })
     }
 
@@ -672,6 +697,7 @@ mod tests {
             switch = "immediate"
             late_threshold_us = 500
             realtime_priority = 20
+            spin_us = 2000
             [guard]
             max_contracted_moves = 40
             [guard.leg.2]
@@ -688,6 +714,7 @@ mod tests {
         assert_eq!((serial.baud, serial.framing), (115200, Framing::Raw));
         assert_eq!(s.streamer.switch, SwitchPolicy::Immediate);
         assert_eq!(s.streamer.realtime_priority, Some(20));
+        assert_eq!(s.streamer.spin, Duration::from_millis(2));
         assert_eq!(
             parse("[streamer]\nrealtime_priority = 0")
                 .unwrap()
@@ -710,6 +737,7 @@ mod tests {
                 "streamer.switch = \"later\"",
             ),
             ("[driver]\nkind = \"usb\"", "driver.kind = \"usb\""),
+            ("[streamer]\nspin_us = 30000", "streamer.spin_us = 30000"),
             (
                 "[guard]\nmax_contracted_moves = 0",
                 "guard.max_contracted_moves = 0",

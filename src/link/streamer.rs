@@ -413,7 +413,8 @@ impl Streamer {
         let driver_name = driver.name().to_string();
         let (sender, gaits) = channel(driver.activation_bits(), driver_name.clone());
         let mut engine = Engine::new(
-            MonotonicClock,
+            // Never spin more than a quarter of the period, whatever a caller built by hand.
+            MonotonicClock::with_spin(settings.spin.min(settings.period / 4)),
             driver,
             gaits,
             shared.clone(),

@@ -47,6 +47,10 @@ struct StreamerArgs {
     /// default); 0 = normal scheduling.
     #[arg(long, default_value_t = gaitd::link::settings::DEFAULT_REALTIME_PRIORITY)]
     rt_priority: u8,
+    /// Wake this long before each deadline and busy-wait the rest (as `[streamer] spin_us`,
+    /// same default, at most a quarter of the period).
+    #[arg(long, default_value_t = gaitd::link::settings::DEFAULT_SPIN_US)]
+    spin_us: u64,
     /// Machine-readable output.
     #[arg(long)]
     json: bool,
@@ -119,6 +123,11 @@ fn streamer(args: StreamerArgs) -> Result<ExitCode> {
         args.period_ms
     );
     let period = Duration::from_millis(args.period_ms);
+    // As the streamer does: never spin more than a quarter of the period.
+    let args = StreamerArgs {
+        spin_us: args.spin_us.min(args.period_ms * 1000 / 4),
+        ..args
+    };
     let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).context("building the model")?;
     let capacity = (args.seconds * 1000 / args.period_ms + 64) as usize;
     let times: Arc<[AtomicU64]> = (0..capacity).map(|_| AtomicU64::new(0)).collect();
@@ -145,6 +154,7 @@ fn streamer(args: StreamerArgs) -> Result<ExitCode> {
     let settings = StreamerSettings {
         period,
         realtime_priority: (args.rt_priority > 0).then_some(args.rt_priority),
+        spin: Duration::from_micros(args.spin_us),
         ..StreamerSettings::default()
     };
     let driver = Timestamped {
@@ -202,6 +212,7 @@ fn streamer(args: StreamerArgs) -> Result<ExitCode> {
             "load_threads": load_threads,
             "load_evaluations_per_second": evaluations_per_s,
             "rt_priority": args.rt_priority,
+            "spin_us": args.spin_us,
             "stats": stats,
             "slots": slots,
             "drift_us": drift_us,
@@ -212,7 +223,7 @@ fn streamer(args: StreamerArgs) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     println!(
-        "streamer: {} s at {} ms, load: {}, SCHED_FIFO: {}",
+        "streamer: {} s at {} ms, load: {}, SCHED_FIFO: {}, spin {} us",
         args.seconds,
         args.period_ms,
         if load_threads > 0 {
@@ -224,7 +235,8 @@ fn streamer(args: StreamerArgs) -> Result<ExitCode> {
             args.rt_priority.to_string()
         } else {
             "off".into()
-        }
+        },
+        args.spin_us
     );
     println!(
         "ticks sent {}, late (> {} us) {}, missed {}, write errors {}, guard trips {}",

@@ -119,6 +119,7 @@ struct Rig {
 fn rig_with(recorder: Recorder, clock: SimClock, switch: SwitchPolicy, limits: GuardLimits) -> Rig {
     let settings = StreamerSettings {
         switch,
+        spin: Duration::ZERO,
         ..StreamerSettings::default()
     };
     let shared = Arc::new(Shared::new(PERIOD));
@@ -426,6 +427,7 @@ fn fast() -> StreamerSettings {
     StreamerSettings {
         period: Duration::from_millis(5),
         late_threshold: Duration::from_millis(2),
+        spin: Duration::ZERO,
         ..StreamerSettings::default()
     }
 }
