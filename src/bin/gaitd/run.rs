@@ -391,6 +391,7 @@ async fn daemon(settings: Settings, state: StateDir) -> Result<()> {
         .unwrap_or(Duration::from_secs(3600));
     let mut watchdog_timer = tokio::time::interval(watchdog_period);
 
+    let mut failure: Option<anyhow::Error> = None;
     loop {
         tokio::select! {
             _ = terminate.recv() => { info!("SIGTERM: stopping"); break; }
@@ -432,6 +433,13 @@ async fn daemon(settings: Settings, state: StateDir) -> Result<()> {
                 }
             }
             _ = status_timer.tick() => {
+                if !learner_thread.is_alive() {
+                    // The streamer holds relax-all after a panic elsewhere; exit so that systemd
+                    // restarts the daemon from its checkpoint (Restart=on-failure).
+                    error!("the learner thread died; stopping with an error");
+                    failure = Some(anyhow!("the learner thread died"));
+                    break;
+                }
                 let progress = learner_thread.progress.lock().unwrap_or_else(|p| p.into_inner()).clone();
                 let status = status_of(&progress, &streamer, started);
                 if let Err(e) = ipc.publish_status(&status) {
@@ -483,6 +491,11 @@ async fn daemon(settings: Settings, state: StateDir) -> Result<()> {
         }
         Err(_) => warn!("IPC handle still shared at exit"),
     }
-    info!("stopped");
-    Ok(())
+    match failure {
+        None => {
+            info!("stopped");
+            Ok(())
+        }
+        Some(failure) => Err(failure),
+    }
 }
