@@ -124,7 +124,9 @@ fn evaluation(c: &mut Criterion) {
                     next = (next + 1) % random.len();
                     &random[next]
                 },
-                |(start, iterative)| model.evaluate_naive(start, iterative, MOVES_PER_EVALUATION, 0),
+                |(start, iterative)| {
+                    model.evaluate_naive(start, iterative, MOVES_PER_EVALUATION, 0)
+                },
                 BatchSize::SmallInput,
             )
         });

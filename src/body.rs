@@ -87,7 +87,7 @@ impl BodyPlan {
     }
 
     pub const fn side(leg: usize) -> Side {
-        if leg % 2 == 0 {
+        if leg.is_multiple_of(2) {
             Side::Right
         } else {
             Side::Left

@@ -54,7 +54,11 @@ fn six_legged_optimum_is_the_tripod_and_its_witness_evaluates_to_it() {
 #[test]
 fn a_disabled_leg_lowers_the_optimum() {
     let dir = tempfile::tempdir().unwrap();
-    let caps = write(dir.path(), "caps.toml", "legs = 6\n[leg.4]\nmax_down = 10.0\n");
+    let caps = write(
+        dir.path(),
+        "caps.toml",
+        "legs = 6\n[leg.4]\nmax_down = 10.0\n",
+    );
     let report = json(&["optimum", "--legs", "6", "--capabilities", &caps, "--json"]);
     assert_eq!(report["exact"], true);
     assert_eq!(report["collapsed_legs"], 1 << 4);
@@ -78,7 +82,13 @@ fn eight_legs_beyond_the_limit_get_a_certified_bound() {
     assert_eq!(report["best_known"]["fitness"], 10.0);
     assert_eq!(report["bound"]["fitness"], 10.0);
     assert_eq!(report["certified"], true);
-    let text = stdout(&gaitd(&["optimum", "--legs", "8", "--max-pass-moves", "1000"]));
+    let text = stdout(&gaitd(&[
+        "optimum",
+        "--legs",
+        "8",
+        "--max-pass-moves",
+        "1000",
+    ]));
     assert!(text.contains("no exact solution: an improvement pass would examine"));
     assert!(text.contains("certified optimal"));
 }
@@ -95,7 +105,11 @@ fn bad_input_gets_clear_errors() {
     assert!(!output.status.success());
     assert!(String::from_utf8_lossy(&output.stderr).contains("is for 8 legs"));
 
-    let caps = write(dir.path(), "bad.toml", "legs = 6\n[leg.1]\nmax_back = -3.0\n");
+    let caps = write(
+        dir.path(),
+        "bad.toml",
+        "legs = 6\n[leg.1]\nmax_back = -3.0\n",
+    );
     let output = gaitd(&["optimum", "--legs", "6", "--capabilities", &caps]);
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);

@@ -42,7 +42,8 @@ impl KeyFields {
     #[inline(always)]
     fn score(&self, scores: &[StanceScore], key: i64) -> i64 {
         let stance = (key >> self.stance_shift) as usize;
-        let right = ((key >> self.right_shift) & ((1 << (self.stance_shift - self.right_shift)) - 1))
+        let right = ((key >> self.right_shift)
+            & ((1 << (self.stance_shift - self.right_shift)) - 1))
             - self.right_offset;
         let left = (key & ((1 << self.right_shift) - 1)) - self.left_offset;
         score_ticks(&scores[stance], right * self.unit, left * self.unit)
@@ -156,7 +157,7 @@ impl Kernel {
             let grounded = (t.next_row_grounded >> 31) as i64;
             let displacement = t.grounded_displacement as i64 / unit;
             (grounded << leg << stance_shift)
-                + if leg % 2 == 0 {
+                + if leg.is_multiple_of(2) {
                     displacement << right_shift
                 } else {
                     displacement
@@ -184,9 +185,11 @@ impl Kernel {
                         let tr = leg_rows(right)[r * 4 + (action & 3)];
                         let tl = leg_rows(left)[l * 4 + (action >> 2)];
                         let next_r = ((tr.next_row_grounded & !GROUNDED_BIT)
-                            - model.leg_base_row[right]) as usize;
+                            - model.leg_base_row[right])
+                            as usize;
                         let next_l = ((tl.next_row_grounded & !GROUNDED_BIT)
-                            - model.leg_base_row[left]) as usize;
+                            - model.leg_base_row[left])
+                            as usize;
                         let next_row = base + ((next_r * left_states + next_l) * 16) as u32;
                         entries.push(PairEntry {
                             next_row: next_row
@@ -248,12 +251,8 @@ impl Kernel {
             (BodyPlan::Six, false, false) => self.run_pairs::<3, true, false>(state, sequence, i),
             (BodyPlan::Eight, true, true) => self.run_pairs::<4, false, true>(state, sequence, 0),
             (BodyPlan::Eight, false, true) => self.run_pairs::<4, true, true>(state, sequence, i),
-            (BodyPlan::Eight, true, false) => {
-                self.run_pairs::<4, false, false>(state, sequence, 0)
-            }
-            (BodyPlan::Eight, false, false) => {
-                self.run_pairs::<4, true, false>(state, sequence, i)
-            }
+            (BodyPlan::Eight, true, false) => self.run_pairs::<4, false, false>(state, sequence, 0),
+            (BodyPlan::Eight, false, false) => self.run_pairs::<4, true, false>(state, sequence, i),
         }
     }
 
@@ -303,7 +302,11 @@ impl Kernel {
             };
         }
         state[..PAIRS].copy_from_slice(&rows);
-        if DENSE { total * self.score_unit } else { total }
+        if DENSE {
+            total * self.score_unit
+        } else {
+            total
+        }
     }
 
     /// The grounded legs of a state.

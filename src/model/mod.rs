@@ -444,7 +444,7 @@ impl Model {
             if entry.next_row_grounded & GROUNDED_BIT != 0 {
                 new_stance |= 1 << leg;
             }
-            if leg % 2 == 0 {
+            if leg.is_multiple_of(2) {
                 right_sum += entry.grounded_displacement as i64;
             } else {
                 left_sum += entry.grounded_displacement as i64;
@@ -452,7 +452,11 @@ impl Model {
         }
         *stance = new_stance;
         // An unstable stance has all multipliers zero, so it scores exactly 0.
-        kernel::score_ticks(&self.stance_scores[new_stance as usize], right_sum, left_sum)
+        kernel::score_ticks(
+            &self.stance_scores[new_stance as usize],
+            right_sum,
+            left_sum,
+        )
     }
 
     /// Runs a sequence of activations with the reference step, returning the summed score.
@@ -549,9 +553,9 @@ impl Model {
             let info = &self.stances[stance as usize];
             let sc = &self.stance_scores[stance as usize];
             let (mut right_sum, mut left_sum) = (0i64, 0i64);
-            for leg in 0..self.plan.legs() {
-                let entry = self.transitions[before[leg] as usize * 4 + applied.leg_action(leg)];
-                if leg % 2 == 0 {
+            for (leg, &row) in before.iter().enumerate().take(self.plan.legs()) {
+                let entry = self.transitions[row as usize * 4 + applied.leg_action(leg)];
+                if leg.is_multiple_of(2) {
                     right_sum += entry.grounded_displacement as i64;
                 } else {
                     left_sum += entry.grounded_displacement as i64;

@@ -333,14 +333,18 @@ struct LegQuotient {
     representative: Vec<u32>,
     /// Per local state and command: next local state, grounded after the move, and backward
     /// movement of the foot if grounded (in the solver's displacement unit).
-    moves: Vec<[(u32, bool, i64); 4]>,
+    moves: Vec<[LegMove; 4]>,
 }
+
+/// One command's effect on a leg: next local state (or class), grounded after the move, backward
+/// movement of the foot if grounded.
+type LegMove = (u32, bool, i64);
 
 impl LegQuotient {
     fn of(model: &Model, leg: usize, unit_displacement: i64) -> LegQuotient {
         let base = model.leg_base_row[leg];
         let count = model.leg_states(leg);
-        let moves: Vec<[(u32, bool, i64); 4]> = (0..count)
+        let moves: Vec<[LegMove; 4]> = (0..count)
             .map(|local| {
                 std::array::from_fn(|action| {
                     let t = model.transitions[(base as usize + local) * 4 + action];
@@ -358,7 +362,7 @@ impl LegQuotient {
         let mut class_of = vec![0u32; count];
         let mut classes = 1;
         loop {
-            let mut signatures: Vec<(u32, [(u32, bool, i64); 4])> = Vec::new();
+            let mut signatures: Vec<(u32, [LegMove; 4])> = Vec::new();
             let refined: Vec<u32> = (0..count)
                 .map(|local| {
                     let signature = (
@@ -518,7 +522,7 @@ impl Graph {
                 for (action, &(next_local, grounded, displacement)) in
                     quotient.moves[representative as usize].iter().enumerate()
                 {
-                    let right = leg % 2 == 0;
+                    let right = leg.is_multiple_of(2);
                     let grounded = grounded as u16;
                     let outcome = Outcome {
                         next: quotient.class_of[next_local as usize] * stride,
@@ -565,18 +569,20 @@ impl Graph {
         }
 
         let table_len = (scores.len() as i64 * stance_span) as usize;
-        let reward_table = (table_len <= MAX_REWARD_TABLE && max_score <= i32::MAX as i64).then(|| {
-            let mut table = vec![0i32; table_len];
-            for (stance, score) in scores.iter().enumerate() {
-                for right in -reach[0]..=reach[0] {
-                    for left in -reach[1]..=reach[1] {
-                        let key = stance as i64 * stance_span + right * left_span + left + key_offset;
-                        table[key as usize] = score.of(right, left) as i32;
+        let reward_table =
+            (table_len <= MAX_REWARD_TABLE && max_score <= i32::MAX as i64).then(|| {
+                let mut table = vec![0i32; table_len];
+                for (stance, score) in scores.iter().enumerate() {
+                    for right in -reach[0]..=reach[0] {
+                        for left in -reach[1]..=reach[1] {
+                            let key =
+                                stance as i64 * stance_span + right * left_span + left + key_offset;
+                            table[key as usize] = score.of(right, left) as i32;
+                        }
                     }
                 }
-            }
-            table
-        });
+                table
+            });
 
         // Combine the lowest legs into the inner table; its size is the product of their outcome
         // counts.
@@ -846,8 +852,7 @@ impl<'g> Howard<'g> {
                 for back in 1..len {
                     let w = cycle[(reference + len - back) % len] as usize;
                     let successor = self.next[w] as usize;
-                    self.bias[w] =
-                        self.reward[w] * mean.moves - mean.ticks + self.bias[successor];
+                    self.bias[w] = self.reward[w] * mean.moves - mean.ticks + self.bias[successor];
                 }
                 for &c in cycle {
                     self.class[c as usize] = class;
@@ -924,13 +929,7 @@ impl<'g> Howard<'g> {
                 };
                 graph.for_each_move_group(state, |base, inner| {
                     scan_block::<R, SINGLE_GAIN>(
-                        base,
-                        inner,
-                        rewards,
-                        bias,
-                        rank,
-                        mean.moves,
-                        &mut best,
+                        base, inner, rewards, bias, rank, mean.moves, &mut best,
                     );
                 });
                 best

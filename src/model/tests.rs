@@ -189,7 +189,9 @@ mod fast_equals_naive {
                     ],
                     legs,
                 )
-                .prop_map(move |legs| Capabilities::new(plan, legs).expect("valid by construction")),
+                .prop_map(move |legs| {
+                    Capabilities::new(plan, legs).expect("valid by construction")
+                }),
                 prop::collection::vec(any::<u16>().prop_map(move |w| w & mask), 0..5),
                 prop::collection::vec(any::<u16>().prop_map(move |w| w & mask), 1..41),
                 any::<u16>().prop_map(move |m| m & plan.leg_mask()),

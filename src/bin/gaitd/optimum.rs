@@ -132,7 +132,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 if collapsed.is_empty() {
                     String::new()
                 } else {
-                    format!(" after collapsing never-grounded legs {}", collapsed.join(","))
+                    format!(
+                        " after collapsing never-grounded legs {}",
+                        collapsed.join(",")
+                    )
                 },
                 optimum.activations,
                 optimum.iterations,

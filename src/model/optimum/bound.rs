@@ -161,17 +161,17 @@ impl DutyData {
                 );
                 row.push((surplus, -(r as f64) / quanta));
             }
-            lp.add_constraint(
-                row,
-                ComparisonOp::Ge,
-                -(balance as f64) / (unit * quanta),
-            );
+            lp.add_constraint(row, ComparisonOp::Ge, -(balance as f64) / (unit * quanta));
         }
         let solution = lp.solve().ok()?.into_solution().ok()?;
         Some(
             prices
                 .iter()
-                .map(|p| p.map_or(0, |p| (solution.var_value(p) * unit).round().max(0.0) as i64))
+                .map(|p| {
+                    p.map_or(0, |p| {
+                        (solution.var_value(p) * unit).round().max(0.0) as i64
+                    })
+                })
                 .collect(),
         )
     }

@@ -64,10 +64,16 @@ fn test_models() -> Vec<(&'static str, Model)> {
             "leg 2 weakened",
             model(&patched(BodyPlan::Six, &[(2, weakened())])),
         ),
-        ("leg 3 slowed", model(&patched(BodyPlan::Six, &[(3, slowed())]))),
+        (
+            "leg 3 slowed",
+            model(&patched(BodyPlan::Six, &[(3, slowed())])),
+        ),
         (
             "eight legs, 0 and 7 disabled",
-            model(&patched(BodyPlan::Eight, &[(0, disabled()), (7, disabled())])),
+            model(&patched(
+                BodyPlan::Eight,
+                &[(0, disabled()), (7, disabled())],
+            )),
         ),
     ]
 }
@@ -136,7 +142,7 @@ fn witness_long_run_fitness_equals_the_gain() {
 
 #[test]
 fn optimum_beats_reference_and_random_gaits() {
-    let mut next = xorshift(0x5EED_0F_0071_4A11);
+    let mut next = xorshift(0x5EED_0F00_714A_11AB);
     for (name, m) in test_models() {
         let optimum = exact_with(&m, 1);
         let plan = m.plan();
@@ -236,8 +242,8 @@ fn karp(m: &Model, activations: &[Activation]) -> Gain {
         }
     }
     let mut best: Option<Gain> = None;
-    for v in 0..n {
-        let Some(full) = walks[n][v] else { continue };
+    for (v, &full) in walks[n].iter().enumerate() {
+        let Some(full) = full else { continue };
         let worst = (0..n)
             .filter_map(|k| {
                 walks[k][v].map(|part| Gain {
