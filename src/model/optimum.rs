@@ -408,18 +408,19 @@ impl LegQuotient {
 /// Inner leg groups larger than this many outcome entries are split further.
 const MAX_INNER_ENTRIES: usize = 1 << 20;
 
-/// The state graph in mixed-radix form: state index = sum over solved legs of local index times
-/// stride. The lowest digits (the inner legs) have their outcomes combined into one table, so the
+/// The quotient state graph in mixed-radix form: state index = sum over solved legs of class index
+/// times stride. The lowest digits (the inner legs) have their outcomes combined into one table, so the
 /// tight loop of a pass is one flat slice per combination of the outer legs' outcomes.
 struct Graph {
     /// Solved legs (those that can ground), lowest digit first.
     legs: Vec<usize>,
     collapsed_legs: u16,
+    /// Solved states: products of the solved legs' classes of interchangeable states.
     states: usize,
-    /// Number of combined inner states (product of the inner legs' state counts).
+    /// Number of combined inner states (product of the inner legs' class counts).
     inner_span: usize,
     inner: OutcomeTable,
-    /// Per outer leg: its state count and its outcome table.
+    /// Per outer leg: its outcome table, by class.
     outer: Vec<OutcomeTable>,
     scores: Vec<Score>,
     /// Every move's score by `key` (stance, right sum, left sum), when small enough.
