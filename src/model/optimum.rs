@@ -408,9 +408,10 @@ impl LegQuotient {
 /// Inner leg groups larger than this many outcome entries are split further.
 const MAX_INNER_ENTRIES: usize = 1 << 20;
 
-/// The quotient state graph in mixed-radix form: state index = sum over solved legs of class index
-/// times stride. The lowest digits (the inner legs) have their outcomes combined into one table, so the
-/// tight loop of a pass is one flat slice per combination of the outer legs' outcomes.
+/// The quotient state graph in mixed-radix form: state index = sum over solved legs of class
+/// index times stride. The lowest digits (the inner legs) have their outcomes combined into one
+/// table, so the tight loop of a pass is one flat slice per combination of the outer legs'
+/// outcomes.
 struct Graph {
     /// Solved legs (those that can ground), lowest digit first.
     legs: Vec<usize>,
