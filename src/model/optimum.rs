@@ -333,14 +333,18 @@ struct LegQuotient {
     representative: Vec<u32>,
     /// Per local state and command: next local state, grounded after the move, and backward
     /// movement of the foot if grounded (in the solver's displacement unit).
-    moves: Vec<[(u32, bool, i64); 4]>,
+    moves: Vec<[LegMove; 4]>,
 }
+
+/// One command's effect on a leg: next local state (or class), grounded after the move, backward
+/// movement of the foot if grounded.
+type LegMove = (u32, bool, i64);
 
 impl LegQuotient {
     fn of(model: &Model, leg: usize, unit_displacement: i64) -> LegQuotient {
         let base = model.leg_base_row[leg];
         let count = model.leg_states(leg);
-        let moves: Vec<[(u32, bool, i64); 4]> = (0..count)
+        let moves: Vec<[LegMove; 4]> = (0..count)
             .map(|local| {
                 std::array::from_fn(|action| {
                     let t = model.transitions[(base as usize + local) * 4 + action];
@@ -358,7 +362,7 @@ impl LegQuotient {
         let mut class_of = vec![0u32; count];
         let mut classes = 1;
         loop {
-            let mut signatures: Vec<(u32, [(u32, bool, i64); 4])> = Vec::new();
+            let mut signatures: Vec<(u32, [LegMove; 4])> = Vec::new();
             let refined: Vec<u32> = (0..count)
                 .map(|local| {
                     let signature = (
@@ -404,18 +408,20 @@ impl LegQuotient {
 /// Inner leg groups larger than this many outcome entries are split further.
 const MAX_INNER_ENTRIES: usize = 1 << 20;
 
-/// The state graph in mixed-radix form: state index = sum over solved legs of local index times
-/// stride. The lowest digits (the inner legs) have their outcomes combined into one table, so the
-/// tight loop of a pass is one flat slice per combination of the outer legs' outcomes.
+/// The quotient state graph in mixed-radix form: state index = sum over solved legs of class
+/// index times stride. The lowest digits (the inner legs) have their outcomes combined into one
+/// table, so the tight loop of a pass is one flat slice per combination of the outer legs'
+/// outcomes.
 struct Graph {
     /// Solved legs (those that can ground), lowest digit first.
     legs: Vec<usize>,
     collapsed_legs: u16,
+    /// Solved states: products of the solved legs' classes of interchangeable states.
     states: usize,
-    /// Number of combined inner states (product of the inner legs' state counts).
+    /// Number of combined inner states (product of the inner legs' class counts).
     inner_span: usize,
     inner: OutcomeTable,
-    /// Per outer leg: its state count and its outcome table.
+    /// Per outer leg: its outcome table, by class.
     outer: Vec<OutcomeTable>,
     scores: Vec<Score>,
     /// Every move's score by `key` (stance, right sum, left sum), when small enough.
@@ -518,7 +524,7 @@ impl Graph {
                 for (action, &(next_local, grounded, displacement)) in
                     quotient.moves[representative as usize].iter().enumerate()
                 {
-                    let right = leg % 2 == 0;
+                    let right = leg.is_multiple_of(2);
                     let grounded = grounded as u16;
                     let outcome = Outcome {
                         next: quotient.class_of[next_local as usize] * stride,
