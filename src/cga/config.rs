@@ -84,9 +84,10 @@ impl Preset {
     }
 }
 
-/// The raw configuration, as read from TOML or built in code.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+/// The raw configuration, as read from TOML or built in code. Deserialized from a table whose
+/// fields are all optional: an optional `preset = "paper" | "improved"` names the values the
+/// table's fields override (default: the paper's; see `CgaConfig::from_table`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CgaConfig {
     pub representation: Representation,
     /// Individuals per generation (section 5: 64).
@@ -118,6 +119,38 @@ pub struct CgaConfig {
     pub dfs: DfsConfig,
     pub stagnation: StagnationConfig,
     pub variable: VariableConfig,
+}
+
+/// Every field of `CgaConfig`, required: what a preset merged with a table deserializes through.
+#[derive(Deserialize)]
+#[serde(remote = "CgaConfig", deny_unknown_fields)]
+struct CompleteCgaConfig {
+    representation: Representation,
+    population: usize,
+    generations: u64,
+    moves: u32,
+    start_genes: usize,
+    iterative_genes: usize,
+    initial_max_repetitions: u8,
+    elitism: bool,
+    selection: SelectionScheme,
+    coordinators: bool,
+    inhibitors: bool,
+    guard_limit: u16,
+    crossover: CrossoverConfig,
+    mutation: MutationConfig,
+    temperature: TemperatureConfig,
+    gene_eval: GeneEvalConfig,
+    dfs: DfsConfig,
+    stagnation: StagnationConfig,
+    variable: VariableConfig,
+}
+
+impl<'de> Deserialize<'de> for CgaConfig {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<CgaConfig, D::Error> {
+        let table = toml::Table::deserialize(deserializer)?;
+        CgaConfig::from_table(table).map_err(serde::de::Error::custom)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -569,14 +602,27 @@ impl CgaConfig {
     /// optional `preset = "paper" | "improved"` picks the values the table's fields override
     /// (default: the paper's).
     pub fn from_toml(text: &str) -> Result<CgaConfig, CgaError> {
-        let (preset, table) = CgaConfig::split_preset(text)?;
+        let table: toml::Table =
+            toml::from_str(text).map_err(|e| CgaError::Config(e.to_string()))?;
+        CgaConfig::from_table(table)
+    }
+
+    /// A table of settings: its `preset` (default: the paper's) with its other fields over it.
+    pub fn from_table(table: toml::Table) -> Result<CgaConfig, CgaError> {
+        let (preset, table) = CgaConfig::split_preset_table(table)?;
         CgaConfig::overlay(&preset.unwrap_or(Preset::Paper).config(), table)
     }
 
     /// A TOML table's `preset`, if it names one, and its other fields.
     pub fn split_preset(text: &str) -> Result<(Option<Preset>, toml::Table), CgaError> {
-        let mut table: toml::Table =
+        let table: toml::Table =
             toml::from_str(text).map_err(|e| CgaError::Config(e.to_string()))?;
+        CgaConfig::split_preset_table(table)
+    }
+
+    fn split_preset_table(
+        mut table: toml::Table,
+    ) -> Result<(Option<Preset>, toml::Table), CgaError> {
         let preset = match table.remove("preset") {
             None => None,
             Some(toml::Value::String(name)) => Some(name.parse()?),
@@ -608,9 +654,8 @@ impl CgaConfig {
         let mut merged =
             toml::Table::try_from(base).map_err(|e| CgaError::Config(e.to_string()))?;
         merge(&mut merged, table);
-        merged
-            .try_into()
-            .map_err(|e: toml::de::Error| CgaError::Config(e.to_string()))
+        CompleteCgaConfig::deserialize(toml::Value::Table(merged))
+            .map_err(|e| CgaError::Config(e.to_string()))
     }
 
     pub fn validate(&self) -> Result<CgaSettings, CgaError> {
@@ -920,5 +965,19 @@ mod tests {
         assert_eq!(CgaConfig::from_toml("").unwrap(), CgaConfig::default());
         assert!(CgaConfig::from_toml("preset = \"fast\"\n").is_err());
         assert!(CgaConfig::improved().validate().is_ok());
+        // Wherever serde reads a `[cga]` table (the daemon's configuration), presets work too.
+        #[derive(Deserialize)]
+        struct File {
+            cga: CgaConfig,
+        }
+        let file: File = toml::from_str("[cga]\npreset = \"improved\"\npopulation = 40\n").unwrap();
+        assert_eq!(
+            file.cga,
+            CgaConfig {
+                population: 40,
+                ..CgaConfig::improved()
+            }
+        );
+        assert!(toml::from_str::<File>("[cga]\npopulaton = 40\n").is_err());
     }
 }

@@ -148,7 +148,9 @@ impl LearnerThread {
     /// Stops the thread and waits for it (a generation takes well under a millisecond).
     /// False once the thread has ended on its own (a panic in the CGA).
     pub fn is_alive(&self) -> bool {
-        self.thread.as_ref().is_some_and(|thread| !thread.is_finished())
+        self.thread
+            .as_ref()
+            .is_some_and(|thread| !thread.is_finished())
     }
 
     pub fn stop(self) {

@@ -3,11 +3,11 @@
 mod bench;
 mod bench_adapt;
 mod evaluate;
+mod evolve;
 mod learner_thread;
 mod logging;
 mod optimum;
 mod run;
-mod evolve;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
