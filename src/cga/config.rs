@@ -415,6 +415,12 @@ impl Probability {
     pub fn get(self) -> f64 {
         self.0
     }
+
+    /// The probability in 65536ths, rounded (what the mutation coins resolve).
+    #[inline]
+    pub fn in_65536ths(self) -> u64 {
+        (self.0 * 65536.0 + 0.5) as u64
+    }
 }
 
 /// A count drawn uniformly from `min..=max` each generation (`min <= max`).

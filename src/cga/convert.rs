@@ -95,21 +95,46 @@ pub const fn pair_inhibitor_bit(first: usize, second: usize) -> u32 {
 /// legs still pulling back after the earlier pairs, so an inhibited leg inhibits nobody.
 #[inline]
 pub fn apply_pair_inhibitors(activation: Activation, inhibitors: u32) -> Activation {
-    if inhibitors == 0 {
-        return activation;
-    }
-    let mut word = activation.0;
-    for first in 0..5 {
-        if word >> (2 * first + 1) & 1 == 0 {
-            continue;
-        }
-        for second in first + 1..6 {
-            if inhibitors >> pair_inhibitor_bit(first, second) & 1 == 1 {
-                word &= !(1 << (2 * second + 1));
+    PairInhibitors::decode(inhibitors).apply(activation)
+}
+
+/// The six-legged pair inhibitors as, per leg, the pull-back bits it stops when it pulls back.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+pub struct PairInhibitors {
+    stops: [u16; 5],
+}
+
+impl PairInhibitors {
+    pub fn decode(inhibitors: u32) -> PairInhibitors {
+        let mut stops = [0u16; 5];
+        for (first, stop) in stops.iter_mut().enumerate() {
+            for second in first + 1..6 {
+                if inhibitors >> pair_inhibitor_bit(first, second) & 1 == 1 {
+                    *stop |= 1 << (2 * second + 1);
+                }
             }
         }
+        PairInhibitors { stops }
     }
-    Activation(word)
+
+    #[inline]
+    pub fn apply(&self, activation: Activation) -> Activation {
+        let mut word = activation.0;
+        for (first, &stop) in self.stops.iter().enumerate() {
+            if word >> (2 * first + 1) & 1 == 1 {
+                word &= !stop;
+            }
+        }
+        Activation(word)
+    }
+}
+
+/// The control genes that act during conversion, decoded once per chromosome.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+pub struct ControlGenes {
+    pub coordinators: CoordinatorMasks,
+    /// Six legs' pair inhibitors, when any is set and they are switched on.
+    pub pairs: Option<PairInhibitors>,
 }
 
 /// Which of a chromosome's control genes take effect (the ablation switches).
@@ -132,27 +157,27 @@ pub struct Phenotype {
 impl Expression {
     /// The activation a fixed-length gene contributes after its control genes (section 4.3).
     #[inline]
-    pub fn gene_activation(
-        &self,
-        chromosome: &FixedChromosome,
-        masks: &CoordinatorMasks,
-        gene: Gene,
-    ) -> Activation {
+    pub fn gene_activation(&self, control: &ControlGenes, gene: Gene) -> Activation {
         let mut activation = gene.activation;
-        if self.plan == BodyPlan::Six && self.inhibitors {
-            activation = apply_pair_inhibitors(activation, chromosome.inhibitors);
+        if let Some(pairs) = &control.pairs {
+            activation = pairs.apply(activation);
         }
         if self.coordinators {
-            activation = masks.apply(activation);
+            activation = control.coordinators.apply(activation);
         }
         activation
     }
 
-    pub fn coordinator_masks(&self, chromosome: &FixedChromosome) -> CoordinatorMasks {
-        if self.coordinators {
-            CoordinatorMasks::decode(self.plan, chromosome.coordinators)
-        } else {
-            CoordinatorMasks::default()
+    /// A chromosome's control genes decoded, as far as they take effect.
+    pub fn control_genes(&self, chromosome: &FixedChromosome) -> ControlGenes {
+        ControlGenes {
+            coordinators: if self.coordinators {
+                CoordinatorMasks::decode(self.plan, chromosome.coordinators)
+            } else {
+                CoordinatorMasks::default()
+            },
+            pairs: (self.plan == BodyPlan::Six && self.inhibitors && chromosome.inhibitors != 0)
+                .then(|| PairInhibitors::decode(chromosome.inhibitors)),
         }
     }
 
@@ -168,11 +193,11 @@ impl Expression {
     /// The converted gene listing: each gene's new activation with its repetitions (the step of
     /// section 4.3 before the repetitions are applied).
     pub fn gene_listing(&self, chromosome: &FixedChromosome) -> (Vec<Gene>, Vec<Gene>) {
-        let masks = self.coordinator_masks(chromosome);
+        let control = self.control_genes(chromosome);
         let convert = |genes: &[Gene]| -> Vec<Gene> {
             genes
                 .iter()
-                .map(|&g| Gene::new(self.gene_activation(chromosome, &masks, g), g.repetitions))
+                .map(|&g| Gene::new(self.gene_activation(&control, g), g.repetitions))
                 .collect()
         };
         (convert(&chromosome.start), convert(&chromosome.iterative))
@@ -189,11 +214,11 @@ impl Expression {
         out.neighbour_inhibitors = self.neighbour_inhibitors(chromosome);
         match chromosome {
             Chromosome::Fixed(c) => {
-                let masks = self.coordinator_masks(c);
+                let control = self.control_genes(c);
                 let mut written = 0usize;
                 for &gene in &c.start {
                     let n = (gene.repetitions as usize).min(limit - written);
-                    let a = self.gene_activation(c, &masks, gene);
+                    let a = self.gene_activation(&control, gene);
                     out.start.extend(std::iter::repeat_n(a, n));
                     written += n;
                 }
@@ -202,7 +227,7 @@ impl Expression {
                     if n == 0 && gene.repetitions > 0 {
                         break;
                     }
-                    let a = self.gene_activation(c, &masks, gene);
+                    let a = self.gene_activation(&control, gene);
                     out.iterative.extend(std::iter::repeat_n(a, n));
                     written += n;
                 }

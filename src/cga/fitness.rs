@@ -1,5 +1,6 @@
 //! Fitness: a chromosome's primitive form scored as the streamer will play it, exactly
-//! `guard::evaluate_guarded`, computed with the guard as event times and repeated cycles skipped;
+//! `guard::evaluate_guarded`: gaits the guard leaves alone go to the model's kernel, the others to
+//! a bit-sliced guard with repeated cycles skipped; the eight-legged gait baked with the guard;
 //! a memory of recent phenotypes' scores; and the move-by-move scores gene-by-gene evaluation
 //! reads.
 
@@ -10,6 +11,67 @@ use crate::gait::{GaitError, MAX_SECTION_LEN};
 use crate::guard::GuardLimits;
 use crate::model::{Evaluation, Model};
 use rustc_hash::FxHashMap;
+
+/// Whether some actuator is contracted in more than `limit` consecutive activations among the
+/// first `moves` the gait plays (`guard::longest_hold(..) > limit`), word-parallel: an actuator
+/// held over a window of `limit + 1` moves is set in the AND of the window, and a window's AND is
+/// the AND of two overlapping power-of-two windows (a sparse table, built by doubling).
+pub fn holds_longer_than(
+    start: &[Activation],
+    iterative: &[Activation],
+    moves: usize,
+    limit: u16,
+) -> bool {
+    let mut words = Vec::new();
+    played_words(start, iterative, moves, &mut words);
+    held_past(&words, limit, &mut Vec::new(), &mut Vec::new())
+}
+
+/// The first `moves` words the gait plays.
+fn played_words(
+    start: &[Activation],
+    iterative: &[Activation],
+    moves: usize,
+    words: &mut Vec<u16>,
+) {
+    let head = start.len().min(moves);
+    let total = if iterative.is_empty() { head } else { moves };
+    words.resize(total, 0);
+    for (w, a) in words.iter_mut().zip(&start[..head]) {
+        *w = a.0;
+    }
+    if !iterative.is_empty() {
+        for (i, w) in words[head..].iter_mut().enumerate() {
+            *w = iterative[i % iterative.len()].0;
+        }
+    }
+}
+
+fn held_past(words: &[u16], limit: u16, this: &mut Vec<u16>, next: &mut Vec<u16>) -> bool {
+    let window = limit as usize + 1;
+    if words.len() < window {
+        return false;
+    }
+    this.clear();
+    this.extend_from_slice(words);
+    let mut span = 1usize;
+    while span * 2 <= window {
+        // next[i] = AND of moves i .. i + 2 * span; separate buffers let this vectorise.
+        let len = this.len() - span;
+        next.resize(len, 0);
+        let (low, high) = (&this[..len], &this[span..span + len]);
+        for ((n, a), b) in next.iter_mut().zip(low).zip(high) {
+            *n = a & b;
+        }
+        std::mem::swap(this, next);
+        this.truncate(len);
+        span *= 2;
+    }
+    let shift = window - span;
+    let len = this.len() - shift;
+    let (low, high) = (&this[..len], &this[shift..shift + len]);
+    low.iter().zip(high).fold(0u16, |acc, (a, b)| acc | (a & b)) != 0
+}
 
 /// Bit planes of a guard counter: enough for any `u16` limit.
 const PLANES: usize = 16;
@@ -49,18 +111,68 @@ impl SlicedGuard {
     /// The guarded word for one move's input.
     #[inline(always)]
     fn apply(&mut self, input: u16) -> u16 {
+        macro_rules! by_planes {
+            ($($n:literal)*) => {
+                match self.planes {
+                    $($n => self.apply_planes::<$n>(input),)*
+                    _ => unreachable!("1 to 16 planes"),
+                }
+            };
+        }
+        by_planes!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    }
+
+    /// `apply` with the number of planes known to the compiler, so the loops unroll.
+    #[inline(always)]
+    fn apply_planes<const N: usize>(&mut self, input: u16) -> u16 {
         let mut due = input;
-        for k in 0..self.planes {
+        for k in 0..N {
             due &= !(self.count[k] ^ self.limit[k]);
         }
         let counting = input & !due;
         let mut carry = counting;
-        for k in 0..self.planes {
+        for k in 0..N {
             let plane = self.count[k] & counting;
             self.count[k] = plane ^ carry;
             carry &= plane;
         }
         input & !due
+    }
+
+    /// Plays a whole stream through the guard.
+    fn apply_all(&mut self, words: &[u16], out: &mut Vec<Activation>) {
+        macro_rules! by_planes {
+            ($($n:literal)*) => {
+                match self.planes {
+                    $($n => self.apply_all_planes::<$n>(words, out),)*
+                    _ => unreachable!("1 to 16 planes"),
+                }
+            };
+        }
+        by_planes!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    }
+
+    /// `apply_all` with the counts held in registers.
+    fn apply_all_planes<const N: usize>(&mut self, words: &[u16], out: &mut Vec<Activation>) {
+        let mut count: [u16; N] = self.count[..N].try_into().expect("N planes");
+        let limit: [u16; N] = self.limit[..N].try_into().expect("N planes");
+        let first = out.len();
+        out.resize(first + words.len(), Activation::RELAX_ALL);
+        for (slot, &input) in out[first..].iter_mut().zip(words) {
+            let mut due = input;
+            for k in 0..N {
+                due &= !(count[k] ^ limit[k]);
+            }
+            let counting = input & !due;
+            let mut carry = counting;
+            for plane in count.iter_mut() {
+                let kept = *plane & counting;
+                *plane = kept ^ carry;
+                carry &= kept;
+            }
+            *slot = Activation(input & !due);
+        }
+        self.count[..N].copy_from_slice(&count);
     }
 
     /// One actuator's count.
@@ -295,6 +407,10 @@ pub struct Evaluator {
     scratch: Phenotype,
     /// The guard at the start of an evaluation (the limits cut to the evaluation's length).
     fresh_guard: SlicedGuard,
+    words: Vec<u16>,
+    doubled: Vec<u16>,
+    played_spare: Vec<u16>,
+    played: Vec<Activation>,
     key: Vec<u16>,
     cache: FxHashMap<Box<[u16]>, Evaluation>,
     stats: CacheStats,
@@ -308,6 +424,10 @@ impl Evaluator {
             guard,
             scratch: Phenotype::default(),
             fresh_guard: SlicedGuard::new(&guard, moves as u64),
+            words: Vec::new(),
+            doubled: Vec::new(),
+            played_spare: Vec::new(),
+            played: Vec::new(),
             key: Vec::new(),
             cache: FxHashMap::with_capacity_and_hasher(CACHE_CAPACITY, Default::default()),
             stats: CacheStats::default(),
@@ -351,10 +471,29 @@ impl Evaluator {
             } else {
                 &mut p.iterative
             };
-            section.extend(std::iter::repeat_n(Activation(run[0]), run[1] as usize));
+            section.resize(section.len() + run[1] as usize, Activation(run[0]));
         }
-        let evaluation = if self.guard.tightest() == u16::MAX {
+        // As `evaluate_guarded`: gaits the guard leaves alone take the model's fast kernel.
+        let tightest = self.guard.tightest();
+        if tightest != u16::MAX {
+            played_words(&p.start, &p.iterative, self.moves as usize, &mut self.words);
+        }
+        let evaluation = if tightest == u16::MAX
+            || !held_past(
+                &self.words,
+                tightest,
+                &mut self.doubled,
+                &mut self.played_spare,
+            ) {
             model.evaluate_sections(&p.start, &p.iterative, self.moves, p.neighbour_inhibitors)
+        } else if p.neighbour_inhibitors == 0 {
+            // Without neighbour inhibitors the guard's input is the gait itself: relax the played
+            // moves (`words`, filled by the hold test) as the guard would, then let the kernel run
+            // them.
+            let mut guard = self.fresh_guard;
+            self.played.clear();
+            guard.apply_all(&self.words, &mut self.played);
+            model.evaluate_sections(&self.played, &[], self.moves, 0)
         } else {
             guarded_ticks_with(
                 model,
@@ -394,7 +533,7 @@ impl Evaluator {
         let iterative_from;
         match chromosome {
             Chromosome::Fixed(c) => {
-                let masks = self.expression.coordinator_masks(c);
+                let control = self.expression.control_genes(c);
                 for &gene in &c.start {
                     let n = (gene.repetitions as usize).min(remaining);
                     if n > 0 {
@@ -402,7 +541,7 @@ impl Evaluator {
                         push(
                             key,
                             first,
-                            self.expression.gene_activation(c, &masks, gene),
+                            self.expression.gene_activation(&control, gene),
                             n,
                         );
                         remaining -= n;
@@ -419,7 +558,7 @@ impl Evaluator {
                         push(
                             key,
                             first,
-                            self.expression.gene_activation(c, &masks, gene),
+                            self.expression.gene_activation(&control, gene),
                             n,
                         );
                         remaining -= n;
@@ -489,6 +628,21 @@ mod tests {
     use rand_pcg::Pcg64;
 
     proptest! {
+        #[test]
+        fn hold_test_matches_longest_hold(
+            start in proptest::collection::vec(0u16..16, 0..40),
+            iterative in proptest::collection::vec(0u16..16, 0..40),
+            moves in 0usize..150,
+            limit in 0u16..70,
+        ) {
+            let start: Vec<Activation> = start.into_iter().map(Activation).collect();
+            let iterative: Vec<Activation> = iterative.into_iter().map(Activation).collect();
+            prop_assert_eq!(
+                holds_longer_than(&start, &iterative, moves, limit),
+                crate::guard::longest_hold(&start, &iterative, moves) > limit as u32
+            );
+        }
+
         #[test]
         fn pass_skipping_guard_equals_evaluate_guarded(
             eight in any::<bool>(),

@@ -485,7 +485,7 @@ struct Coins {
 impl Coins {
     #[inline]
     fn toss(&mut self, rng: &mut Pcg64, p: Probability) -> bool {
-        let threshold = (p.get() * 65536.0).round() as u64;
+        let threshold = p.in_65536ths();
         if threshold == 0 {
             return false;
         }
