@@ -7,8 +7,8 @@ use gaitd::body::BodyPlan;
 use gaitd::capabilities::Capabilities;
 use gaitd::cga::config::{CgaConfig, CleanupAcceptance, Preset, Representation, SelectionScheme};
 use gaitd::cga::{BestGait, CgaSettings, Engine};
-use gaitd::gait::{GaitClass, classify, reference};
-use gaitd::model::{Model, ticks_to_units};
+use gaitd::gait::{classify, reference};
+use gaitd::model::Model;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::io::IsTerminal;
@@ -163,8 +163,6 @@ pub struct RunResult {
     pub snapshots: Vec<(u64, f64)>,
     pub final_fitness: f64,
     pub class: String,
-    #[serde(skip)]
-    pub class_value: GaitClass,
     /// First generation whose best reached the reference (within 1e-9), if any.
     pub reached_reference_at: Option<u64>,
     /// First generation whose best reached 99 % of the reference, if any.
@@ -184,20 +182,34 @@ pub struct Batch {
     pub seed: u64,
     pub runs: usize,
     pub jobs: usize,
-    pub reference: f64,
+    pub reference: Reference,
 }
 
-/// Six legs: the tripod's fitness (the certified optimum at the default capabilities); eight
-/// legs: the model's per-move bound (equal to the quadripod's fitness at the defaults).
-pub fn default_reference(model: &Model) -> f64 {
-    match model.plan() {
-        BodyPlan::Six => {
-            let tripod = reference::tripod();
-            model
-                .evaluate_sections(tripod.start(), tripod.iterative(), 100, 0)
-                .fitness()
-        }
-        BodyPlan::Eight => ticks_to_units(model.per_move_bound_ticks()),
+/// What the fractions are taken of.
+#[derive(Clone, Debug, Serialize)]
+pub struct Reference {
+    /// u per move.
+    pub fitness: f64,
+    /// `optimum` (certified by `gaitd optimum`), `bound` (an upper bound) or `given`.
+    pub kind: &'static str,
+}
+
+/// Six legs: the certified optimum (exact in well under a second); if the model is too large
+/// for an exact answer, or for eight legs (whose exact solution takes seconds), the upper bound of
+/// docs/optimum.md, which at the defaults equals the best known gait's fitness (10.0).
+pub fn default_reference(model: &Model) -> Reference {
+    use gaitd::model::optimum::{OptimumLimits, Solution, solve, upper_bound};
+    if model.plan() == BodyPlan::Six
+        && let Ok(Solution::Exact(optimum)) = solve(model, &OptimumLimits::default())
+    {
+        return Reference {
+            fitness: optimum.gain.fitness(),
+            kind: "optimum",
+        };
+    }
+    Reference {
+        fitness: upper_bound(model).fitness(),
+        kind: "bound",
     }
 }
 
@@ -209,8 +221,6 @@ pub fn quadripod_fitness(model: &Model) -> f64 {
         .fitness()
 }
 
-/// The configuration: the preset (the flag, else the file's, else `improved`) with the file's
-/// fields over it.
 pub fn load_settings(path: Option<&PathBuf>, preset: Option<Preset>) -> Result<CgaConfig> {
     let (file_preset, table) = match path {
         None => (None, toml::Table::new()),
@@ -257,9 +267,8 @@ fn run_one(batch: &Batch, run: usize, progress: Option<&ProgressBar>) -> RunResu
             .collect(),
         final_fitness: best.fitness,
         class: class.to_string(),
-        class_value: class,
-        reached_reference_at: reached(batch.reference),
-        reached_99_at: reached(0.99 * batch.reference),
+        reached_reference_at: reached(batch.reference.fitness),
+        reached_99_at: reached(0.99 * batch.reference.fitness),
         curve,
         seconds,
         evaluations: engine.evaluations(),
@@ -450,7 +459,7 @@ fn write_outputs(dir: &Path, batch: &Batch, results: &[RunResult]) -> Result<()>
     )?;
     write(
         &dir.join("snapshots.csv"),
-        &snapshots_csv(results, batch.reference),
+        &snapshots_csv(results, batch.reference.fitness),
     )?;
     let title = format!(
         "{}-legged CGA, {} run{}, population {}",
@@ -463,7 +472,21 @@ fn write_outputs(dir: &Path, batch: &Batch, results: &[RunResult]) -> Result<()>
         &dir.join("curve.svg"),
         &title,
         &curve_stats(results),
-        batch.reference,
+        batch.reference.fitness,
+    )?;
+    let gait = &win.best.gait;
+    let moves = gaitd::diagram::default_moves(gait);
+    write(
+        &dir.join("best-diagram.txt"),
+        &gaitd::diagram::to_terminal(&batch.model, gait, moves, 0),
+    )?;
+    let caption = format!(
+        "seed {}: {} at {:.3} u per move",
+        win.seed, win.class, win.final_fitness
+    );
+    write(
+        &dir.join("best-diagram.svg"),
+        &gaitd::diagram::to_svg(&batch.model, gait, moves, 0, &caption),
     )?;
     Ok(())
 }
@@ -482,11 +505,19 @@ pub fn batch_from_args(args: &Args) -> Result<Batch> {
     let caps: Capabilities = load_capabilities(args.capabilities.as_ref(), args.legs)?;
     let model = Model::new(&caps).context("building the model")?;
     anyhow::ensure!(args.runs >= 1, "--runs must be at least 1");
-    let reference = args.reference.unwrap_or_else(|| default_reference(&model));
-    anyhow::ensure!(
-        reference.is_finite() && reference > 0.0,
-        "--reference must be a positive fitness, not {reference}"
-    );
+    let reference = match args.reference {
+        Some(fitness) => {
+            anyhow::ensure!(
+                fitness.is_finite() && fitness > 0.0,
+                "--reference must be a positive fitness, not {fitness}"
+            );
+            Reference {
+                fitness,
+                kind: "given",
+            }
+        }
+        None => default_reference(&model),
+    };
     Ok(Batch {
         plan: args.legs,
         generations: settings.generations(),
@@ -527,11 +558,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     for r in &results {
         println!(
-            "seed {:>4}: best {:.4} ({:.1}% of {:.4}) {} in {:.3} s{}",
+            "seed {:>4}: best {:.4} ({:.1}% of the {} {:.4}) {} in {:.3} s{}",
             r.seed,
             r.final_fitness,
-            100.0 * r.final_fitness / batch.reference,
-            batch.reference,
+            100.0 * r.final_fitness / batch.reference.fitness,
+            batch.reference.kind,
+            batch.reference.fitness,
             r.class,
             r.seconds,
             r.reached_reference_at
@@ -545,6 +577,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
         win.final_fitness,
         win.class,
         gene_listing(batch.plan, &win.best.record)
+    );
+    let gait = &win.best.gait;
+    print!(
+        "{}",
+        gaitd::diagram::to_terminal(&batch.model, gait, gaitd::diagram::default_moves(gait), 0)
     );
     Ok(ExitCode::SUCCESS)
 }

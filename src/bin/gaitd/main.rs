@@ -7,6 +7,7 @@ mod evolve;
 mod learner_thread;
 mod logging;
 mod optimum;
+mod results;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -41,6 +42,8 @@ enum Command {
     Optimum(optimum::Args),
     /// Evolve gaits offline with the cyclic genetic algorithm (one or many seeds).
     Evolve(evolve::Args),
+    /// Write docs/results.md: the CGA over many seeds, ablations and timings.
+    Results(results::Args),
 }
 
 fn main() -> ExitCode {
@@ -52,6 +55,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::run(args),
         Command::Optimum(args) => optimum::run(args),
         Command::Evolve(args) => evolve::run(args),
+        Command::Results(args) => results::run(args),
     };
     match result {
         Ok(code) => code,
