@@ -566,9 +566,14 @@ impl Engine {
             // The elite copy sits at index 0; the DFS never lowers its fitness.
             picks[0] = 0;
         }
+        let bound = self.model.per_move_bound_ticks() * self.settings.moves as i64;
         for index in picks {
-            let mut chromosome = self.population[index].chromosome.clone();
             let before = self.population[index].fitness();
+            if before >= bound {
+                // Nothing can score more; searching would only drift.
+                continue;
+            }
+            let mut chromosome = self.population[index].chromosome.clone();
             let (fitness, used) = control_dfs(
                 plan,
                 &mut chromosome,

@@ -24,7 +24,7 @@ pub fn holds_longer_than(
 ) -> bool {
     let mut words = Vec::new();
     played_words(start, iterative, moves, &mut words);
-    held_past(&words, limit, &mut Vec::new(), &mut Vec::new())
+    held_past(&words, limit, &mut Vec::new(), &mut Vec::new()) != 0
 }
 
 /// The first `moves` words the gait plays.
@@ -41,16 +41,19 @@ fn played_words(
         *w = a.0;
     }
     if !iterative.is_empty() {
-        for (i, w) in words[head..].iter_mut().enumerate() {
-            *w = iterative[i % iterative.len()].0;
+        for chunk in words[head..].chunks_mut(iterative.len()) {
+            for (w, a) in chunk.iter_mut().zip(iterative) {
+                *w = a.0;
+            }
         }
     }
 }
 
-fn held_past(words: &[u16], limit: u16, this: &mut Vec<u16>, next: &mut Vec<u16>) -> bool {
+/// The actuators contracted in more than `limit` consecutive `words` (those the guard will relax).
+fn held_past(words: &[u16], limit: u16, this: &mut Vec<u16>, next: &mut Vec<u16>) -> u16 {
     let window = limit as usize + 1;
     if words.len() < window {
-        return false;
+        return 0;
     }
     this.clear();
     this.extend_from_slice(words);
@@ -70,7 +73,31 @@ fn held_past(words: &[u16], limit: u16, this: &mut Vec<u16>, next: &mut Vec<u16>
     let shift = window - span;
     let len = this.len() - shift;
     let (low, high) = (&this[..len], &this[shift..shift + len]);
-    low.iter().zip(high).fold(0u16, |acc, (a, b)| acc | (a & b)) != 0
+    low.iter().zip(high).fold(0u16, |acc, (a, b)| acc | (a & b))
+}
+
+/// The guard on a stream (no inhibitors between them), for the actuators in `held` only (the
+/// others never reach their limit): each is relaxed whenever its run would exceed its limit, and
+/// its count restarts, as `ActuatorGuard` does.
+fn relax_held(words: &[u16], held: u16, limits: &GuardLimits, out: &mut Vec<Activation>) {
+    out.clear();
+    out.extend(words.iter().map(|&w| Activation(w)));
+    let mut bits = held;
+    while bits != 0 {
+        let bit = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        let mask = 1u16 << bit;
+        let limit = limits.0[bit] as u32;
+        let mut count = 0u32;
+        // Branch-free: the run length restarts at a released move and after a relaxation.
+        for a in out.iter_mut() {
+            let on = u32::from(a.0 & mask != 0);
+            count = (count + 1) * on;
+            let relax = u32::from(count > limit);
+            a.0 &= !((relax as u16) << bit);
+            count *= 1 - relax;
+        }
+    }
 }
 
 /// Bit planes of a guard counter: enough for any `u16` limit.
@@ -139,49 +166,19 @@ impl SlicedGuard {
         input & !due
     }
 
-    /// Plays a whole stream through the guard.
-    fn apply_all(&mut self, words: &[u16], out: &mut Vec<Activation>) {
-        macro_rules! by_planes {
-            ($($n:literal)*) => {
-                match self.planes {
-                    $($n => self.apply_all_planes::<$n>(words, out),)*
-                    _ => unreachable!("1 to 16 planes"),
-                }
-            };
-        }
-        by_planes!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
-    }
-
-    /// `apply_all` with the counts held in registers.
-    fn apply_all_planes<const N: usize>(&mut self, words: &[u16], out: &mut Vec<Activation>) {
-        let mut count: [u16; N] = self.count[..N].try_into().expect("N planes");
-        let limit: [u16; N] = self.limit[..N].try_into().expect("N planes");
-        let first = out.len();
-        out.resize(first + words.len(), Activation::RELAX_ALL);
-        for (slot, &input) in out[first..].iter_mut().zip(words) {
-            let mut due = input;
-            for k in 0..N {
-                due &= !(count[k] ^ limit[k]);
-            }
-            let counting = input & !due;
-            let mut carry = counting;
-            for plane in count.iter_mut() {
-                let kept = *plane & counting;
-                *plane = kept ^ carry;
-                carry &= kept;
-            }
-            *slot = Activation(input & !due);
-        }
-        self.count[..N].copy_from_slice(&count);
-    }
-
     /// One actuator's count.
     fn count_of(&self, bit: usize) -> u64 {
         (0..self.planes).fold(0, |acc, k| acc | ((self.count[k] >> bit & 1) as u64) << k)
     }
 
-    fn limit_of(&self, bit: usize) -> u64 {
-        (0..self.planes).fold(0, |acc, k| acc | ((self.limit[k] >> bit & 1) as u64) << k)
+    /// Every actuator's count.
+    fn counts(&self) -> [u32; crate::guard::ACTUATORS] {
+        unslice(&self.count[..self.planes])
+    }
+
+    /// Every actuator's limit (cut to the evaluation's length).
+    fn limits(&self) -> [u32; crate::guard::ACTUATORS] {
+        unslice(&self.limit[..self.planes])
     }
 
     fn set_count(&mut self, bit: usize, value: u64) {
@@ -252,6 +249,17 @@ pub fn bake_guarded(
             play(a, &mut state, &mut stance, &mut guard, &mut applied);
         }
     }
+}
+
+/// Per actuator, the number whose bit `k` is bit `actuator` of `planes[k]`.
+fn unslice(planes: &[u16]) -> [u32; crate::guard::ACTUATORS] {
+    let mut values = [0u32; crate::guard::ACTUATORS];
+    for (k, &plane) in planes.iter().enumerate() {
+        for (bit, value) in values.iter_mut().enumerate() {
+            *value |= ((plane >> bit & 1) as u32) << k;
+        }
+    }
+    values
 }
 
 /// `guard::evaluate_guarded` (inhibitors, then the guard, then the model), with repeated cycles
@@ -326,9 +334,10 @@ fn guarded_ticks_with(
                 .fold(unrecorded_held, |acc, x| acc & x.pass_held);
             let cycle = t - b.t;
             // An actuator contracted throughout comes due after `limit - count` more moves.
+            let (counts, limits) = (guard.counts(), guard.limits());
             let horizon = (0..crate::guard::ACTUATORS)
                 .filter(|&bit| held_through >> bit & 1 == 1)
-                .map(|bit| t + guard.limit_of(bit) - guard.count_of(bit))
+                .map(|bit| t + limits[bit] as u64 - counts[bit] as u64)
                 .min()
                 .unwrap_or(u64::MAX)
                 .min(moves);
@@ -475,24 +484,24 @@ impl Evaluator {
         }
         // As `evaluate_guarded`: gaits the guard leaves alone take the model's fast kernel.
         let tightest = self.guard.tightest();
-        if tightest != u16::MAX {
+        let held = if tightest == u16::MAX {
+            0
+        } else {
             played_words(&p.start, &p.iterative, self.moves as usize, &mut self.words);
-        }
-        let evaluation = if tightest == u16::MAX
-            || !held_past(
+            held_past(
                 &self.words,
                 tightest,
                 &mut self.doubled,
                 &mut self.played_spare,
-            ) {
+            )
+        };
+        let evaluation = if held == 0 {
             model.evaluate_sections(&p.start, &p.iterative, self.moves, p.neighbour_inhibitors)
         } else if p.neighbour_inhibitors == 0 {
             // Without neighbour inhibitors the guard's input is the gait itself: relax the played
-            // moves (`words`, filled by the hold test) as the guard would, then let the kernel run
-            // them.
-            let mut guard = self.fresh_guard;
-            self.played.clear();
-            guard.apply_all(&self.words, &mut self.played);
+            // moves as the guard would, then let the kernel run them. (`held` came from the
+            // tightest limit, so it covers every actuator that can reach its own.)
+            relax_held(&self.words, held, &self.guard, &mut self.played);
             model.evaluate_sections(&self.played, &[], self.moves, 0)
         } else {
             guarded_ticks_with(
