@@ -818,19 +818,116 @@ mod tests {
             assert_eq!((new.repetitions ^ old.repetitions).count_ones(), 1);
             assert_eq!(new.activation.0 & !BodyPlan::Six.activation_mask(), 0);
         }
-        // Gene replace at rate 1 replaces every gene by a random one.
-        let mut v = VariableChromosome {
-            start: acts(&[0]),
-            iterative: acts(&[0, 0, 0]),
-        };
+        // Gene replace at rate 1 replaces every gene by a random one (with repetitions in range).
         let always = MutationRates {
             replace: settings.mutation.mutate_rate,
             mutate: Probability::ZERO,
             repetition_step: false,
             leg_shift: Probability::ZERO,
         };
+        let mut replaced = fixed(0);
+        assert!(mutate_fixed(
+            BodyPlan::Six,
+            &mut replaced,
+            always,
+            3,
+            &mut rng
+        ));
+        let changed = replaced
+            .iterative
+            .iter()
+            .zip(&fixed(0).iterative)
+            .filter(|(a, b)| a != b)
+            .count();
+        assert!(changed >= 10, "{changed} of 12 genes replaced");
+        assert!(replaced.iterative.iter().all(|g| g.repetitions <= 3));
+        let mut v = VariableChromosome {
+            start: acts(&[0]),
+            iterative: acts(&[0, 0, 0]),
+        };
         assert!(mutate_variable(BodyPlan::Six, &mut v, always, &mut rng));
         assert_eq!(v.iterative.len(), 3);
+        // The repetition step moves a count by exactly one, saturating.
+        for _ in 0..20 {
+            let r = mutate_repetitions(7, true, &mut rng);
+            assert!(r == 6 || r == 8);
+            assert!(mutate_repetitions(0, true, &mut rng) <= 1);
+            assert_eq!((mutate_repetitions(7, false, &mut rng) ^ 7).count_ones(), 1);
+        }
+    }
+
+    #[test]
+    fn leg_shift_rotates_one_legs_commands_over_the_active_genes() {
+        // Leg 1's bits (2, 3) differ per gene: 01, 10, 11 in the active genes 0, 2, 3.
+        let genes = [
+            Gene::new(Activation(0b0100 | 0x800), 2),
+            Gene::new(Activation(0b1111_0000), 0),
+            Gene::new(Activation(0b1000), 1),
+            Gene::new(Activation(0b1100 | 0x001), 3),
+        ];
+        let mut c = FixedChromosome {
+            coordinators: 0,
+            inhibitors: 0,
+            start: smallvec::smallvec![],
+            iterative: genes.iter().copied().collect(),
+        };
+        assert!(leg_shift(&mut c, 1, true));
+        let leg1: Vec<u16> = c
+            .iterative
+            .iter()
+            .map(|g| g.activation.0 >> 2 & 0b11)
+            .collect();
+        // Forward: each active gene takes the previous active gene's command (the idle gene 1 is
+        // skipped and keeps its own).
+        assert_eq!(leg1, vec![0b11, 0b00, 0b01, 0b10]);
+        // Other legs and the repetitions are untouched.
+        for (new, old) in c.iterative.iter().zip(&genes) {
+            assert_eq!(new.activation.0 & !0b1100, old.activation.0 & !0b1100);
+            assert_eq!(new.repetitions, old.repetitions);
+        }
+        assert!(leg_shift(&mut c, 1, false));
+        assert_eq!(c.iterative.as_slice(), genes);
+        // Identical commands in every active gene: nothing to shift.
+        assert!(!leg_shift(&mut c, 3, true));
+        let mut v = VariableChromosome {
+            start: acts(&[0]),
+            iterative: acts(&[0b01, 0b10, 0b00]),
+        };
+        assert!(variable_leg_shift(&mut v, 0, true));
+        assert_eq!(v.iterative, acts(&[0b00, 0b01, 0b10]));
+    }
+
+    #[test]
+    fn leg_swap_exchanges_two_legs_everywhere() {
+        // Eight legs: leg 0 pushes (10), leg 3 swings (01); coordinators and inhibitors per leg.
+        let a = Activation(0b10 | 0b01 << 6);
+        let mut c = FixedChromosome {
+            coordinators: 0x5 | 0xA << 12,
+            inhibitors: 0b0000_0001,
+            start: smallvec::smallvec![Gene::new(a, 1)],
+            iterative: smallvec::smallvec![Gene::new(a, 2)],
+        };
+        assert!(leg_swap(BodyPlan::Eight, &mut c, 0, 3));
+        let swapped = Activation(0b01 | 0b10 << 6);
+        assert_eq!(c.start[0], Gene::new(swapped, 1));
+        assert_eq!(c.iterative[0], Gene::new(swapped, 2));
+        assert_eq!(c.coordinators, 0xA | 0x5 << 12);
+        assert_eq!(c.inhibitors, 0b0000_1000);
+        // Six legs: the pair inhibitor (0, 2) becomes (2, 4) when legs 0 and 4 swap.
+        let mut six = FixedChromosome {
+            coordinators: 0b01,
+            inhibitors: 1 << crate::cga::convert::pair_inhibitor_bit(0, 2),
+            start: smallvec::smallvec![],
+            iterative: smallvec::smallvec![Gene::new(Activation(0b11), 1)],
+        };
+        assert!(leg_swap(BodyPlan::Six, &mut six, 0, 4));
+        assert_eq!(
+            six.inhibitors,
+            1 << crate::cga::convert::pair_inhibitor_bit(2, 4)
+        );
+        assert_eq!(six.coordinators, 0b01 << 8);
+        assert_eq!(six.iterative[0].activation, Activation(0b11 << 8));
+        assert!(!leg_swap(BodyPlan::Six, &mut six, 2, 2));
     }
 
     #[test]

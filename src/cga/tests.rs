@@ -280,3 +280,62 @@ fn ablation_switches_reach_the_engine() {
     }
     assert_ne!(before.population, engine.snapshot().population);
 }
+
+#[test]
+fn a_stagnating_population_restarts_and_the_best_survives() {
+    let mut config = CgaConfig::improved();
+    config.stagnation.generations = 5;
+    let s = settings(config, 16, 200);
+    let mut engine = Engine::new(s.clone(), model(BodyPlan::Eight), 4);
+    let mut restarts = 0;
+    for _ in 0..200 {
+        let best_before = engine.best().fitness;
+        let population_before = engine.snapshot().population;
+        let summary = engine.step();
+        assert!(summary.best_fitness >= best_before, "the best is kept");
+        if summary.restarted {
+            restarts += 1;
+            // A new attempt: a fresh population and the temperature schedule from the top.
+            let population_after = engine.snapshot().population;
+            let kept = population_after
+                .iter()
+                .filter(|m| population_before.contains(m))
+                .count();
+            assert!(kept <= 1, "{kept} individuals survived the restart");
+            assert_eq!(engine.temperature(), s.temperature().initial);
+        }
+    }
+    assert!(restarts > 0);
+}
+
+#[test]
+fn the_improved_dfs_works_on_task_genes_of_the_elite() {
+    // Only the DFS can change anything: no crossover, mutation or clean-up.
+    let mut config = CgaConfig::improved();
+    config.crossover.rate = 0.0;
+    config.mutation.gene_replace = false;
+    config.mutation.gene_mutate = false;
+    config.mutation.leg_shift_rate = 0.0;
+    config.gene_eval.enabled = false;
+    config.stagnation.generations = 0;
+    let s = settings(config, 8, 40);
+    let mut engine = Engine::new(s, model(BodyPlan::Six), 6);
+    let elite_genes = |e: &Engine| {
+        let snapshot = e.snapshot();
+        let best = snapshot
+            .population
+            .iter()
+            .max_by_key(|m| m.fitness)
+            .unwrap()
+            .chromosome
+            .clone();
+        (best.start, best.iterative)
+    };
+    let before = (engine.best().fitness, elite_genes(&engine));
+    for _ in 0..40 {
+        engine.step();
+    }
+    let after = (engine.best().fitness, elite_genes(&engine));
+    assert!(after.0 > before.0, "{} -> {}", before.0, after.0);
+    assert_ne!(after.1, before.1, "task genes of the elite changed");
+}
