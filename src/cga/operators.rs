@@ -483,9 +483,9 @@ struct Coins {
 }
 
 impl Coins {
+    /// Heads with probability `threshold` / 65536.
     #[inline]
-    fn toss(&mut self, rng: &mut Pcg64, p: Probability) -> bool {
-        let threshold = p.in_65536ths();
+    fn toss(&mut self, rng: &mut Pcg64, threshold: u64) -> bool {
         if threshold == 0 {
             return false;
         }
@@ -530,37 +530,42 @@ pub fn mutate_fixed(
 ) -> bool {
     let mut changed = false;
     let mut coins = Coins::default();
+    let (replace, mutate, shift) = (
+        rates.replace.in_65536ths(),
+        rates.mutate.in_65536ths(),
+        rates.leg_shift.in_65536ths(),
+    );
     let control = [
         (&mut c.coordinators, coordinator_bits(plan)),
         (&mut c.inhibitors, inhibitor_bits(plan)),
     ];
     for (word, bits) in control {
-        if coins.toss(rng, rates.replace) {
+        if coins.toss(rng, replace) {
             *word = rng.random::<u32>() & width_mask(bits);
             changed = true;
-        } else if coins.toss(rng, rates.mutate) {
+        } else if coins.toss(rng, mutate) {
             *word = flip_one_bit(*word, bits, rng);
             changed = true;
         }
     }
     for gene in c.start.iter_mut().chain(c.iterative.iter_mut()) {
-        if coins.toss(rng, rates.replace) {
+        if coins.toss(rng, replace) {
             *gene = Gene::random(plan, max_repetitions, rng);
             changed = true;
             continue;
         }
-        if coins.toss(rng, rates.mutate) {
+        if coins.toss(rng, mutate) {
             let word = flip_one_bit(gene.activation.0 as u32, plan.activation_bits(), rng);
             gene.activation = Activation(word as u16);
             changed = true;
         }
-        if coins.toss(rng, rates.mutate) {
+        if coins.toss(rng, mutate) {
             let old = gene.repetitions;
             gene.repetitions = mutate_repetitions(old, rates.repetition_step, rng);
             changed |= gene.repetitions != old;
         }
     }
-    if coins.toss(rng, rates.leg_shift) {
+    if coins.toss(rng, shift) {
         let leg = rng.random_range(0..plan.legs());
         changed |= if rng.random_bool(0.5) {
             leg_shift(c, leg, rng.random_bool(0.5))
@@ -580,16 +585,21 @@ pub fn mutate_variable(
 ) -> bool {
     let mut changed = false;
     let mut coins = Coins::default();
+    let (replace, mutate, shift) = (
+        rates.replace.in_65536ths(),
+        rates.mutate.in_65536ths(),
+        rates.leg_shift.in_65536ths(),
+    );
     for a in c.start.iter_mut().chain(c.iterative.iter_mut()) {
-        if coins.toss(rng, rates.replace) {
+        if coins.toss(rng, replace) {
             *a = random_activation(plan, rng);
             changed = true;
-        } else if coins.toss(rng, rates.mutate) {
+        } else if coins.toss(rng, mutate) {
             *a = Activation(flip_one_bit(a.0 as u32, plan.activation_bits(), rng) as u16);
             changed = true;
         }
     }
-    if coins.toss(rng, rates.leg_shift) {
+    if coins.toss(rng, shift) {
         let leg = rng.random_range(0..plan.legs());
         if rng.random_bool(0.5) {
             changed |= variable_leg_shift(c, leg, rng.random_bool(0.5));
