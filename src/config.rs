@@ -4,6 +4,7 @@
 //! config/gaitd.toml.
 
 use crate::body::BodyPlan;
+use crate::cga::config::Preset;
 use crate::cga::{AdaptationPolicy, CgaConfig, CgaError, CgaSettings};
 use crate::ipc::{IpcSettings, IpcSettingsError, RawIpcSettings};
 use crate::link::settings::{
@@ -82,8 +83,9 @@ pub struct RawConfig {
     pub daemon: RawDaemon,
     #[serde(default)]
     pub learner: RawLearner,
+    /// The `[cga]` table as written: an optional `preset` and any fields of `CgaConfig`.
     #[serde(default)]
-    pub cga: Option<CgaConfig>,
+    pub cga: Option<toml::Table>,
     #[serde(default)]
     pub ipc: RawIpcSettings,
     #[serde(default)]
@@ -160,6 +162,16 @@ pub fn default_state_dir(env: &dyn Fn(&str) -> Option<String>) -> PathBuf {
 }
 
 const LOG_LEVELS: [&str; 5] = ["error", "warn", "info", "debug", "trace"];
+
+/// The daemon's CGA: the `improved` preset (the paper's operators plus the documented
+/// improvements) unless `[cga] preset = "paper"`, with the table's fields laid over it.
+fn cga_config(table: Option<&toml::Table>) -> Result<CgaConfig, ConfigError> {
+    let text = table
+        .map(|t| toml::to_string(t).expect("a parsed TOML table serialises"))
+        .unwrap_or_default();
+    let (preset, fields) = CgaConfig::split_preset(&text)?;
+    Ok(CgaConfig::overlay(&preset.unwrap_or(Preset::Improved).config(), fields)?)
+}
 
 impl RawConfig {
     pub fn parse(text: &str) -> Result<RawConfig, ConfigError> {
@@ -295,7 +307,7 @@ impl Settings {
             guard: raw.guard.clone(),
         }
         .validate_with(overrides.driver.as_ref())?;
-        let mut cga = raw.cga.clone().unwrap_or_default().validate()?;
+        let mut cga = cga_config(raw.cga.as_ref())?.validate()?;
         // One guard for both: the CGA scores gaits as the streamer's guard will play them.
         cga.guard = link.guard;
         let mut ipc = IpcSettings::from_raw(&raw.ipc)?;
@@ -353,6 +365,19 @@ mod tests {
                 .contains("robot.legs = 7")
         );
         assert!(RawConfig::parse("[robot]\nlimbs = 6\n").is_err());
+    }
+
+    #[test]
+    fn cga_table_defaults_to_the_improved_preset_and_takes_fields() {
+        let settings = Settings::from_raw(&RawConfig::parse("").unwrap(), &Overrides::default(), &no_env).unwrap();
+        let improved = CgaConfig::improved().validate().unwrap();
+        assert_eq!(settings.cga, improved);
+        assert_ne!(improved, CgaConfig::default().validate().unwrap());
+        let raw = RawConfig::parse("[cga]\npreset = \"paper\"\npopulation = 32\n").unwrap();
+        let settings = Settings::from_raw(&raw, &Overrides::default(), &no_env).unwrap();
+        assert_eq!(settings.cga.population(), 32);
+        let raw = RawConfig::parse("[cga]\npopulaton = 32\n").unwrap();
+        assert!(Settings::from_raw(&raw, &Overrides::default(), &no_env).is_err());
     }
 
     #[test]
