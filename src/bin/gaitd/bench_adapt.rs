@@ -5,7 +5,8 @@
 use anyhow::{Context, Result};
 use gaitd::body::BodyPlan;
 use gaitd::capabilities::{Capabilities, LegCapabilities, LegPatch, LegSelector};
-use gaitd::cga::{AdaptationPolicy, CgaSettings, Engine};
+use gaitd::cga::config::Preset;
+use gaitd::cga::{AdaptationPolicy, Engine};
 use gaitd::model::Model;
 use gaitd::model::optimum::{OptimumLimits, Solution, solve};
 use std::process::ExitCode;
@@ -30,6 +31,9 @@ pub struct AdaptationArgs {
     /// `disable` (the leg never reaches the ground) or `weaken` (half stroke, half horizontal rate).
     #[arg(long, default_value = "disable")]
     damage: String,
+    /// CGA preset: `improved` (the daemon's default) or `paper`.
+    #[arg(long, default_value = "improved")]
+    preset: String,
     #[arg(long)]
     json: bool,
 }
@@ -82,7 +86,8 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
         Solution::Exact(optimum) => (optimum.gain.fitness(), true),
         Solution::Bounded(bounded) => (bounded.best_known_gain.fitness(), bounded.certified()),
     };
-    let settings = CgaSettings::paper();
+    let preset: Preset = args.preset.parse()?;
+    let settings = preset.config().validate()?;
     let policies = [
         ("continue", AdaptationPolicy::Continue),
         ("restart", AdaptationPolicy::RestartRandom),
