@@ -150,10 +150,10 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     println!(
-        "{}-legged, leg {} {}d after {} generations; new optimum {:.6}{}; {} seeds, {} generations after",
+        "{}-legged, leg {} {} after {} generations; new optimum {:.6}{}; {} seeds, {} generations after",
         args.legs,
         args.leg,
-        args.damage,
+        if args.damage == "disable" { "disabled" } else { "weakened" },
         args.before,
         optimum,
         if exact {
