@@ -8,6 +8,7 @@
 //! mean cycle reachable from the relaxed state. docs/optimum.md explains the method.
 
 pub mod bound;
+pub mod horizon;
 
 use super::{GROUNDED_BIT, Model, RobotState};
 use crate::activation::Activation;
@@ -17,6 +18,7 @@ use std::cmp::Ordering;
 use std::collections::HashMap;
 
 pub use bound::{Bounded, UpperBound, best_known, upper_bound};
+pub use horizon::{HorizonOptimum, MAX_HORIZON_CELLS, solve_horizon};
 
 /// How much work an exact solution may take.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -100,6 +102,9 @@ pub enum NotExact {
     TooManyMoves { moves: u64, limit: u64 },
     /// Relative values could exceed 64-bit integers (scores too fine for the state count).
     ValueRange { states: u64, max_score: i64 },
+    /// A finite-horizon solution would keep more values (solved states times computed moves)
+    /// than allowed ([`horizon::MAX_HORIZON_CELLS`]).
+    TooManyValues { values: u64, limit: u64 },
 }
 
 impl std::fmt::Display for NotExact {
@@ -114,6 +119,11 @@ impl std::fmt::Display for NotExact {
                 f,
                 "{states} states with scores up to {max_score} (in the model's score unit) could \
                  overflow exact 64-bit relative values"
+            ),
+            NotExact::TooManyValues { values, limit } => write!(
+                f,
+                "a finite-horizon solution would keep {values} values, more than the limit of \
+                 {limit}"
             ),
         }
     }
@@ -756,6 +766,33 @@ fn scan_block<R: Rewards, const SINGLE_GAIN: bool>(
     }
 }
 
+/// `pass(0..n)`, the states split into contiguous ranges over `threads` threads (one thread for
+/// small graphs); each state's result depends on nothing shared, so the result does not depend on
+/// the thread count.
+fn split_states<T: Send, F: Fn(std::ops::Range<usize>) -> Vec<T> + Sync>(
+    n: usize,
+    threads: usize,
+    pass: F,
+) -> Vec<T> {
+    if threads <= 1 || n < 1024 {
+        return pass(0..n);
+    }
+    let chunk = n.div_ceil(threads);
+    let pass = &pass;
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                let range = (t * chunk).min(n)..((t + 1) * chunk).min(n);
+                scope.spawn(move || pass(range))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("a pass over the states panicked"))
+            .collect()
+    })
+}
+
 const UNSEEN: u32 = 0;
 const DONE: u32 = u32::MAX;
 
@@ -943,25 +980,8 @@ impl<'g> Howard<'g> {
     /// higher gain switch first (gain improvement); only when none can, states switch to moves
     /// that raise their relative value (bias improvement).
     fn improve(&mut self, threads: usize) -> bool {
-        let n = self.graph.states;
-        let chunk = n.div_ceil(threads);
-        let candidates: Vec<Candidate> = if threads == 1 || n < 1024 {
-            self.best_moves(0..n)
-        } else {
-            let this = &*self;
-            std::thread::scope(|scope| {
-                let handles: Vec<_> = (0..threads)
-                    .map(|t| {
-                        let range = (t * chunk).min(n)..((t + 1) * chunk).min(n);
-                        scope.spawn(move || this.best_moves(range))
-                    })
-                    .collect();
-                handles
-                    .into_iter()
-                    .flat_map(|h| h.join().expect("improvement pass panicked"))
-                    .collect()
-            })
-        };
+        let this = &*self;
+        let candidates = split_states(self.graph.states, threads, |range| this.best_moves(range));
         let gain_step = candidates
             .iter()
             .enumerate()

@@ -5,7 +5,9 @@ use crate::evaluate::load_capabilities;
 use anyhow::{Context, Result};
 use gaitd::body::BodyPlan;
 use gaitd::gait::{Gait, classify};
-use gaitd::model::optimum::{Gain, OptimumLimits, Solution, UpperBound, solve, upper_bound};
+use gaitd::model::optimum::{
+    Gain, HorizonOptimum, OptimumLimits, Solution, UpperBound, solve, solve_horizon, upper_bound,
+};
 use gaitd::model::{MOVES_PER_EVALUATION, Model, TICKS_PER_UNIT};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -28,6 +30,10 @@ pub struct Args {
     /// Most moves one improvement pass may examine for an exact solution.
     #[arg(long, default_value_t = OptimumLimits::default().max_pass_moves)]
     max_pass_moves: u64,
+    /// Horizon of the finite-horizon optimum (the best fitness over exactly this many moves from
+    /// the relaxed state, as the CGA evaluates gaits).
+    #[arg(long, default_value_t = MOVES_PER_EVALUATION)]
+    moves: u32,
 }
 
 fn parse_plan(text: &str) -> Result<BodyPlan, String> {
@@ -53,6 +59,17 @@ fn bound_json(bound: &UpperBound) -> serde_json::Value {
         "duty_ticks": bound.duty_ticks,
         "duty_prices": bound.duty_prices,
     })
+}
+
+fn horizon_json(horizon: &HorizonOptimum, seconds: f64) -> Result<serde_json::Value> {
+    Ok(serde_json::json!({
+        "moves": horizon.evaluation.moves,
+        "fitness": horizon.fitness(),
+        "total_ticks": horizon.evaluation.total_ticks,
+        "witness": serde_json::from_str::<serde_json::Value>(&horizon.witness.to_json())?,
+        "layers": horizon.layers,
+        "seconds": seconds,
+    }))
 }
 
 fn describe_bound(bound: &UpperBound) -> String {
@@ -86,6 +103,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
             .evaluate_sections(gait.start(), gait.iterative(), MOVES_PER_EVALUATION, 0)
             .fitness()
     };
+    let started = Instant::now();
+    let horizon = match &solution {
+        Solution::Exact(_) => solve_horizon(&model, args.moves, &limits)
+            .context("solving for the finite-horizon optimum")?
+            .map_err(|reason| reason.to_string()),
+        Solution::Bounded(_) => Err("no exact solution".to_string()),
+    };
+    let horizon_seconds = started.elapsed().as_secs_f64();
     match solution {
         Solution::Exact(optimum) => {
             let class = classify(&model, &optimum.witness, 0);
@@ -106,6 +131,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
                     "threads": threads,
                     "seconds": seconds,
                     "bound": bound_json(&bound),
+                    "horizon": match &horizon {
+                        Ok(h) => horizon_json(h, horizon_seconds)?,
+                        Err(reason) => serde_json::json!({ "moves": args.moves, "reason": reason }),
+                    },
                 });
                 println!("{}", serde_json::to_string_pretty(&report)?);
                 return Ok(ExitCode::SUCCESS);
@@ -142,6 +171,22 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 if threads == 1 { "" } else { "s" },
             );
             println!("{}", describe_bound(&bound));
+            match &horizon {
+                Ok(h) => {
+                    println!(
+                        "best {}-move fitness {:.6} (exact: {} ticks; witness: {} start + {} \
+                         iterative activations, {:.3} s):",
+                        h.evaluation.moves,
+                        h.fitness(),
+                        h.evaluation.total_ticks,
+                        h.witness.start().len(),
+                        h.witness.iterative().len(),
+                        horizon_seconds,
+                    );
+                    print!("{}", h.witness.to_text());
+                }
+                Err(reason) => println!("no exact {}-move optimum: {reason}", args.moves),
+            }
         }
         Solution::Bounded(bounded) => {
             let class = classify(&model, &bounded.best_known, 0);

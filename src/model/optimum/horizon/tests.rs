@@ -1,0 +1,256 @@
+//! The finite-horizon optimum against the tripod, the long-run optimum, random gaits, the plain
+//! dynamic programme without the repetition shortcut, and brute force on the unreduced graph.
+
+use super::*;
+use crate::body::BodyPlan;
+use crate::capabilities::{Capabilities, LegCapabilities, LegPatch, LegSelector};
+use crate::gait::reference;
+use crate::model::optimum::solve_exact;
+use crate::model::{MOVES_PER_EVALUATION, RobotState, TICKS_PER_UNIT};
+use std::collections::HashMap;
+
+fn limits(threads: usize) -> OptimumLimits {
+    OptimumLimits {
+        threads,
+        ..OptimumLimits::default()
+    }
+}
+
+fn horizon(model: &Model, moves: u32, threads: usize) -> HorizonOptimum {
+    solve_horizon(model, moves, &limits(threads))
+        .unwrap()
+        .expect("within the limits")
+}
+
+fn model(caps: &Capabilities) -> Model {
+    Model::new(caps).unwrap()
+}
+
+fn patched(plan: BodyPlan, patches: &[(usize, LegPatch)]) -> Capabilities {
+    patches
+        .iter()
+        .fold(Capabilities::defaults(plan), |caps, (leg, patch)| {
+            caps.patched(LegSelector::One(*leg), patch).unwrap()
+        })
+}
+
+fn disabled() -> LegPatch {
+    LegPatch::from_full(&LegCapabilities::disabled())
+}
+
+fn weakened() -> LegPatch {
+    LegPatch {
+        max_back: Some(10.0),
+        horizontal_rate: Some(5.0),
+        ..LegPatch::default()
+    }
+}
+
+/// The witness, evaluated as the CGA evaluates a gait.
+fn witness_total(m: &Model, h: &HorizonOptimum) -> i64 {
+    m.evaluate_sections(
+        h.witness.start(),
+        h.witness.iterative(),
+        h.evaluation.moves,
+        0,
+    )
+    .total_ticks
+}
+
+#[test]
+fn six_legged_defaults_hundred_moves_beat_the_tripod_at_both_ends() {
+    // The tripod scores 9.5 every move, but four legs can push on the first and the last move:
+    // 10.0, 9.75, 96 tripod moves, 9.75, 10.0, in all 951.5 u, fitness 9.515.
+    let six = model(&Capabilities::defaults(BodyPlan::Six));
+    let h = horizon(&six, MOVES_PER_EVALUATION, 1);
+    let tripod = reference::tripod();
+    let tripod_total = six
+        .evaluate_sections(tripod.start(), tripod.iterative(), MOVES_PER_EVALUATION, 0)
+        .total_ticks;
+    assert_eq!(tripod_total, 100 * 95 * TICKS_PER_UNIT / 10);
+    assert_eq!(h.evaluation.total_ticks, 9515 * TICKS_PER_UNIT / 10);
+    assert_eq!(h.fitness(), 9.515);
+    assert_eq!(witness_total(&six, &h), h.evaluation.total_ticks);
+    let two = horizon(&six, MOVES_PER_EVALUATION, 2);
+    assert_eq!(two.evaluation, h.evaluation);
+    assert_eq!(two.witness, h.witness);
+}
+
+#[test]
+fn leg_0_disabled_gains_from_the_start_transient() {
+    let m = model(&patched(BodyPlan::Six, &[(0, disabled())]));
+    let long_run = solve_exact(&m, &limits(1)).unwrap().unwrap();
+    assert!(long_run.gain.reaches(5 * TICKS_PER_UNIT));
+    let h = horizon(&m, MOVES_PER_EVALUATION, 2);
+    assert!(h.evaluation.total_ticks >= 100 * 5 * TICKS_PER_UNIT);
+    let w = &long_run.witness;
+    let long_run_witness = m.evaluate_sections(w.start(), w.iterative(), MOVES_PER_EVALUATION, 0);
+    assert!(h.evaluation.total_ticks >= long_run_witness.total_ticks);
+    assert_eq!(witness_total(&m, &h), h.evaluation.total_ticks);
+    assert_eq!(horizon(&m, MOVES_PER_EVALUATION, 1).witness, h.witness);
+}
+
+#[test]
+fn horizon_optimum_beats_random_gaits_and_its_witness_scores_it() {
+    let mut seed = 0x0123_4567_89AB_CDEFu64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let models = [
+        model(&Capabilities::defaults(BodyPlan::Six)),
+        model(&patched(BodyPlan::Six, &[(0, disabled())])),
+        model(&patched(BodyPlan::Six, &[(2, weakened())])),
+    ];
+    for (index, m) in models.iter().enumerate() {
+        for moves in [1, 7, MOVES_PER_EVALUATION] {
+            let h = horizon(m, moves, 2);
+            assert_eq!(
+                witness_total(m, &h),
+                h.evaluation.total_ticks,
+                "model {index}"
+            );
+            let mask = m.plan().activation_mask();
+            for _ in 0..200 {
+                let start: Vec<Activation> = (0..next() % 4)
+                    .map(|_| Activation(next() as u16 & mask))
+                    .collect();
+                let iterative: Vec<Activation> = (0..1 + next() % 12)
+                    .map(|_| Activation(next() as u16 & mask))
+                    .collect();
+                let e = m.evaluate_sections(&start, &iterative, moves, 0);
+                assert!(e.total_ticks <= h.evaluation.total_ticks, "model {index}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_repetition_shortcut_changes_nothing() {
+    let m = model(&patched(BodyPlan::Six, &[(0, disabled())]));
+    for moves in [0, 1, 2, 37, 100] {
+        let fast = solve_horizon_with(&m, moves, &limits(1), true)
+            .unwrap()
+            .unwrap();
+        let plain = solve_horizon_with(&m, moves, &limits(1), false)
+            .unwrap()
+            .unwrap();
+        assert_eq!(fast.evaluation, plain.evaluation, "{moves} moves");
+        assert_eq!(witness_total(&m, &fast), fast.evaluation.total_ticks);
+        assert_eq!(witness_total(&m, &plain), plain.evaluation.total_ticks);
+    }
+}
+
+/// Two moving legs, the other four posts (grounded, immovable): few states, 16 activations.
+fn two_legged_models() -> Vec<(Model, Vec<Activation>)> {
+    let post = LegPatch {
+        max_up: Some(0.0),
+        max_back: Some(0.0),
+        ..LegPatch::default()
+    };
+    let variants = [
+        (0, 1, LegPatch::default()),
+        (1, 4, weakened()),
+        (
+            0,
+            5,
+            LegPatch {
+                max_back: Some(13.5),
+                horizontal_rate: Some(6.0),
+                vertical_rate: Some(4.0),
+                ..LegPatch::default()
+            },
+        ),
+    ];
+    variants
+        .into_iter()
+        .map(|(a, b, patch)| {
+            let mut caps = Capabilities::defaults(BodyPlan::Six);
+            for leg in (0..6).filter(|&l| l != a && l != b) {
+                caps = caps.patched(LegSelector::One(leg), &post).unwrap();
+            }
+            caps = caps.patched(LegSelector::One(b), &patch).unwrap();
+            let activations = (0..16u16)
+                .map(|bits| Activation((bits & 3) << (2 * a) | (bits >> 2) << (2 * b)))
+                .collect();
+            (model(&caps), activations)
+        })
+        .collect()
+}
+
+/// Best total over every activation sequence of `moves` moves, by exhaustive search.
+fn brute_force(m: &Model, activations: &[Activation], moves: u32) -> i64 {
+    fn best(m: &Model, acts: &[Activation], state: RobotState, stance: u16, left: u32) -> i64 {
+        if left == 0 {
+            return 0;
+        }
+        acts.iter()
+            .map(|&a| {
+                let (mut s, mut st) = (state, stance);
+                let r = m.step(&mut s, &mut st, a, 0);
+                r + best(m, acts, s, st, left - 1)
+            })
+            .max()
+            .unwrap()
+    }
+    best(m, activations, m.initial_state(), m.initial_stance(), moves)
+}
+
+/// The same by forward dynamic programming on the unreduced states (for long horizons).
+fn unreduced(m: &Model, activations: &[Activation], moves: u32) -> i64 {
+    let mut best: HashMap<RobotState, i64> = HashMap::from([(m.initial_state(), 0)]);
+    for _ in 0..moves {
+        let mut next: HashMap<RobotState, i64> = HashMap::new();
+        for (&state, &total) in &best {
+            for &a in activations {
+                let (mut s, mut stance) = (state, m.stance_of(&state));
+                let t = total + m.step(&mut s, &mut stance, a, 0);
+                let entry = next.entry(s).or_insert(i64::MIN);
+                *entry = (*entry).max(t);
+            }
+        }
+        best = next;
+    }
+    best.into_values().max().unwrap()
+}
+
+#[test]
+fn horizon_agrees_with_brute_force_on_small_models() {
+    let mut nonzero = false;
+    for (m, activations) in two_legged_models() {
+        for moves in 1..=4 {
+            let h = horizon(&m, moves, 1);
+            assert_eq!(
+                h.evaluation.total_ticks,
+                brute_force(&m, &activations, moves),
+                "{moves} moves"
+            );
+            assert_eq!(witness_total(&m, &h), h.evaluation.total_ticks);
+            nonzero |= h.evaluation.total_ticks != 0;
+        }
+        for moves in [5, 23, 100] {
+            let h = horizon(&m, moves, 2);
+            assert_eq!(
+                h.evaluation.total_ticks,
+                unreduced(&m, &activations, moves),
+                "{moves} moves"
+            );
+            assert_eq!(witness_total(&m, &h), h.evaluation.total_ticks);
+        }
+    }
+    assert!(nonzero, "some small model scores");
+}
+
+#[test]
+fn shortest_sections_reproduce_the_sequence() {
+    let a = |c: u16| Activation(c);
+    let sequence = [a(5), a(1), a(2), a(3), a(1), a(2), a(3), a(1)];
+    let (start, period) = shortest_sections(&sequence);
+    assert_eq!(start, vec![a(5)]);
+    assert_eq!(period, vec![a(1), a(2), a(3)]);
+    let (start, period) = shortest_sections(&[a(4)]);
+    assert!(start.is_empty());
+    assert_eq!(period, vec![a(4)]);
+}
