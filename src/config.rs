@@ -170,7 +170,10 @@ fn cga_config(table: Option<&toml::Table>) -> Result<CgaConfig, ConfigError> {
         .map(|t| toml::to_string(t).expect("a parsed TOML table serialises"))
         .unwrap_or_default();
     let (preset, fields) = CgaConfig::split_preset(&text)?;
-    Ok(CgaConfig::overlay(&preset.unwrap_or(Preset::Improved).config(), fields)?)
+    Ok(CgaConfig::overlay(
+        &preset.unwrap_or(Preset::Improved).config(),
+        fields,
+    )?)
 }
 
 impl RawConfig {
@@ -369,7 +372,12 @@ mod tests {
 
     #[test]
     fn cga_table_defaults_to_the_improved_preset_and_takes_fields() {
-        let settings = Settings::from_raw(&RawConfig::parse("").unwrap(), &Overrides::default(), &no_env).unwrap();
+        let settings = Settings::from_raw(
+            &RawConfig::parse("").unwrap(),
+            &Overrides::default(),
+            &no_env,
+        )
+        .unwrap();
         let improved = CgaConfig::improved().validate().unwrap();
         assert_eq!(settings.cga, improved);
         assert_ne!(improved, CgaConfig::default().validate().unwrap());

@@ -153,7 +153,11 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
         "{}-legged, leg {} {} after {} generations; new optimum {:.6}{}; {} seeds, {} generations after",
         args.legs,
         args.leg,
-        if args.damage == "disable" { "disabled" } else { "weakened" },
+        if args.damage == "disable" {
+            "disabled"
+        } else {
+            "weakened"
+        },
         args.before,
         optimum,
         if exact {
