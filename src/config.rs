@@ -277,7 +277,7 @@ impl Settings {
                 "expected a fraction of the population in (0, 1)",
             ));
         }
-        let adaptation = match raw.learner.adaptation.as_deref().unwrap_or("continue") {
+        let adaptation = match raw.learner.adaptation.as_deref().unwrap_or("immigrants") {
             "continue" => AdaptationPolicy::Continue,
             "restart" => AdaptationPolicy::RestartRandom,
             "immigrants" => AdaptationPolicy::RandomImmigrants { fraction },
@@ -346,7 +346,10 @@ mod tests {
         .unwrap();
         assert_eq!(settings.robot.plan, BodyPlan::Six);
         assert_eq!(settings.daemon.state_dir, PathBuf::from("gaitd-state"));
-        assert_eq!(settings.learner.adaptation, AdaptationPolicy::Continue);
+        assert_eq!(
+            settings.learner.adaptation,
+            AdaptationPolicy::RandomImmigrants { fraction: 0.25 }
+        );
         assert_eq!(settings.learner.cpu_share, 0.5);
     }
 

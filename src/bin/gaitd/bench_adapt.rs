@@ -8,7 +8,7 @@ use gaitd::capabilities::{Capabilities, LegCapabilities, LegPatch, LegSelector};
 use gaitd::cga::config::Preset;
 use gaitd::cga::{AdaptationPolicy, Engine};
 use gaitd::model::Model;
-use gaitd::model::optimum::{OptimumLimits, Solution, solve};
+use gaitd::model::optimum::{OptimumLimits, Solution, solve, solve_horizon};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -42,7 +42,7 @@ pub struct AdaptationArgs {
 #[derive(serde::Serialize)]
 struct PolicyResult {
     policy: String,
-    /// Generations after the damage until the best reached 95% / 99% / 100% of the new optimum,
+    /// Generations after the damage until the best reached 95% / 99% / 100% of the new 100-move optimum,
     /// per seed (`None`: not within `after`).
     to_95: Vec<Option<u64>>,
     to_99: Vec<Option<u64>>,
@@ -82,12 +82,17 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
         threads: 2,
         ..OptimumLimits::default()
     };
-    let (optimum, exact) = match solve(&damaged_model, &limits)? {
-        Solution::Exact(optimum) => (optimum.gain.fitness(), true),
-        Solution::Bounded(bounded) => (bounded.best_known_gain.fitness(), bounded.certified()),
-    };
     let preset: Preset = args.preset.parse()?;
     let settings = preset.config().validate()?;
+    // The yardstick is the best fitness over the CGA's own horizon (its moves per evaluation),
+    // which includes the start transient; the long-run optimum when that cannot be solved.
+    let (optimum, exact) = match solve_horizon(&damaged_model, settings.moves(), &limits)? {
+        Ok(horizon) => (horizon.evaluation.fitness(), true),
+        Err(_) => match solve(&damaged_model, &limits)? {
+            Solution::Exact(optimum) => (optimum.gain.fitness(), true),
+            Solution::Bounded(bounded) => (bounded.best_known_gain.fitness(), bounded.certified()),
+        },
+    };
     let policies = [
         ("continue", AdaptationPolicy::Continue),
         ("restart", AdaptationPolicy::RestartRandom),
