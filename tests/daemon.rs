@@ -54,14 +54,21 @@ impl Daemon {
         self.dir.path().join("state")
     }
 
-    fn spawn(&self, extra: &str) -> Child {
-        let config = Daemon::config(self.dir.path(), extra);
-        Command::new(GAITD)
+    /// `gaitd run` on this daemon's config and state directory, with the given IPC prefix.
+    fn run_command(&self, prefix: &str) -> Command {
+        let mut command = Command::new(GAITD);
+        command
             .args(["run", "--config"])
-            .arg(&config)
+            .arg(self.dir.path().join("gaitd.toml"))
             .arg("--state-dir")
             .arg(self.state_dir())
-            .args(["--ipc-prefix", &self.prefix, "--driver", "null"])
+            .args(["--ipc-prefix", prefix, "--driver", "null"]);
+        command
+    }
+
+    fn spawn(&self, extra: &str) -> Child {
+        Daemon::config(self.dir.path(), extra);
+        self.run_command(&self.prefix)
             .env("RUST_LOG", "gaitd=info")
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
@@ -223,14 +230,7 @@ fn gaitctl_says_when_the_daemon_is_not_running() {
 fn a_second_daemon_on_the_same_state_dir_refuses() {
     let daemon = Daemon::start("lock", "");
     daemon.wait_json(&["gait"], Duration::from_secs(20));
-    let second = Command::new(GAITD)
-        .args(["run", "--config"])
-        .arg(daemon.dir.path().join("gaitd.toml"))
-        .arg("--state-dir")
-        .arg(daemon.state_dir())
-        .args(["--ipc-prefix", &unique_prefix("lock2"), "--driver", "null"])
-        .output()
-        .unwrap();
+    let second = daemon.run_command(&unique_prefix("lock2")).output().unwrap();
     assert_eq!(second.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&second.stderr).contains("in use by another gaitd"));
 }
