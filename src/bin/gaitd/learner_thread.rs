@@ -73,7 +73,14 @@ impl LearnerThread {
         events: tokio::sync::mpsc::UnboundedSender<FromLearner>,
     ) -> std::io::Result<LearnerThread> {
         let (commands, inbox) = mpsc::channel::<ToLearner>();
-        let progress = Arc::new(Mutex::new(Progress::default()));
+        let progress = Arc::new(Mutex::new(Progress {
+            generation: learner.engine().generation(),
+            model_version: learner.model_version(),
+            active_generation: learner.active().map_or(0, |a| a.generation),
+            active_model_version: learner.active().map_or(0, |a| a.model_version),
+            active_fitness: learner.active_fitness(),
+            ..Progress::default()
+        }));
         let shared = progress.clone();
         let thread = std::thread::Builder::new()
             .name("gaitd-learner".into())

@@ -415,6 +415,7 @@ async fn daemon(settings: Settings, state: StateDir) -> Result<()> {
                     progress.active_generation = gait.generation;
                     progress.active_fitness = gait.fitness;
                     progress.active_model_version = gait.model_version;
+                    progress.model_version = progress.model_version.max(gait.model_version);
                     if let Err(e) = ipc.publish_status(&status_of(&progress, &streamer, started)) {
                         warn!(error = %e, "could not publish the status");
                     }
