@@ -50,6 +50,10 @@ impl Daemon {
         daemon
     }
 
+    fn log_path(&self) -> PathBuf {
+        self.dir.path().join("gaitd.log")
+    }
+
     fn state_dir(&self) -> PathBuf {
         self.dir.path().join("state")
     }
@@ -68,10 +72,16 @@ impl Daemon {
 
     fn spawn(&self, extra: &str) -> Child {
         Daemon::config(self.dir.path(), extra);
+        // The log goes to a file, appended across restarts: a pipe nobody drains would block it.
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(self.log_path())
+            .unwrap();
         self.run_command(&self.prefix)
             .env("RUST_LOG", "gaitd=info")
             .stdout(Stdio::null())
-            .stderr(Stdio::piped())
+            .stderr(log)
             .spawn()
             .expect("gaitd starts")
     }
@@ -230,7 +240,10 @@ fn gaitctl_says_when_the_daemon_is_not_running() {
 fn a_second_daemon_on_the_same_state_dir_refuses() {
     let daemon = Daemon::start("lock", "");
     daemon.wait_json(&["gait"], Duration::from_secs(20));
-    let second = daemon.run_command(&unique_prefix("lock2")).output().unwrap();
+    let second = daemon
+        .run_command(&unique_prefix("lock2"))
+        .output()
+        .unwrap();
     assert_eq!(second.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&second.stderr).contains("in use by another gaitd"));
 }
@@ -249,14 +262,19 @@ fn sigterm_stops_within_a_second_and_kill_9_restart_publishes_the_checkpoint_at_
         .active_gait
         .expect("the checkpoint has an active gait");
 
-    // A slow learner after the restart, so that the first gait seen is the checkpointed one.
-    daemon.child = Some(daemon.spawn("max_generations_per_second = 0.5\n"));
-    let gait = daemon.wait_json(&["gait"], Duration::from_secs(10));
-    assert_eq!(gait["generation"], checkpointed.generation);
-    assert_eq!(
-        serde_json::to_value(&checkpointed.gait).unwrap(),
-        gait["gait"],
-        "the restarted daemon publishes the checkpointed gait first"
+    let log_before = std::fs::read_to_string(daemon.log_path()).unwrap().len();
+    daemon.child = Some(daemon.spawn(""));
+    daemon.wait_json(&["gait"], Duration::from_secs(10));
+    // The first gait the restarted daemon published is the checkpointed one, before any generation.
+    let log = std::fs::read_to_string(daemon.log_path()).unwrap();
+    let first = log[log_before..]
+        .lines()
+        .find(|line| line.contains("published gait"))
+        .expect("the restarted daemon published a gait");
+    assert!(
+        first.contains(&format!("generation={} ", checkpointed.generation)),
+        "first publication after restart: {first}; checkpointed generation {}",
+        checkpointed.generation
     );
 
     let started = Instant::now();

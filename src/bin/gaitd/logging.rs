@@ -1,6 +1,7 @@
 //! Logging set-up: tracing to journald when its socket exists (running under systemd), else plain
 //! text on stderr; the level from RUST_LOG when set, else from the config.
 
+use std::io::IsTerminal;
 use std::path::Path;
 use tracing_subscriber::EnvFilter;
 use tracing_subscriber::layer::SubscriberExt;
@@ -29,6 +30,7 @@ pub fn init(config_level: &str) -> &'static str {
         .with(
             tracing_subscriber::fmt::layer()
                 .with_writer(std::io::stderr)
+                .with_ansi(std::io::stderr().is_terminal())
                 .with_target(false),
         )
         .init();
