@@ -489,3 +489,43 @@ mod tests {
         assert!(Capabilities::from_toml("legs = 6\nspeed = 3\n").is_err());
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn capability_file_parser_never_panics(text in "\\PC{0,200}") {
+            let _ = Capabilities::from_toml(&text);
+        }
+
+        #[test]
+        fn any_patch_is_valid_or_refused_naming_leg_and_field(
+            leg in 0usize..8,
+            value in prop_oneof![any::<f64>(), Just(f64::NAN), Just(-1.0), Just(5.0)],
+            field in 0usize..5,
+        ) {
+            let base = Capabilities::defaults(BodyPlan::Six);
+            let mut patch = LegPatch::default();
+            patch.set(Field::ALL[field], value);
+            match base.patched(LegSelector::One(leg), &patch) {
+                Ok(patched) => {
+                    prop_assert!(leg < 6 && value.is_finite());
+                    for (index, caps) in patched.legs().iter().enumerate() {
+                        prop_assert!(caps.validate(index).is_ok());
+                    }
+                }
+                // Refusals name the leg (and, for a value, the field).
+                Err(error) => {
+                    let message = error.to_string();
+                    prop_assert!(message.contains(&format!("leg {leg}")), "{}", message);
+                    if leg < 6 {
+                        prop_assert!(message.contains(Field::ALL[field].name()) || message.contains("max_down"), "{}", message);
+                    }
+                }
+            }
+        }
+    }
+}

@@ -484,3 +484,39 @@ mod tests {
         assert_eq!(classify(&eight, &reference::wave(), 0), GaitClass::Wave);
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn any_gait() -> impl Strategy<Value = Gait> {
+        prop_oneof![Just(BodyPlan::Six), Just(BodyPlan::Eight)].prop_flat_map(|plan| {
+            let word = (0u16..=plan.activation_mask()).prop_map(Activation);
+            (
+                proptest::collection::vec(word.clone(), 0..8),
+                proptest::collection::vec(word, 1..16),
+            )
+                .prop_map(move |(start, iterative)| Gait::new(plan, start, iterative).unwrap())
+        })
+    }
+
+    proptest! {
+        #[test]
+        fn parser_never_panics(text in "\\PC{0,200}") {
+            let _ = Gait::parse(&text);
+            let _ = Gait::parse_any(&text);
+        }
+
+        #[test]
+        fn parser_never_panics_on_near_gaits(text in "[01 \\n-]{0,300}") {
+            let _ = Gait::parse(&text);
+        }
+
+        #[test]
+        fn printing_then_parsing_gives_the_same_gait(gait in any_gait()) {
+            prop_assert_eq!(Gait::parse(&gait.to_text()).unwrap(), gait.clone());
+            prop_assert_eq!(Gait::from_json(&gait.to_json()).unwrap(), gait);
+        }
+    }
+}

@@ -389,3 +389,31 @@ fn sighup_rereads_the_capability_file() {
     std::thread::sleep(Duration::from_millis(500));
     assert_eq!(daemon.gaitctl_json(&["capabilities"])["model_version"], 2);
 }
+
+#[test]
+fn a_corrupt_checkpoint_is_moved_aside_and_the_daemon_starts_fresh() {
+    let dir = tempfile::tempdir().unwrap();
+    let prefix = unique_prefix("corrupt");
+    let mut daemon = Daemon {
+        child: None,
+        dir,
+        prefix,
+    };
+    std::fs::create_dir_all(daemon.state_dir()).unwrap();
+    std::fs::write(
+        daemon.state_dir().join(CHECKPOINT_FILE),
+        b"GAITDCKP\x01\x00\x00\x00garbage",
+    )
+    .unwrap();
+    daemon.child = Some(daemon.spawn(""));
+    let gait = daemon.wait_json(&["gait"], Duration::from_secs(20));
+    assert_eq!(gait["model_version"], 1);
+    let moved: Vec<String> = std::fs::read_dir(daemon.state_dir())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|name| name.starts_with("checkpoint.corrupt-"))
+        .collect();
+    assert_eq!(moved.len(), 1, "{moved:?}");
+    let log = std::fs::read_to_string(daemon.log_path()).unwrap();
+    assert!(log.contains("checkpoint unusable"), "{log}");
+}
