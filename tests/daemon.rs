@@ -50,21 +50,38 @@ impl Daemon {
         daemon
     }
 
+    fn log_path(&self) -> PathBuf {
+        self.dir.path().join("gaitd.log")
+    }
+
     fn state_dir(&self) -> PathBuf {
         self.dir.path().join("state")
     }
 
-    fn spawn(&self, extra: &str) -> Child {
-        let config = Daemon::config(self.dir.path(), extra);
-        Command::new(GAITD)
+    /// `gaitd run` on this daemon's config and state directory, with the given IPC prefix.
+    fn run_command(&self, prefix: &str) -> Command {
+        let mut command = Command::new(GAITD);
+        command
             .args(["run", "--config"])
-            .arg(&config)
+            .arg(self.dir.path().join("gaitd.toml"))
             .arg("--state-dir")
             .arg(self.state_dir())
-            .args(["--ipc-prefix", &self.prefix, "--driver", "null"])
+            .args(["--ipc-prefix", prefix, "--driver", "null"]);
+        command
+    }
+
+    fn spawn(&self, extra: &str) -> Child {
+        Daemon::config(self.dir.path(), extra);
+        // The log goes to a file, appended across restarts: a pipe nobody drains would block it.
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(self.log_path())
+            .unwrap();
+        self.run_command(&self.prefix)
             .env("RUST_LOG", "gaitd=info")
             .stdout(Stdio::null())
-            .stderr(Stdio::piped())
+            .stderr(log)
             .spawn()
             .expect("gaitd starts")
     }
@@ -223,12 +240,8 @@ fn gaitctl_says_when_the_daemon_is_not_running() {
 fn a_second_daemon_on_the_same_state_dir_refuses() {
     let daemon = Daemon::start("lock", "");
     daemon.wait_json(&["gait"], Duration::from_secs(20));
-    let second = Command::new(GAITD)
-        .args(["run", "--config"])
-        .arg(daemon.dir.path().join("gaitd.toml"))
-        .arg("--state-dir")
-        .arg(daemon.state_dir())
-        .args(["--ipc-prefix", &unique_prefix("lock2"), "--driver", "null"])
+    let second = daemon
+        .run_command(&unique_prefix("lock2"))
         .output()
         .unwrap();
     assert_eq!(second.status.code(), Some(3));
@@ -249,14 +262,19 @@ fn sigterm_stops_within_a_second_and_kill_9_restart_publishes_the_checkpoint_at_
         .active_gait
         .expect("the checkpoint has an active gait");
 
-    // A slow learner after the restart, so that the first gait seen is the checkpointed one.
-    daemon.child = Some(daemon.spawn("max_generations_per_second = 0.5\n"));
-    let gait = daemon.wait_json(&["gait"], Duration::from_secs(10));
-    assert_eq!(gait["generation"], checkpointed.generation);
-    assert_eq!(
-        serde_json::to_value(&checkpointed.gait).unwrap(),
-        gait["gait"],
-        "the restarted daemon publishes the checkpointed gait first"
+    let log_before = std::fs::read_to_string(daemon.log_path()).unwrap().len();
+    daemon.child = Some(daemon.spawn(""));
+    daemon.wait_json(&["gait"], Duration::from_secs(10));
+    // The first gait the restarted daemon published is the checkpointed one, before any generation.
+    let log = std::fs::read_to_string(daemon.log_path()).unwrap();
+    let first = log[log_before..]
+        .lines()
+        .find(|line| line.contains("published gait"))
+        .expect("the restarted daemon published a gait");
+    assert!(
+        first.contains(&format!("generation={} ", checkpointed.generation)),
+        "first publication after restart: {first}; checkpointed generation {}",
+        checkpointed.generation
     );
 
     let started = Instant::now();
@@ -370,4 +388,32 @@ fn sighup_rereads_the_capability_file() {
     daemon.signal(nix::sys::signal::Signal::SIGHUP);
     std::thread::sleep(Duration::from_millis(500));
     assert_eq!(daemon.gaitctl_json(&["capabilities"])["model_version"], 2);
+}
+
+#[test]
+fn a_corrupt_checkpoint_is_moved_aside_and_the_daemon_starts_fresh() {
+    let dir = tempfile::tempdir().unwrap();
+    let prefix = unique_prefix("corrupt");
+    let mut daemon = Daemon {
+        child: None,
+        dir,
+        prefix,
+    };
+    std::fs::create_dir_all(daemon.state_dir()).unwrap();
+    std::fs::write(
+        daemon.state_dir().join(CHECKPOINT_FILE),
+        b"GAITDCKP\x01\x00\x00\x00garbage",
+    )
+    .unwrap();
+    daemon.child = Some(daemon.spawn(""));
+    let gait = daemon.wait_json(&["gait"], Duration::from_secs(20));
+    assert_eq!(gait["model_version"], 1);
+    let moved: Vec<String> = std::fs::read_dir(daemon.state_dir())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|name| name.starts_with("checkpoint.corrupt-"))
+        .collect();
+    assert_eq!(moved.len(), 1, "{moved:?}");
+    let log = std::fs::read_to_string(daemon.log_path()).unwrap();
+    assert!(log.contains("checkpoint unusable"), "{log}");
 }

@@ -5,9 +5,10 @@
 use anyhow::{Context, Result};
 use gaitd::body::BodyPlan;
 use gaitd::capabilities::{Capabilities, LegCapabilities, LegPatch, LegSelector};
-use gaitd::cga::{AdaptationPolicy, CgaSettings, Engine};
+use gaitd::cga::config::Preset;
+use gaitd::cga::{AdaptationPolicy, Engine};
 use gaitd::model::Model;
-use gaitd::model::optimum::{OptimumLimits, Solution, solve};
+use gaitd::model::optimum::{OptimumLimits, Solution, solve, solve_horizon};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -30,6 +31,9 @@ pub struct AdaptationArgs {
     /// `disable` (the leg never reaches the ground) or `weaken` (half stroke, half horizontal rate).
     #[arg(long, default_value = "disable")]
     damage: String,
+    /// CGA preset: `improved` (the daemon's default) or `paper`.
+    #[arg(long, default_value = "improved")]
+    preset: String,
     #[arg(long)]
     json: bool,
 }
@@ -38,7 +42,7 @@ pub struct AdaptationArgs {
 #[derive(serde::Serialize)]
 struct PolicyResult {
     policy: String,
-    /// Generations after the damage until the best reached 95% / 99% / 100% of the new optimum,
+    /// Generations after the damage until the best reached 95% / 99% / 100% of the new 100-move optimum,
     /// per seed (`None`: not within `after`).
     to_95: Vec<Option<u64>>,
     to_99: Vec<Option<u64>>,
@@ -78,11 +82,17 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
         threads: 2,
         ..OptimumLimits::default()
     };
-    let (optimum, exact) = match solve(&damaged_model, &limits)? {
-        Solution::Exact(optimum) => (optimum.gain.fitness(), true),
-        Solution::Bounded(bounded) => (bounded.best_known_gain.fitness(), bounded.certified()),
+    let preset: Preset = args.preset.parse()?;
+    let settings = preset.config().validate()?;
+    // The yardstick is the best fitness over the CGA's own horizon (its moves per evaluation),
+    // which includes the start transient; the long-run optimum when that cannot be solved.
+    let (optimum, exact) = match solve_horizon(&damaged_model, settings.moves(), &limits)? {
+        Ok(horizon) => (horizon.evaluation.fitness(), true),
+        Err(_) => match solve(&damaged_model, &limits)? {
+            Solution::Exact(optimum) => (optimum.gain.fitness(), true),
+            Solution::Bounded(bounded) => (bounded.best_known_gain.fitness(), bounded.certified()),
+        },
     };
-    let settings = CgaSettings::paper();
     let policies = [
         ("continue", AdaptationPolicy::Continue),
         ("restart", AdaptationPolicy::RestartRandom),
@@ -145,10 +155,14 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     println!(
-        "{}-legged, leg {} {}d after {} generations; new optimum {:.6}{}; {} seeds, {} generations after",
+        "{}-legged, leg {} {} after {} generations; new optimum {:.6}{}; {} seeds, {} generations after",
         args.legs,
         args.leg,
-        args.damage,
+        if args.damage == "disable" {
+            "disabled"
+        } else {
+            "weakened"
+        },
         args.before,
         optimum,
         if exact {
