@@ -94,6 +94,26 @@ pub enum IpcServerError {
     Panicked,
 }
 
+/// Opens (or creates) a publish-subscribe service with the QoS of docs/ipc.md: history 1 for late
+/// joiners, safe overflow, the documented port limits. Gait and status share it.
+fn publish_subscribe_service<Payload: std::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    name: &ServiceName,
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, Payload, ()>,
+    PublishSubscribeOpenOrCreateError,
+> {
+    node.service_builder(name)
+        .publish_subscribe::<Payload>()
+        .history_size(qos::HISTORY_SIZE)
+        .subscriber_max_buffer_size(qos::SUBSCRIBER_MAX_BUFFER_SIZE)
+        .enable_safe_overflow(true)
+        .max_publishers(qos::MAX_PUBLISHERS)
+        .max_subscribers(qos::MAX_SUBSCRIBERS)
+        .max_nodes(qos::MAX_NODES)
+        .open_or_create()
+}
+
 /// Starts the IPC server thread.
 pub struct IpcServer;
 
@@ -290,15 +310,7 @@ impl Ports {
 
         let gait_name = settings.iceoryx_service_name(IpcService::Gait);
         let gait_service = retry(&node, &gait_name, || {
-            node.service_builder(&gait_name)
-                .publish_subscribe::<GaitSample>()
-                .history_size(qos::HISTORY_SIZE)
-                .subscriber_max_buffer_size(qos::SUBSCRIBER_MAX_BUFFER_SIZE)
-                .enable_safe_overflow(true)
-                .max_publishers(qos::MAX_PUBLISHERS)
-                .max_subscribers(qos::MAX_SUBSCRIBERS)
-                .max_nodes(qos::MAX_NODES)
-                .open_or_create()
+            publish_subscribe_service::<GaitSample>(&node, &gait_name)
         })
         .map_err(|error| service_error(&gait_name, error, &permission))?;
         let gait = create_port(&node, &gait_name, "publisher", is_publisher_full, || {
@@ -307,15 +319,7 @@ impl Ports {
 
         let status_name = settings.iceoryx_service_name(IpcService::Status);
         let status_service = retry(&node, &status_name, || {
-            node.service_builder(&status_name)
-                .publish_subscribe::<StatusSample>()
-                .history_size(qos::HISTORY_SIZE)
-                .subscriber_max_buffer_size(qos::SUBSCRIBER_MAX_BUFFER_SIZE)
-                .enable_safe_overflow(true)
-                .max_publishers(qos::MAX_PUBLISHERS)
-                .max_subscribers(qos::MAX_SUBSCRIBERS)
-                .max_nodes(qos::MAX_NODES)
-                .open_or_create()
+            publish_subscribe_service::<StatusSample>(&node, &status_name)
         })
         .map_err(|error| service_error(&status_name, error, &permission))?;
         let status = create_port(&node, &status_name, "publisher", is_publisher_full, || {
