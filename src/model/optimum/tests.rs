@@ -20,11 +20,16 @@ fn exact_with(model: &Model, threads: usize) -> Optimum {
         .expect("within the default limits")
 }
 
-fn model(caps: &Capabilities) -> Model {
+/// Shared with the 100-move optimum's tests.
+pub(in crate::model::optimum) fn model(caps: &Capabilities) -> Model {
     Model::new(caps).unwrap()
 }
 
-fn patched(plan: BodyPlan, patches: &[(usize, LegPatch)]) -> Capabilities {
+/// Shared with the 100-move optimum's tests.
+pub(in crate::model::optimum) fn patched(
+    plan: BodyPlan,
+    patches: &[(usize, LegPatch)],
+) -> Capabilities {
     patches
         .iter()
         .fold(Capabilities::defaults(plan), |caps, (leg, patch)| {
@@ -32,11 +37,13 @@ fn patched(plan: BodyPlan, patches: &[(usize, LegPatch)]) -> Capabilities {
         })
 }
 
-fn disabled() -> LegPatch {
+/// Shared with the 100-move optimum's tests.
+pub(in crate::model::optimum) fn disabled() -> LegPatch {
     LegPatch::from_full(&LegCapabilities::disabled())
 }
 
-fn weakened() -> LegPatch {
+/// Shared with the 100-move optimum's tests.
+pub(in crate::model::optimum) fn weakened() -> LegPatch {
     LegPatch {
         max_back: Some(10.0),
         horizontal_rate: Some(5.0),

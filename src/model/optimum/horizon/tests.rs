@@ -3,9 +3,10 @@
 
 use super::*;
 use crate::body::BodyPlan;
-use crate::capabilities::{Capabilities, LegCapabilities, LegPatch, LegSelector};
+use crate::capabilities::{Capabilities, LegPatch, LegSelector};
 use crate::gait::reference;
 use crate::model::optimum::solve_exact;
+use crate::model::optimum::tests::{disabled, model, patched, weakened};
 use crate::model::{MOVES_PER_EVALUATION, RobotState, TICKS_PER_UNIT};
 use std::collections::HashMap;
 
@@ -20,30 +21,6 @@ fn horizon(model: &Model, moves: u32, threads: usize) -> HorizonOptimum {
     solve_horizon(model, moves, &limits(threads))
         .unwrap()
         .expect("within the limits")
-}
-
-fn model(caps: &Capabilities) -> Model {
-    Model::new(caps).unwrap()
-}
-
-fn patched(plan: BodyPlan, patches: &[(usize, LegPatch)]) -> Capabilities {
-    patches
-        .iter()
-        .fold(Capabilities::defaults(plan), |caps, (leg, patch)| {
-            caps.patched(LegSelector::One(*leg), patch).unwrap()
-        })
-}
-
-fn disabled() -> LegPatch {
-    LegPatch::from_full(&LegCapabilities::disabled())
-}
-
-fn weakened() -> LegPatch {
-    LegPatch {
-        max_back: Some(10.0),
-        horizontal_rate: Some(5.0),
-        ..LegPatch::default()
-    }
 }
 
 /// The witness, evaluated as the CGA evaluates a gait.
