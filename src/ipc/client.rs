@@ -69,18 +69,7 @@ pub enum IpcClientError {
     Iceoryx { what: String, detail: String },
 }
 
-type GaitService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, GaitSample, ()>;
-type StatusService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, StatusSample, ()>;
-type CapabilityService = iceoryx2::service::port_factory::request_response::PortFactory<
-    ipc::Service,
-    CapabilityRequest,
-    (),
-    CapabilityResponse,
-    (),
->;
-type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+use super::{CapabilityService, EventService, GaitService, StatusService};
 
 /// A connection to one daemon instance (one [`IpcSettings`]).
 pub struct IpcClient {

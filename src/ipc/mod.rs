@@ -99,3 +99,24 @@ pub mod qos {
     /// Processes that may have a service open at once (daemon, clients, tools).
     pub const MAX_NODES: usize = 34;
 }
+
+/// The four services' port factories, as both the server and the client hold them.
+pub(crate) type GaitService = iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+    iceoryx2::service::ipc::Service,
+    wire::GaitSample,
+    (),
+>;
+pub(crate) type StatusService = iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+    iceoryx2::service::ipc::Service,
+    wire::StatusSample,
+    (),
+>;
+pub(crate) type CapabilityService = iceoryx2::service::port_factory::request_response::PortFactory<
+    iceoryx2::service::ipc::Service,
+    wire::CapabilityRequest,
+    (),
+    wire::CapabilityResponse,
+    (),
+>;
+pub(crate) type EventService =
+    iceoryx2::service::port_factory::event::PortFactory<iceoryx2::service::ipc::Service>;

@@ -247,18 +247,7 @@ impl Drop for IpcServerHandle {
     }
 }
 
-type GaitService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, GaitSample, ()>;
-type StatusService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, StatusSample, ()>;
-type CapabilityService = iceoryx2::service::port_factory::request_response::PortFactory<
-    ipc::Service,
-    CapabilityRequest,
-    (),
-    CapabilityResponse,
-    (),
->;
-type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+use super::{CapabilityService, EventService, GaitService, StatusService};
 
 /// Everything iceoryx2 the server thread owns. Field order is drop order: ports before their
 /// services, services before the node.
