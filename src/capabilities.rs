@@ -27,8 +27,11 @@ pub const DEFAULT_MAX_BACK: f64 = 20.0;
 pub const DEFAULT_VERTICAL_RATE: f64 = 10.0;
 /// Default horizontal rate (u per move).
 pub const DEFAULT_HORIZONTAL_RATE: f64 = 10.0;
+/// Default lift time (moves): a full lift or lowering takes one move, as `max_up / vertical_rate`
+/// at the defaults. Capability files written before the field existed get this value.
+pub const DEFAULT_LIFT_TIME: f64 = 1.0;
 
-/// One of the five measured fields, named as in config files and error messages.
+/// One of the six measured fields, named as in config files and error messages.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Field {
@@ -37,10 +40,22 @@ pub enum Field {
     MaxBack,
     VerticalRate,
     HorizontalRate,
+    LiftTime,
 }
 
 impl Field {
-    pub const ALL: [Field; 5] = [
+    pub const ALL: [Field; 6] = [
+        Field::MaxUp,
+        Field::MaxDown,
+        Field::MaxBack,
+        Field::VerticalRate,
+        Field::HorizontalRate,
+        Field::LiftTime,
+    ];
+
+    /// The fields of the paper's Figure 5, which every stored capability set carries; `lift_time`
+    /// (model version 2) came later, and a stored set without it gets [`DEFAULT_LIFT_TIME`].
+    pub const FIGURE_5: [Field; 5] = [
         Field::MaxUp,
         Field::MaxDown,
         Field::MaxBack,
@@ -55,6 +70,7 @@ impl Field {
             Field::MaxBack => "max_back",
             Field::VerticalRate => "vertical_rate",
             Field::HorizontalRate => "horizontal_rate",
+            Field::LiftTime => "lift_time",
         }
     }
 }
@@ -125,6 +141,15 @@ pub struct LegCapabilities {
     pub vertical_rate: f64,
     /// Horizontal movement per move while the pull actuator is contracted or relaxing (u).
     pub horizontal_rate: f64,
+    /// Moves the lift actuator takes for a full lift or lowering (model version 2: a foot that
+    /// lifts leaves the ground, and one that lowers reaches it, half this time into the move).
+    /// Missing from capability sets stored before it existed: then [`DEFAULT_LIFT_TIME`].
+    #[serde(default = "default_lift_time")]
+    pub lift_time: f64,
+}
+
+fn default_lift_time() -> f64 {
+    DEFAULT_LIFT_TIME
 }
 
 impl Default for LegCapabilities {
@@ -135,6 +160,7 @@ impl Default for LegCapabilities {
             max_back: DEFAULT_MAX_BACK,
             vertical_rate: DEFAULT_VERTICAL_RATE,
             horizontal_rate: DEFAULT_HORIZONTAL_RATE,
+            lift_time: DEFAULT_LIFT_TIME,
         }
     }
 }
@@ -147,6 +173,7 @@ impl LegCapabilities {
             Field::MaxBack => self.max_back,
             Field::VerticalRate => self.vertical_rate,
             Field::HorizontalRate => self.horizontal_rate,
+            Field::LiftTime => self.lift_time,
         }
     }
 
@@ -157,6 +184,7 @@ impl LegCapabilities {
             Field::MaxBack => self.max_back = value,
             Field::VerticalRate => self.vertical_rate = value,
             Field::HorizontalRate => self.horizontal_rate = value,
+            Field::LiftTime => self.lift_time = value,
         }
     }
 
@@ -179,7 +207,7 @@ impl LegCapabilities {
             }
             let must_be_non_negative = matches!(
                 field,
-                Field::MaxBack | Field::VerticalRate | Field::HorizontalRate
+                Field::MaxBack | Field::VerticalRate | Field::HorizontalRate | Field::LiftTime
             );
             if must_be_non_negative && value < 0.0 {
                 return Err(CapabilityError::Negative { leg, field, value });
@@ -210,6 +238,8 @@ pub struct LegPatch {
     pub vertical_rate: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub horizontal_rate: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lift_time: Option<f64>,
 }
 
 impl LegPatch {
@@ -220,6 +250,7 @@ impl LegPatch {
             Field::MaxBack => self.max_back,
             Field::VerticalRate => self.vertical_rate,
             Field::HorizontalRate => self.horizontal_rate,
+            Field::LiftTime => self.lift_time,
         }
     }
 
@@ -230,6 +261,7 @@ impl LegPatch {
             Field::MaxBack => &mut self.max_back,
             Field::VerticalRate => &mut self.vertical_rate,
             Field::HorizontalRate => &mut self.horizontal_rate,
+            Field::LiftTime => &mut self.lift_time,
         };
         *slot = Some(value);
     }
@@ -467,14 +499,18 @@ impl CapabilitiesFile {
     }
 
     /// The strict reading used for stored capabilities (checkpoints, journal): no `[all]`, and
-    /// every field of every leg present, so nothing is ever filled in with a default.
+    /// every Figure 5 field of every leg present, so none is ever filled in with a default (only
+    /// `lift_time`, which sets stored before model version 2 do not carry).
     pub fn resolve_complete(&self) -> Result<Capabilities, CapabilityError> {
         let plan = BodyPlan::from_legs(self.legs as u64)?;
         let sections = self.leg_patches()?;
         let mut present = [false; MAX_LEGS];
         for (leg, patch) in &sections {
             present[*leg] = true;
-            if let Some(field) = Field::ALL.into_iter().find(|&f| patch.get(f).is_none()) {
+            if let Some(field) = Field::FIGURE_5
+                .into_iter()
+                .find(|&f| patch.get(f).is_none())
+            {
                 return Err(CapabilityError::Incomplete { leg: *leg, field });
             }
         }
@@ -673,7 +709,7 @@ mod properties {
         fn any_patch_is_valid_or_refused_naming_leg_and_field(
             leg in 0usize..8,
             value in prop_oneof![any::<f64>(), Just(f64::NAN), Just(-1.0), Just(5.0)],
-            field in 0usize..5,
+            field in 0usize..6,
         ) {
             let base = Capabilities::defaults(BodyPlan::Six);
             let mut patch = LegPatch::default();

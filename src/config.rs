@@ -16,6 +16,7 @@ use crate::link::settings::{
     DriverSection, DriverSpec, GuardSection, LinkSections, LinkSettings, StreamerSettings,
 };
 use crate::metrics::MetricsSettings;
+use crate::model::ModelVersion;
 use crate::setting::{self, SettingError};
 use serde::{Deserialize, Deserializer};
 use std::path::{Path, PathBuf};
@@ -48,6 +49,8 @@ pub struct RobotSettings {
     /// Read at a fresh start and on reload; `Settings::check` reads it once to validate it.
     #[serde(deserialize_with = "setting::optional_path")]
     pub capabilities_file: Option<PathBuf>,
+    /// The walking model gaits are scored by (docs/model.md): version 2 or the paper's.
+    pub model: ModelVersion,
 }
 
 fn body_plan<'de, D: Deserializer<'de>>(d: D) -> Result<BodyPlan, D::Error> {
@@ -61,6 +64,7 @@ impl Default for RobotSettings {
         RobotSettings {
             plan: BodyPlan::Six,
             capabilities_file: None,
+            model: ModelVersion::V2,
         }
     }
 }

@@ -153,6 +153,22 @@ fn capability_groups(legs: u32) -> Vec<(Option<String>, u32)> {
             )),
             100,
         ),
+        // Model version 2's lift times: quick, slow (handover at the end of the move), fractional
+        // thousandths that round, and an old file without the field (the default, one move).
+        (
+            Some(format!(
+                "legs = {legs}\n[all]\nlift_time = 0.25\n[leg.1]\nlift_time = 2.5\n\
+                 [leg.2]\nlift_time = 0.3335\nhorizontal_rate = 7.7\n[leg.3]\nlift_time = 0\n"
+            )),
+            100,
+        ),
+        (
+            Some(format!(
+                "legs = {legs}\n[all]\nlift_time = 0.7\nvertical_rate = 5\nhorizontal_rate = 3.3\n\
+                 max_back = 9.9\n[leg.0]\nlift_time = 1.999\n"
+            )),
+            100,
+        ),
     ]
 }
 
@@ -162,6 +178,8 @@ struct Case {
     moves: u32,
     /// `gaitd evaluate --stability` (docs/model.md, "The eight-legged optimum").
     stability: &'static str,
+    /// `gaitd evaluate --model`: `v2` or `paper`.
+    model: &'static str,
 }
 
 fn binary_fitness(case: &Case) -> f64 {
@@ -173,7 +191,9 @@ fn binary_fitness(case: &Case) -> f64 {
         .arg("--moves")
         .arg(case.moves.to_string())
         .arg("--stability")
-        .arg(case.stability);
+        .arg(case.stability)
+        .arg("--model")
+        .arg(case.model);
     if let Some(capabilities) = &case.capabilities {
         command.arg("--capabilities").arg(capabilities);
     }
@@ -197,6 +217,7 @@ fn spawn_python(
     capabilities: Option<&Path>,
     moves: u32,
     stability: &str,
+    model: &str,
 ) -> Child {
     let mut command = Command::new("python3");
     command
@@ -206,7 +227,9 @@ fn spawn_python(
         .arg("--moves")
         .arg(moves.to_string())
         .arg("--stability")
-        .arg(stability);
+        .arg(stability)
+        .arg("--model")
+        .arg(model);
     if let Some(capabilities) = capabilities {
         command.arg("--capabilities").arg(capabilities);
     }
@@ -275,27 +298,53 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
                 std::fs::write(&path, text).expect("writing a capability file");
                 path
             });
-            groups.push((gait_paths.clone(), capabilities_path, moves, "standard"));
+            // Version 2 on every group; the paper's model on the first six (the lift time does
+            // not change it: the last groups check that too).
+            groups.push((
+                gait_paths.clone(),
+                capabilities_path.clone(),
+                moves,
+                "standard",
+                "v2",
+            ));
+            if index < 6 || index == 9 {
+                groups.push((
+                    gait_paths.clone(),
+                    capabilities_path,
+                    moves,
+                    "standard",
+                    "paper",
+                ));
+            }
         }
         // The `spread` stability reading changes only eight-legged scores; six legs check that.
-        groups.push((gait_paths.clone(), None, 100, "spread"));
+        for model in ["v2", "paper"] {
+            groups.push((gait_paths.clone(), None, 100, "spread", model));
+        }
     }
 
     // The Python runs work while the binary runs below do.
     let pythons: Vec<Child> = groups
         .iter()
-        .map(|(gait_paths, capabilities, moves, stability)| {
-            spawn_python(gait_paths, capabilities.as_deref(), *moves, stability)
+        .map(|(gait_paths, capabilities, moves, stability, model)| {
+            spawn_python(
+                gait_paths,
+                capabilities.as_deref(),
+                *moves,
+                stability,
+                model,
+            )
         })
         .collect();
     let cases: Vec<Case> = groups
         .iter()
-        .flat_map(|(gait_paths, capabilities, moves, stability)| {
+        .flat_map(|(gait_paths, capabilities, moves, stability, model)| {
             gait_paths.iter().map(|gait| Case {
                 gait: gait.clone(),
                 capabilities: capabilities.clone(),
                 moves: *moves,
                 stability,
+                model,
             })
         })
         .collect();
@@ -316,7 +365,7 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
     let from_python: Vec<(String, f64)> = pythons
         .into_iter()
         .zip(&groups)
-        .flat_map(|(child, (gait_paths, _, _, _))| python_results(child, gait_paths.len()))
+        .flat_map(|(child, (gait_paths, _, _, _, _))| python_results(child, gait_paths.len()))
         .collect();
 
     let mut disagreements = Vec::new();
@@ -332,11 +381,12 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
         }
         if &binary_printed != python_printed {
             disagreements.push(format!(
-                "{} (capabilities {:?}, {} moves, {} stability): gaitd {binary_printed}, model.py {python_printed}\n{}",
+                "{} (capabilities {:?}, {} moves, {} stability, model {}): gaitd {binary_printed}, model.py {python_printed}\n{}",
                 case.gait.display(),
                 case.capabilities.as_ref().map(|path| std::fs::read_to_string(path).unwrap_or_default()),
                 case.moves,
                 case.stability,
+                case.model,
                 std::fs::read_to_string(&case.gait).unwrap_or_default(),
             ));
         }

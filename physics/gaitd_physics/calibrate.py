@@ -11,7 +11,7 @@ from .damage import LegDamage
 from .params import METRES_PER_UNIT, NOMINAL_CAPABILITIES
 from .robot import Robot
 
-FIELDS = ("max_up", "max_down", "max_back", "vertical_rate", "horizontal_rate")
+FIELDS = ("max_up", "max_down", "max_back", "vertical_rate", "horizontal_rate", "lift_time")
 # How long each wire is held contracted, then relaxed, during its test.
 HOLD_SECONDS = 1.0
 REST_SECONDS = 0.3
@@ -28,6 +28,8 @@ class LegCapabilities:
     max_back: float
     vertical_rate: float
     horizontal_rate: float
+    # Moves a full lift or lowering takes (gaitd model version 2, docs/model.md section 13).
+    lift_time: float
 
     def as_dict(self) -> dict[str, float]:
         return {f: getattr(self, f) for f in FIELDS}
@@ -93,10 +95,15 @@ def measure_leg(robot: Robot, leg: int) -> LegCapabilities:
     max_down = (relaxed_z - ground) / unit
     if abs(lift_travel) < NO_TRAVEL_U:
         vertical_rate = 0.0
+        # No vertical travel: the foot never changes contact, so the time does not matter.
+        lift_time = NOMINAL_CAPABILITIES["lift_time"]
     else:
         rise = _speed_10_90(t_up, up[:, 2] - rest[2])
         fall = _speed_10_90(t_dn, lifted_z - dn[:, 2])
         vertical_rate = 0.5 * (rise + fall) * move / unit
+        # The whole travel at the 10-90 % speed, lifting and lowering averaged, in moves.
+        travel_m = abs(lifted_z - rest[2])
+        lift_time = 0.5 * (travel_m / rise + travel_m / fall) / move
 
     robot.step(round(REST_SECONDS / robot.params.timestep))
     rest = robot.foot_position(leg)
@@ -119,6 +126,7 @@ def measure_leg(robot: Robot, leg: int) -> LegCapabilities:
         max_back=max(_round(max_back), 0.0),
         vertical_rate=max(_round(vertical_rate), 0.0),
         horizontal_rate=max(_round(horizontal_rate), 0.0),
+        lift_time=float(round(float(lift_time), 2)) + 0.0,
     )
 
 
@@ -139,5 +147,6 @@ def capability_toml(legs: int, measured: list[LegCapabilities]) -> str:
         lines.append("")
         lines.append(f"[leg.{leg}]")
         for f in FIELDS:
-            lines.append(f"{f} = {getattr(caps, f):.1f}")
+            digits = 2 if f == "lift_time" else 1
+            lines.append(f"{f} = {getattr(caps, f):.{digits}f}")
     return "\n".join(lines) + "\n"

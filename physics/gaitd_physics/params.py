@@ -89,6 +89,7 @@ NOMINAL_CAPABILITIES = {
     "max_back": 20.0,
     "vertical_rate": 10.0,
     "horizontal_rate": 10.0,
+    "lift_time": 1.0,
 }
 
 

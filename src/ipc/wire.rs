@@ -68,8 +68,9 @@ pub const OP_UPDATE_ALL_LEGS: u8 = 2;
 /// One patch per leg (`leg_field_masks`, `leg_values`), applied and validated at once.
 pub const OP_UPDATE_LEGS: u8 = 3;
 
-/// Every bit of `CapabilityRequest::field_mask`; bit `i` is `Field::ALL[i]`.
-pub const ALL_FIELD_BITS: u8 = (1 << Field::ALL.len()) - 1;
+/// Every bit of `CapabilityRequest::field_mask`; bit `i` is `Field::FIGURE_5[i]` (the wire carries
+/// the paper's five fields; `lift_time` stays what the daemon has).
+pub const ALL_FIELD_BITS: u8 = (1 << Field::FIGURE_5.len()) - 1;
 
 /// `StatusSample::storage_state` values.
 pub const STORAGE_OK: u8 = 0;
@@ -79,14 +80,16 @@ pub const STORAGE_FAILING: u8 = 1;
 pub const RESPONSE_ACCEPTED: u8 = 1;
 pub const RESPONSE_REJECTED: u8 = 0;
 
-/// The bit of `field` in `CapabilityRequest::field_mask`, and its index in `values`.
-pub const fn field_index(field: Field) -> usize {
+/// The bit of `field` in `CapabilityRequest::field_mask`, and its index in `values`; `None` for
+/// `lift_time`, which the v2 payloads do not carry.
+pub const fn field_index(field: Field) -> Option<usize> {
     match field {
-        Field::MaxUp => 0,
-        Field::MaxDown => 1,
-        Field::MaxBack => 2,
-        Field::VerticalRate => 3,
-        Field::HorizontalRate => 4,
+        Field::MaxUp => Some(0),
+        Field::MaxDown => Some(1),
+        Field::MaxBack => Some(2),
+        Field::VerticalRate => Some(3),
+        Field::HorizontalRate => Some(4),
+        Field::LiftTime => None,
     }
 }
 
@@ -619,10 +622,10 @@ pub struct CapabilityRequest {
 fn encode_patch(patch: &LegPatch) -> (u8, [f64; 5]) {
     let mut mask = 0;
     let mut values = [0.0; 5];
-    for field in Field::ALL {
+    for (index, field) in Field::FIGURE_5.into_iter().enumerate() {
         if let Some(value) = patch.get(field) {
-            mask |= 1 << field_index(field);
-            values[field_index(field)] = value;
+            mask |= 1 << index;
+            values[index] = value;
         }
     }
     (mask, values)
@@ -630,9 +633,9 @@ fn encode_patch(patch: &LegPatch) -> (u8, [f64; 5]) {
 
 fn decode_patch(mask: u8, values: &[f64; 5]) -> LegPatch {
     let mut patch = LegPatch::default();
-    for field in Field::ALL {
-        if mask & (1 << field_index(field)) != 0 {
-            patch.set(field, values[field_index(field)]);
+    for (index, field) in Field::FIGURE_5.into_iter().enumerate() {
+        if mask & (1 << index) != 0 {
+            patch.set(field, values[index]);
         }
     }
     patch
@@ -796,6 +799,7 @@ impl From<&LegCapabilitiesWire> for LegCapabilities {
             max_back: wire.max_back,
             vertical_rate: wire.vertical_rate,
             horizontal_rate: wire.horizontal_rate,
+            lift_time: crate::capabilities::DEFAULT_LIFT_TIME,
         }
     }
 }

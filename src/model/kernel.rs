@@ -53,6 +53,9 @@ impl KeyFields {
 #[derive(Copy, Clone, Debug, Default)]
 struct PairEntry {
     key: i64,
+    /// The same for the move's early part (model version 2): the pair's grounded bits before the
+    /// move and its feet's early backward movements.
+    early_key: i64,
     /// First entry of the next state's row (the row's 16 entries are the 16 actions); top bits:
     /// the pair's grounded legs (bit 30 the right leg, bit 31 the left), for the inhibitors.
     next_row: u32,
@@ -68,10 +71,16 @@ pub(super) struct Kernel {
     entry_mask: usize,
     /// Score by key, in `score_unit` ticks, when small enough (empty otherwise).
     scores: Vec<i32>,
+    /// The early part's score by early key, likewise (empty when the model has no early part).
+    early_scores: Vec<i32>,
+    /// Whether the model has an early part (version 2).
+    has_early: bool,
     score_unit: i64,
     /// Per stance, the multipliers of the reference formula (for keys without a dense table),
     /// with the right and left multipliers already times the displacement unit.
     stance_scores: Vec<StanceScore>,
+    /// The same for the early part, by the stance before the move.
+    early_stance_scores: Vec<StanceScore>,
     fields: KeyFields,
     /// Added to the sum of the pairs' keys (offsets that make the side sums non-negative).
     key_base: i64,
@@ -100,15 +109,23 @@ impl Kernel {
             &model.transitions[base..base + model.leg_states(leg) * 4]
         };
         let unit = (0..legs)
-            .flat_map(|leg| leg_rows(leg).iter().map(|t| t.grounded_displacement as i64))
+            .flat_map(|leg| {
+                leg_rows(leg)
+                    .iter()
+                    .flat_map(|t| [t.grounded_displacement as i64, t.early_displacement as i64])
+            })
             .fold(0, gcd)
             .max(1);
-        // Largest |sum of displacements| per side, in units.
+        // Largest |sum of displacements| of either part per side, in units.
         let mut reach = [0i64; 2];
         for leg in 0..legs {
             reach[leg % 2] += leg_rows(leg)
                 .iter()
-                .map(|t| (t.grounded_displacement as i64 / unit).abs())
+                .map(|t| {
+                    (t.grounded_displacement as i64 / unit)
+                        .abs()
+                        .max((t.early_displacement as i64 / unit).abs())
+                })
                 .max()
                 .unwrap_or(0);
         }
@@ -127,10 +144,11 @@ impl Kernel {
         };
         let key_base = (reach[0] << right_shift) + reach[1];
 
-        // A dense table of scores in units of their common divisor, where it is small enough.
+        // Dense tables of scores in units of their common divisor, where they are small enough.
         let score_len = 1usize << (stance_shift as usize + legs);
-        let scores = if score_len <= MAX_SCORE_ENTRIES {
-            let ticks: Vec<i64> = (0..score_len as i64)
+        let has_early = model.has_early;
+        let tick_table = |stance_scores: &[StanceScore]| -> Vec<i64> {
+            (0..score_len as i64)
                 .map(|key| {
                     let right = (key >> right_shift) & ((1 << (stance_shift - right_shift)) - 1);
                     let left = key & ((1 << right_shift) - 1);
@@ -138,25 +156,47 @@ impl Kernel {
                     if right > 2 * reach[0] || left > 2 * reach[1] {
                         0
                     } else {
-                        fields.score(&model.stance_scores, key)
+                        fields.score(stance_scores, key)
                     }
                 })
-                .collect();
-            let score_unit = ticks.iter().copied().fold(0, gcd).max(1);
-            ticks
-                .iter()
-                .map(|&t| i32::try_from(t / score_unit).ok())
-                .collect::<Option<Vec<i32>>>()
-                .map(|scores| (scores, score_unit))
+                .collect()
+        };
+        let scores = if score_len <= MAX_SCORE_ENTRIES {
+            let late = tick_table(&model.stance_scores);
+            let early = if has_early {
+                tick_table(&model.early_scores)
+            } else {
+                Vec::new()
+            };
+            let score_unit = late.iter().chain(&early).copied().fold(0, gcd).max(1);
+            let shrink = |ticks: &[i64]| {
+                ticks
+                    .iter()
+                    .map(|&t| i32::try_from(t / score_unit).ok())
+                    .collect::<Option<Vec<i32>>>()
+            };
+            match (shrink(&late), shrink(&early)) {
+                (Some(late), Some(early)) => Some((late, early, score_unit)),
+                _ => None,
+            }
         } else {
             None
         };
-        let (scores, score_unit) = scores.unwrap_or((Vec::new(), 1));
+        let (scores, early_scores, score_unit) = scores.unwrap_or((Vec::new(), Vec::new(), 1));
 
         let key_of = |leg: usize, t: &Transition| -> i64 {
             let grounded = (t.next_row_grounded >> 31) as i64;
             let displacement = t.grounded_displacement as i64 / unit;
             (grounded << leg << stance_shift)
+                + if leg.is_multiple_of(2) {
+                    displacement << right_shift
+                } else {
+                    displacement
+                }
+        };
+        let early_key_of = |leg: usize, grounded_before: u8, t: &Transition| -> i64 {
+            let displacement = t.early_displacement as i64 / unit;
+            ((grounded_before as i64) << leg << stance_shift)
                 + if leg.is_multiple_of(2) {
                     displacement << right_shift
                 } else {
@@ -196,6 +236,8 @@ impl Kernel {
                                 | (tr.next_row_grounded >> 31) << 30
                                 | (tl.next_row_grounded >> 31) << 31,
                             key: key_of(right, &tr) + key_of(left, &tl),
+                            early_key: early_key_of(right, grounded_at(right, r), &tr)
+                                + early_key_of(left, grounded_at(left, l), &tl),
                         });
                     }
                 }
@@ -211,8 +253,11 @@ impl Kernel {
             entries,
             entry_mask,
             scores,
+            early_scores,
+            has_early,
             score_unit,
             stance_scores: model.stance_scores.clone(),
+            early_stance_scores: model.early_scores.clone(),
             fields,
             key_base,
             initial,
@@ -243,24 +288,42 @@ impl Kernel {
         sequence: &[Activation],
         inhibitor_bits: u16,
     ) -> i64 {
-        let i = inhibitor_bits;
-        match (plan, i == 0, self.is_dense()) {
-            (BodyPlan::Six, true, true) => self.run_pairs::<3, false, true>(state, sequence, 0),
-            (BodyPlan::Six, false, true) => self.run_pairs::<3, true, true>(state, sequence, i),
-            (BodyPlan::Six, true, false) => self.run_pairs::<3, false, false>(state, sequence, 0),
-            (BodyPlan::Six, false, false) => self.run_pairs::<3, true, false>(state, sequence, i),
-            (BodyPlan::Eight, true, true) => self.run_pairs::<4, false, true>(state, sequence, 0),
-            (BodyPlan::Eight, false, true) => self.run_pairs::<4, true, true>(state, sequence, i),
-            (BodyPlan::Eight, true, false) => self.run_pairs::<4, false, false>(state, sequence, 0),
-            (BodyPlan::Eight, false, false) => self.run_pairs::<4, true, false>(state, sequence, i),
+        macro_rules! run {
+            ($pairs:literal, $early:literal) => {
+                match (inhibitor_bits == 0, self.is_dense()) {
+                    (true, true) => {
+                        self.run_pairs::<$pairs, false, true, $early>(state, sequence, 0)
+                    }
+                    (false, true) => self.run_pairs::<$pairs, true, true, $early>(
+                        state,
+                        sequence,
+                        inhibitor_bits,
+                    ),
+                    (true, false) => {
+                        self.run_pairs::<$pairs, false, false, $early>(state, sequence, 0)
+                    }
+                    (false, false) => self.run_pairs::<$pairs, true, false, $early>(
+                        state,
+                        sequence,
+                        inhibitor_bits,
+                    ),
+                }
+            };
+        }
+        match (plan, self.has_early) {
+            (BodyPlan::Six, false) => run!(3, false),
+            (BodyPlan::Six, true) => run!(3, true),
+            (BodyPlan::Eight, false) => run!(4, false),
+            (BodyPlan::Eight, true) => run!(4, true),
         }
     }
 
     /// The loop, specialised by pair count, by whether inhibitors can act (without them the
     /// stance is not needed from one move to the next, only the keys) and by whether scores come
-    /// from the dense table (in `score_unit` ticks) or the formula (in ticks).
+    /// from the dense table (in `score_unit` ticks) or the formula (in ticks), and by whether the
+    /// move has an early part (model version 2).
     #[inline(always)]
-    fn run_pairs<const PAIRS: usize, const INHIBIT: bool, const DENSE: bool>(
+    fn run_pairs<const PAIRS: usize, const INHIBIT: bool, const DENSE: bool, const EARLY: bool>(
         &self,
         state: &mut PairState,
         sequence: &[Activation],
@@ -270,6 +333,8 @@ impl Kernel {
         let entries = &self.entries[..=self.entry_mask];
         let scores = &self.scores[..];
         let score_mask = scores.len().wrapping_sub(1);
+        let early_scores = &self.early_scores[..];
+        let early_mask = early_scores.len().wrapping_sub(1);
         let blocked = &self.blocked_lift_bits[..1 << (2 * PAIRS)];
         let mut rows: [u32; PAIRS] = std::array::from_fn(|pair| state[pair]);
         let mut current_stance = if INHIBIT { self.stance_of(&rows) } else { 0 };
@@ -282,12 +347,16 @@ impl Kernel {
                 activation.0
             } as usize;
             let mut key = self.key_base;
+            let mut early_key = self.key_base;
             let mut new_stance = 0u32;
             for (pair, row) in rows.iter_mut().enumerate() {
                 let action = (word >> (4 * pair)) & 15;
                 let entry = entries[(*row as usize + action) & self.entry_mask];
                 *row = entry.next_row & ROW_MASK;
                 key += entry.key;
+                if EARLY {
+                    early_key += entry.early_key;
+                }
                 if INHIBIT {
                     new_stance |= (entry.next_row >> 30) << (2 * pair);
                 }
@@ -300,6 +369,13 @@ impl Kernel {
             } else {
                 self.fields.score(&self.stance_scores, key)
             };
+            if EARLY {
+                total += if DENSE {
+                    early_scores[early_key as usize & early_mask] as i64
+                } else {
+                    self.fields.score(&self.early_stance_scores, early_key)
+                };
+            }
         }
         state[..PAIRS].copy_from_slice(&rows);
         if DENSE {
@@ -317,7 +393,7 @@ impl Kernel {
     }
 }
 
-/// The reference score of a move (step 5), in ticks.
+/// The reference score of one part of a move (step 5), in ticks.
 pub(super) fn score_ticks(score: &StanceScore, right_sum: i64, left_sum: i64) -> i64 {
     let asymmetry = (right_sum * score.right_multiplier - left_sum * score.left_multiplier).abs();
     (right_sum + left_sum) * score.forward_multiplier - asymmetry - score.balance_ticks

@@ -28,9 +28,56 @@ pub const TICKS_PER_QUANTUM: i64 = 840_000;
 /// Ticks per model unit of forward movement.
 pub const TICKS_PER_UNIT: i64 = TICKS_PER_QUANTUM * QUANTA_PER_UNIT;
 
-/// The deductions of step 5, in milli-units per move (and per mille for the asymmetry ratio).
+/// Which walking model scores the moves (docs/model.md): version 2, the default, or the paper's.
+#[derive(
+    Copy, Clone, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelVersion {
+    /// Model version 2: contact timing within a move (a lifting foot pushes until the handover,
+    /// half its lift time into the move, a lowering one from then on), every grounded foot moves
+    /// the body whether or not the stance is stable (an unstable one at half the rate: the body
+    /// rests on its belly or a tipped foot), no deduction for a stable stance's balance, and a
+    /// turning deduction.
+    #[default]
+    V2,
+    /// The model of Parker et al. as docs/model.md states it for the paper (model version 1):
+    /// vertical movement before horizontal, an unstable stance scores exactly 0.
+    Paper,
+}
+
+impl ModelVersion {
+    pub const fn name(self) -> &'static str {
+        match self {
+            ModelVersion::V2 => "v2",
+            ModelVersion::Paper => "paper",
+        }
+    }
+}
+
+impl std::fmt::Display for ModelVersion {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for ModelVersion {
+    type Err = String;
+    fn from_str(text: &str) -> Result<ModelVersion, String> {
+        match text {
+            "v2" => Ok(ModelVersion::V2),
+            "paper" => Ok(ModelVersion::Paper),
+            other => Err(format!("model {other:?}, expected \"v2\" or \"paper\"")),
+        }
+    }
+}
+
+/// The deductions of step 5, in milli-units per move (and per mille for the asymmetry ratio), and
+/// the model version they belong to.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Weights {
+    /// The model the weights belong to.
+    pub version: ModelVersion,
     /// Deducted per unit of |sum of bank indicators| of the grounded legs.
     pub bank_milli: i64,
     /// Deducted per unit of |sum of pitch indicators| of the grounded legs.
@@ -70,11 +117,22 @@ impl std::str::FromStr for StabilityReading {
     }
 }
 
+/// Model version 2's turning deduction, per mille of the difference between the sides' mean push
+/// (docs/model.md, section 13).
+pub const V2_TURNING_PERMILLE: i64 = 62;
+
 impl Weights {
-    /// The documented defaults. Six legs carry no balanced-pair deduction: a hexapod's diagonal pairs
-    /// pass through the centre of gravity, so no minimal (three-leg) stable stance can hold one.
+    /// The default model's weights (version 2).
     pub const fn defaults(plan: BodyPlan) -> Weights {
+        Weights::of(ModelVersion::V2, plan, StabilityReading::Standard)
+    }
+
+    /// The paper's model (version 1). Six legs carry no balanced-pair deduction: a hexapod's
+    /// diagonal pairs pass through the centre of gravity, so no minimal (three-leg) stable stance
+    /// can hold one.
+    pub const fn paper(plan: BodyPlan) -> Weights {
         Weights {
+            version: ModelVersion::Paper,
             bank_milli: 500,
             pitch_milli: 250,
             missing_pair_milli: match plan {
@@ -86,14 +144,31 @@ impl Weights {
         }
     }
 
-    /// The weights of a stability reading; `Standard` is `defaults`. `Spread` adds the extreme-leg
-    /// deduction on eight legs only (the six-legged tripod already pays the paper's 0.5 in bank).
-    pub const fn for_reading(plan: BodyPlan, reading: StabilityReading) -> Weights {
-        let mut weights = Weights::defaults(plan);
+    /// The weights of a model version under a stability reading. Version 2 deducts nothing for a
+    /// stable stance's balance (docs/model.md, section 13) and turns with the sides' pushes.
+    /// `Spread` adds the extreme-leg deduction on eight legs only (the six-legged tripod already
+    /// pays the paper's 0.5 in bank), in both versions.
+    pub const fn of(version: ModelVersion, plan: BodyPlan, reading: StabilityReading) -> Weights {
+        let mut weights = match version {
+            ModelVersion::Paper => Weights::paper(plan),
+            ModelVersion::V2 => Weights {
+                version: ModelVersion::V2,
+                bank_milli: 0,
+                pitch_milli: 0,
+                missing_pair_milli: 0,
+                asymmetry_permille: V2_TURNING_PERMILLE,
+                missing_extreme_milli: 0,
+            },
+        };
         if let (StabilityReading::Spread, BodyPlan::Eight) = (reading, plan) {
             weights.missing_extreme_milli = 250;
         }
         weights
+    }
+
+    /// The default version's weights under a stability reading.
+    pub const fn for_reading(plan: BodyPlan, reading: StabilityReading) -> Weights {
+        Weights::of(ModelVersion::V2, plan, reading)
     }
 }
 
@@ -114,15 +189,20 @@ struct Transition {
     /// Row (index of the `[Transition; 4]` block) of the next state; top bit: grounded after the
     /// vertical movement.
     next_row_grounded: u32,
-    /// Backward movement of the foot in quanta if grounded, else 0.
+    /// Backward movement of the foot in quanta while it is grounded in the move's late part (from
+    /// the handover to the end: grounded after the move), else 0. The paper's model has no early
+    /// part, and this is the whole move's movement of a foot grounded after it.
     grounded_displacement: i32,
+    /// Backward movement of the foot in quanta while it is grounded in the move's early part (from
+    /// the start to the handover: grounded before the move), else 0; always 0 in the paper's model.
+    early_displacement: i32,
 }
 
 const GROUNDED_BIT: u32 = 1 << 31;
 
 /// Per-stance numbers the hot loop needs; zero multipliers for an unstable stance give it score 0.
 #[derive(Copy, Clone, Debug, Default)]
-struct StanceScore {
+pub(crate) struct StanceScore {
     forward_multiplier: i64,
     right_multiplier: i64,
     left_multiplier: i64,
@@ -130,6 +210,45 @@ struct StanceScore {
     /// Vertical-actuator bits of legs that are grounded and have an airborne neighbour: a neighbour
     /// inhibitor on such a leg stops it lifting.
     blocked_lift_bits: u16,
+}
+
+/// The motion multipliers of one part of a move on a stance (no balance deduction): the paper's
+/// for a stable stance (mean of the grounded feet; side means for the asymmetry), zero for an
+/// unstable one; version 2 also moves an unstable stance's body, at half the mean (docs/model.md,
+/// section 13).
+fn part_multipliers(weights: Weights, s: &StanceInfo) -> StanceScore {
+    let (grounded, right, left) = (s.grounded as i64, s.right as i64, s.left as i64);
+    let share = match (s.stable, weights.version) {
+        (true, _) => 1,
+        (false, ModelVersion::V2) if grounded > 0 => 2,
+        (false, _) => return StanceScore::default(),
+    };
+    let side = |count: i64| {
+        if count == 0 {
+            0
+        } else {
+            weights.asymmetry_permille * (840 / (share * count))
+        }
+    };
+    StanceScore {
+        forward_multiplier: TICKS_PER_QUANTUM / (share * grounded),
+        right_multiplier: side(right),
+        left_multiplier: side(left),
+        balance_ticks: 0,
+        blocked_lift_bits: 0,
+    }
+}
+
+/// Version 2's handover time within a move, in thousandths of a move: half the lift time (in
+/// thousandths of a move, rounded half up), at most one move.
+pub(crate) fn handover_milli(lift_time_milli: i64) -> i64 {
+    ((lift_time_milli + 1) / 2).min(1000)
+}
+
+/// `numerator / denominator` rounded half away from zero, for a positive denominator.
+pub(crate) fn round_half_away_div(numerator: i64, denominator: i64) -> i64 {
+    let magnitude = (2 * numerator.abs() + denominator) / (2 * denominator);
+    numerator.signum() * magnitude
 }
 
 /// The whole robot's state: the table row of every leg.
@@ -148,6 +267,11 @@ pub struct Model {
     transitions: Vec<Transition>,
     stances: Vec<StanceInfo>,
     stance_scores: Vec<StanceScore>,
+    /// Per stance before the move, the multipliers of the move's early part (version 2; all zero
+    /// in the paper's model, which has no early part).
+    early_scores: Vec<StanceScore>,
+    /// Whether any early multiplier is non-zero (version 2).
+    has_early: bool,
     /// The fast kernel of `evaluate_sections`, when its tables are small enough.
     kernel: Option<kernel::Kernel>,
     initial: RobotState,
@@ -250,6 +374,10 @@ pub struct MoveTrace {
     pub forward: f64,
     pub balance_deduction: f64,
     pub asymmetry_deduction: f64,
+    /// The move's turning push: mean backward movement of the grounded right feet minus that of
+    /// the left ones, per part of the move and summed (u; positive turns left). See
+    /// [`Model::turn_sections`].
+    pub turn: f64,
     pub score: f64,
 }
 
@@ -284,14 +412,22 @@ impl Model {
             horizontal.push(h);
         }
 
+        let timed = weights.version == ModelVersion::V2;
         let mut leg_base_row = [0u32; MAX_LEGS];
         let mut transitions = Vec::new();
         for leg in 0..plan.legs() {
             leg_base_row[leg] = (transitions.len() / 4) as u32;
             let (v_axis, h_axis) = (&vertical[leg], &horizontal[leg]);
             let h_len = h_axis.len();
+            // Version 2: horizontal travel before the handover (half the lift time into the move,
+            // at most the whole move), at the leg's horizontal rate.
+            let caps = capabilities.leg(leg);
+            let handover_milli = handover_milli(to_quanta(caps.lift_time));
+            let early_reach =
+                round_half_away_div(to_quanta(caps.horizontal_rate) * handover_milli, 1000);
             for state in 0..v_axis.len() * h_len {
                 let (v, h) = (state / h_len, state % h_len);
+                let grounded_before = v_axis.positions[v] <= 0;
                 for action in 0..4 {
                     let v_next = v_axis.next[v][action & 1] as usize;
                     let h_next = h_axis.next[h][action >> 1] as usize;
@@ -299,16 +435,26 @@ impl Model {
                     let grounded = v_axis.positions[v_next] <= 0;
                     let displacement = h_axis.positions[h_next] - h_axis.positions[h];
                     let row = leg_base_row[leg] + (v_next * h_len + h_next) as u32;
+                    let (early, late) = if timed {
+                        let first = displacement.signum() * displacement.abs().min(early_reach);
+                        (
+                            if grounded_before { first } else { 0 },
+                            if grounded { displacement - first } else { 0 },
+                        )
+                    } else {
+                        (0, if grounded { displacement } else { 0 })
+                    };
                     transitions.push(Transition {
                         next_row_grounded: row | if grounded { GROUNDED_BIT } else { 0 },
-                        grounded_displacement: if grounded { displacement as i32 } else { 0 },
+                        grounded_displacement: late as i32,
+                        early_displacement: early as i32,
                     });
                 }
             }
         }
 
         let stances = StanceInfo::table(plan);
-        let stance_scores = stances
+        let stance_scores: Vec<StanceScore> = stances
             .iter()
             .map(|s| {
                 let mut blocked_lift_bits = 0u16;
@@ -319,10 +465,11 @@ impl Model {
                         blocked_lift_bits |= 1 << (2 * leg);
                     }
                 }
+                let motion = part_multipliers(weights, s);
                 if !s.stable {
                     return StanceScore {
                         blocked_lift_bits,
-                        ..StanceScore::default()
+                        ..motion
                     };
                 }
                 let balance_milli = weights.bank_milli * s.bank.unsigned_abs() as i64
@@ -334,14 +481,25 @@ impl Model {
                     }
                     + weights.missing_extreme_milli * s.missing_extremes(plan) as i64;
                 StanceScore {
-                    forward_multiplier: TICKS_PER_QUANTUM / s.grounded as i64,
-                    right_multiplier: weights.asymmetry_permille * (840 / s.right as i64),
-                    left_multiplier: weights.asymmetry_permille * (840 / s.left as i64),
                     balance_ticks: balance_milli * TICKS_PER_QUANTUM,
                     blocked_lift_bits,
+                    ..motion
                 }
             })
             .collect();
+        let early_scores: Vec<StanceScore> = stances
+            .iter()
+            .map(|s| {
+                if timed {
+                    part_multipliers(weights, s)
+                } else {
+                    StanceScore::default()
+                }
+            })
+            .collect();
+        let has_early = early_scores.iter().any(|s| {
+            s.forward_multiplier != 0 || s.right_multiplier != 0 || s.left_multiplier != 0
+        });
 
         let mut initial = [0u32; MAX_LEGS];
         let mut initial_stance = 0u16;
@@ -362,6 +520,8 @@ impl Model {
             transitions,
             stances,
             stance_scores,
+            early_scores,
+            has_early,
             kernel: None,
             initial,
             initial_stance,
@@ -477,8 +637,8 @@ impl Model {
     ) -> i64 {
         let word = self.apply_inhibitors(activation, *stance, inhibitor_bits);
         let mut new_stance = 0u16;
-        let mut right_sum = 0i64;
-        let mut left_sum = 0i64;
+        let (mut right_sum, mut left_sum) = (0i64, 0i64);
+        let (mut early_right, mut early_left) = (0i64, 0i64);
         for (leg, row) in state.iter_mut().enumerate().take(self.plan.legs()) {
             let entry = self.transitions[*row as usize * 4 + word.leg_action(leg)];
             *row = entry.next_row_grounded & !GROUNDED_BIT;
@@ -487,17 +647,20 @@ impl Model {
             }
             if leg.is_multiple_of(2) {
                 right_sum += entry.grounded_displacement as i64;
+                early_right += entry.early_displacement as i64;
             } else {
                 left_sum += entry.grounded_displacement as i64;
+                early_left += entry.early_displacement as i64;
             }
         }
-        *stance = new_stance;
-        // An unstable stance has all multipliers zero, so it scores exactly 0.
+        let before = std::mem::replace(stance, new_stance);
+        // The paper's unstable stance has all multipliers zero, so it scores exactly 0; its early
+        // part is always 0.
         kernel::score_ticks(
             &self.stance_scores[new_stance as usize],
             right_sum,
             left_sum,
-        )
+        ) + kernel::score_ticks(&self.early_scores[before as usize], early_right, early_left)
     }
 
     /// Runs a sequence of activations with the reference step, returning the summed score.
@@ -593,21 +756,16 @@ impl Model {
             let score = self.step(&mut state, &mut stance, requested, inhibitor_bits);
             let info = &self.stances[stance as usize];
             let sc = &self.stance_scores[stance as usize];
-            let (mut right_sum, mut left_sum) = (0i64, 0i64);
-            for (leg, &row) in before.iter().enumerate().take(self.plan.legs()) {
-                let entry = self.transitions[row as usize * 4 + applied.leg_action(leg)];
-                if leg.is_multiple_of(2) {
-                    right_sum += entry.grounded_displacement as i64;
-                } else {
-                    left_sum += entry.grounded_displacement as i64;
-                }
-            }
+            let (late, early) = self.part_sums(&before, applied);
+            let early_sc = &self.early_scores[self.stance_of(&before) as usize];
             let (up, back): (Vec<f64>, Vec<f64>) = (0..self.plan.legs())
                 .map(|leg| self.leg_position(leg, &state))
                 .unzip();
-            let forward_ticks = (right_sum + left_sum) * sc.forward_multiplier;
-            let asymmetry_ticks =
-                (right_sum * sc.right_multiplier - left_sum * sc.left_multiplier).abs();
+            let forward_ticks = (late.0 + late.1) * sc.forward_multiplier
+                + (early.0 + early.1) * early_sc.forward_multiplier;
+            let asymmetry_ticks = (late.0 * sc.right_multiplier - late.1 * sc.left_multiplier)
+                .abs()
+                + (early.0 * early_sc.right_multiplier - early.1 * early_sc.left_multiplier).abs();
             traces.push(MoveTrace {
                 index: index as u32,
                 requested,
@@ -620,10 +778,93 @@ impl Model {
                 forward: ticks_to_units(forward_ticks),
                 balance_deduction: ticks_to_units(sc.balance_ticks),
                 asymmetry_deduction: ticks_to_units(asymmetry_ticks),
+                turn: self.move_turn(&before, applied),
                 score: ticks_to_units(score),
             });
         }
         traces
+    }
+
+    /// The late (grounded after the move) and early (grounded before it) sums of backward
+    /// movement, (right, left) each, of a move from `before` with the applied activation.
+    fn part_sums(&self, before: &RobotState, applied: Activation) -> ((i64, i64), (i64, i64)) {
+        let (mut late, mut early) = ((0i64, 0i64), (0i64, 0i64));
+        for (leg, &row) in before.iter().enumerate().take(self.plan.legs()) {
+            let entry = self.transitions[row as usize * 4 + applied.leg_action(leg)];
+            let (late_side, early_side) = if leg.is_multiple_of(2) {
+                (&mut late.0, &mut early.0)
+            } else {
+                (&mut late.1, &mut early.1)
+            };
+            *late_side += entry.grounded_displacement as i64;
+            *early_side += entry.early_displacement as i64;
+        }
+        (late, early)
+    }
+
+    /// One move's turning push (u): for each part of the move that moves the body, the mean
+    /// backward movement of its grounded right feet minus that of its left ones (0 for a side with
+    /// none), halved like the motion when the part's stance is unstable (version 2).
+    fn move_turn(&self, before: &RobotState, applied: Activation) -> f64 {
+        let (late, early) = self.part_sums(before, applied);
+        let mut after = *before;
+        let mut after_stance = self.stance_of(before);
+        self.step(&mut after, &mut after_stance, applied, 0);
+        let part = |sums: (i64, i64), info: &StanceInfo, score: &StanceScore| {
+            if score.forward_multiplier == 0 {
+                return 0.0;
+            }
+            let share = if info.stable { 1.0 } else { 2.0 };
+            let mean = |sum: i64, count: u32| {
+                if count == 0 {
+                    0.0
+                } else {
+                    sum as f64 / count as f64
+                }
+            };
+            (mean(sums.0, info.right) - mean(sums.1, info.left)) / share / QUANTA_PER_UNIT as f64
+        };
+        let before_stance = self.stance_of(before) as usize;
+        part(
+            late,
+            &self.stances[after_stance as usize],
+            &self.stance_scores[after_stance as usize],
+        ) + part(
+            early,
+            &self.stances[before_stance],
+            &self.early_scores[before_stance],
+        )
+    }
+
+    /// The summed turning push of the moves of an evaluation (u): the model's heading prediction,
+    /// in units of push difference (docs/model.md, section 13: a robot turns by this over its track
+    /// width, in radians). Inhibitors as in `evaluate_sections`.
+    pub fn turn_sections(
+        &self,
+        start: &[Activation],
+        iterative: &[Activation],
+        moves: u32,
+        neighbour_inhibitors: u16,
+    ) -> f64 {
+        let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
+        let mut state = self.initial;
+        let mut stance = self.initial_stance;
+        let mut turn = 0.0;
+        for &requested in start
+            .iter()
+            .chain(iterative.iter().cycle())
+            .take(moves as usize)
+        {
+            let applied = self.apply_inhibitors(requested, stance, inhibitor_bits);
+            turn += self.move_turn(&state, applied);
+            self.step(&mut state, &mut stance, requested, inhibitor_bits);
+        }
+        turn
+    }
+
+    /// Whether the model has an early part of the move (version 2).
+    pub(crate) fn has_early(&self) -> bool {
+        self.has_early
     }
 
     /// The activations the robot must be sent to behave as the model does with neighbour
@@ -680,43 +921,43 @@ impl Model {
 
     /// Upper bound on any move's score: the largest one-move backward movement of any leg.
     pub fn per_move_bound_ticks(&self) -> i64 {
+        // Each part of a move moves the body by at most the mean of its grounded feet's movements
+        // in that part (half of it when unstable), so by at most the largest of them.
+        let late = self.largest_displacement(|t| t.grounded_displacement as i64);
+        let early = self.largest_displacement(|t| t.early_displacement as i64);
+        (late.max(0) + early.max(0)) * TICKS_PER_QUANTUM
+    }
+
+    /// The largest value of `of` over every leg's transitions.
+    fn largest_displacement(&self, of: impl Fn(&Transition) -> i64) -> i64 {
         (0..self.plan.legs())
             .flat_map(|leg| {
                 let base = self.leg_base_row[leg] as usize * 4;
                 let rows = self.leg_states(leg) * 4;
-                self.transitions[base..base + rows]
-                    .iter()
-                    .map(|t| t.grounded_displacement as i64)
+                self.transitions[base..base + rows].iter().map(&of)
             })
             .max()
             .unwrap_or(0)
-            .max(0)
-            * TICKS_PER_QUANTUM
     }
 
-    /// Bound on the magnitude of any one move's score, in ticks: forward movement of at most the
-    /// largest one-move displacement D of any foot (D x 840000 ticks), an asymmetry deduction of at
-    /// most twice that scaled by the asymmetry weight, and the largest balance deduction of any
-    /// stance.
+    /// Bound on the magnitude of any one move's score, in ticks: per part of the move, forward
+    /// movement of at most the part's largest one-move displacement D of any foot (D x 840000
+    /// ticks) and an asymmetry deduction of at most twice that scaled by the asymmetry weight; and
+    /// the largest balance deduction of any stance. The paper's model has one part.
     pub fn max_abs_move_ticks(&self) -> i64 {
-        let displacement = (0..self.plan.legs())
-            .flat_map(|leg| {
-                let base = self.leg_base_row[leg] as usize * 4;
-                let rows = self.leg_states(leg) * 4;
-                self.transitions[base..base + rows]
-                    .iter()
-                    .map(|t| (t.grounded_displacement as i64).abs())
-            })
-            .max()
-            .unwrap_or(0);
+        let late = self.largest_displacement(|t| (t.grounded_displacement as i64).abs());
+        let early = self.largest_displacement(|t| (t.early_displacement as i64).abs());
         let balance = self
             .stance_scores
             .iter()
             .map(|s| s.balance_ticks.abs())
             .max()
             .unwrap_or(0);
-        let asymmetry = 2 * displacement * 840 * self.weights.asymmetry_permille.abs();
-        displacement * TICKS_PER_QUANTUM + asymmetry + balance
+        let part = |displacement: i64| {
+            displacement * TICKS_PER_QUANTUM
+                + 2 * displacement * 840 * self.weights.asymmetry_permille.abs()
+        };
+        part(late) + part(early) + balance
     }
 
     /// The most moves an evaluation can have and stay exact: its tick sum and the divisor of its

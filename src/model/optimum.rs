@@ -243,10 +243,16 @@ pub fn long_run_gain(
 struct Outcome {
     next: u32,
     key: i32,
+    /// The early part's key (model version 2): stance before the move and early movements.
+    early_key: i32,
     stance: u16,
+    /// Grounded legs before the move (version 2; 0 in the paper's model).
+    before: u16,
     action: u16,
     right: i16,
     left: i16,
+    early_right: i16,
+    early_left: i16,
 }
 
 impl Outcome {
@@ -255,10 +261,14 @@ impl Outcome {
         Outcome {
             next: self.next + other.next,
             key: self.key + other.key,
+            early_key: self.early_key + other.early_key,
             stance: self.stance | other.stance,
+            before: self.before | other.before,
             action: self.action | other.action,
             right: self.right + other.right,
             left: self.left + other.left,
+            early_right: self.early_right + other.early_right,
+            early_left: self.early_left + other.early_left,
         }
     }
 }
@@ -302,20 +312,23 @@ trait Rewards: Copy + Sync {
     fn reward(&self, base: &Outcome, inner: &Outcome) -> i64;
 }
 
-/// Scores looked up by the additive key: one load per move.
+/// Scores looked up by the additive keys: one load per part of the move (the early table is one
+/// zero entry, always at key 0, in the paper's model).
 #[derive(Copy, Clone)]
-struct RewardTable<'a>(&'a [i32]);
+struct RewardTable<'a>(&'a [i32], &'a [i32]);
 
 impl Rewards for RewardTable<'_> {
     #[inline(always)]
     fn reward(&self, base: &Outcome, inner: &Outcome) -> i64 {
         self.0[(base.key + inner.key) as usize] as i64
+            + self.1[(base.early_key + inner.early_key) as usize] as i64
     }
 }
 
-/// Scores computed from the stance's multipliers, for displacement ranges too wide for a table.
+/// Scores computed from the stance's multipliers, for displacement ranges too wide for a table:
+/// the late part by the stance after the move, the early part by the stance before it.
 #[derive(Copy, Clone)]
-struct RewardArithmetic<'a>(&'a [Score]);
+struct RewardArithmetic<'a>(&'a [Score], &'a [Score]);
 
 impl Rewards for RewardArithmetic<'_> {
     #[inline(always)]
@@ -323,6 +336,9 @@ impl Rewards for RewardArithmetic<'_> {
         self.0[(base.stance | inner.stance) as usize].of(
             (base.right + inner.right) as i64,
             (base.left + inner.left) as i64,
+        ) + self.1[(base.before | inner.before) as usize].of(
+            (base.early_right + inner.early_right) as i64,
+            (base.early_left + inner.early_left) as i64,
         )
     }
 }
@@ -347,21 +363,27 @@ struct LegQuotient {
 }
 
 /// One command's effect on a leg: next local state (or class), grounded after the move, backward
-/// movement of the foot if grounded.
-type LegMove = (u32, bool, i64);
+/// movement of the foot while grounded in the move's late part; grounded before the move (only
+/// where the model has an early part, version 2) and the foot's movement in the early part.
+type LegMove = (u32, bool, i64, bool, i64);
 
 impl LegQuotient {
     fn of(model: &Model, leg: usize, unit_displacement: i64) -> LegQuotient {
         let base = model.leg_base_row[leg];
         let count = model.leg_states(leg);
+        let h_len = model.horizontal[leg].len();
         let moves: Vec<[LegMove; 4]> = (0..count)
             .map(|local| {
+                let grounded_before =
+                    model.has_early() && model.vertical[leg].positions[local / h_len] <= 0;
                 std::array::from_fn(|action| {
                     let t = model.transitions[(base as usize + local) * 4 + action];
                     (
                         (t.next_row_grounded & !GROUNDED_BIT) - base,
                         t.next_row_grounded & GROUNDED_BIT != 0,
                         t.grounded_displacement as i64 / unit_displacement,
+                        grounded_before,
+                        t.early_displacement as i64 / unit_displacement,
                     )
                 })
             })
@@ -377,8 +399,14 @@ impl LegQuotient {
                 .map(|local| {
                     let signature = (
                         class_of[local],
-                        moves[local].map(|(next, grounded, displacement)| {
-                            (class_of[next as usize], grounded, displacement)
+                        moves[local].map(|(next, grounded, displacement, before, early)| {
+                            (
+                                class_of[next as usize],
+                                grounded,
+                                displacement,
+                                before,
+                                early,
+                            )
                         }),
                     );
                     let id = signatures
@@ -434,8 +462,11 @@ struct Graph {
     /// Per outer leg: its outcome table, by class.
     outer: Vec<OutcomeTable>,
     scores: Vec<Score>,
-    /// Every move's score by `key` (stance, right sum, left sum), when small enough.
-    reward_table: Option<Vec<i32>>,
+    /// The early part's multipliers by the stance before the move (zero in the paper's model).
+    early_scores: Vec<Score>,
+    /// Every move's score by `key` (stance, right sum, left sum), when small enough, and the early
+    /// part's by `early_key` (one zero entry in the paper's model).
+    reward_table: Option<(Vec<i32>, Vec<i32>)>,
     /// Ticks per solver score unit: every score is a multiple of it.
     score_unit: i64,
 }
@@ -464,13 +495,14 @@ impl Graph {
                 let base = model.leg_base_row[leg] as usize * 4;
                 model.transitions[base..base + model.leg_states(leg) * 4]
                     .iter()
-                    .map(|t| t.grounded_displacement as i64)
+                    .flat_map(|t| [t.grounded_displacement as i64, t.early_displacement as i64])
             })
             .fold(0, gcd)
             .max(1);
         let score_unit = model
             .stance_scores
             .iter()
+            .chain(&model.early_scores)
             .flat_map(|s| {
                 [
                     s.forward_multiplier * unit_displacement,
@@ -481,16 +513,20 @@ impl Graph {
             })
             .fold(0, gcd)
             .max(1);
-        let scores: Vec<Score> = model
-            .stance_scores
-            .iter()
-            .map(|s| Score {
-                forward: s.forward_multiplier * unit_displacement / score_unit,
-                right: s.right_multiplier * unit_displacement / score_unit,
-                left: s.left_multiplier * unit_displacement / score_unit,
-                balance: s.balance_ticks / score_unit,
-            })
-            .collect();
+        let solver_scores = |stance_scores: &[super::StanceScore]| -> Vec<Score> {
+            stance_scores
+                .iter()
+                .map(|s| Score {
+                    forward: s.forward_multiplier * unit_displacement / score_unit,
+                    right: s.right_multiplier * unit_displacement / score_unit,
+                    left: s.left_multiplier * unit_displacement / score_unit,
+                    balance: s.balance_ticks / score_unit,
+                })
+                .collect()
+        };
+        let scores = solver_scores(&model.stance_scores);
+        let early_scores = solver_scores(&model.early_scores);
+        let has_early = model.has_early();
 
         // The dense reward table's index: stance * (right span * left span) + (right + right
         // offset) * left span + (left + left offset), each part added leg by leg.
@@ -499,7 +535,11 @@ impl Graph {
             let base = model.leg_base_row[leg] as usize * 4;
             let most = model.transitions[base..base + model.leg_states(leg) * 4]
                 .iter()
-                .map(|t| (t.grounded_displacement as i64 / unit_displacement).abs())
+                .map(|t| {
+                    (t.grounded_displacement as i64 / unit_displacement)
+                        .abs()
+                        .max((t.early_displacement as i64 / unit_displacement).abs())
+                })
                 .max()
                 .unwrap_or(0);
             reach[leg % 2] += most;
@@ -531,26 +571,39 @@ impl Graph {
             };
             for &representative in &quotient.representative {
                 let first = table.outcomes.len();
-                for (action, &(next_local, grounded, displacement)) in
+                for (action, &(next_local, grounded, displacement, before, early)) in
                     quotient.moves[representative as usize].iter().enumerate()
                 {
                     let right = leg.is_multiple_of(2);
                     let grounded = grounded as u16;
+                    let before = before as u16;
+                    let side_key = |d: i64| {
+                        if right {
+                            d as i32 * left_span as i32
+                        } else {
+                            d as i32
+                        }
+                    };
                     let outcome = Outcome {
                         next: quotient.class_of[next_local as usize] * stride,
                         key: ((grounded as i64) << leg) as i32 * stance_span as i32
-                            + if right {
-                                displacement as i32 * left_span as i32
-                            } else {
-                                displacement as i32
-                            },
+                            + side_key(displacement),
+                        early_key: ((before as i64) << leg) as i32 * stance_span as i32
+                            + side_key(early),
                         stance: grounded << leg,
+                        before: before << leg,
                         action: (action as u16) << (2 * leg),
                         right: if right { displacement as i16 } else { 0 },
                         left: if right { 0 } else { displacement as i16 },
+                        early_right: if right { early as i16 } else { 0 },
+                        early_left: if right { 0 } else { early as i16 },
                     };
                     // Commands with the same outcome are interchangeable; keep the first.
-                    let same = |o: &Outcome| o.next == outcome.next && o.key == outcome.key;
+                    let same = |o: &Outcome| {
+                        o.next == outcome.next
+                            && o.key == outcome.key
+                            && o.early_key == outcome.early_key
+                    };
                     if !table.outcomes[first..].iter().any(same) {
                         table.outcomes.push(outcome);
                     }
@@ -564,14 +617,17 @@ impl Graph {
 
         // Relative values are at most (states moves) x (twice the largest score) x (a cycle
         // length, at most states): refuse what 64 bits cannot hold with room to spare.
-        let max_score = scores
-            .iter()
-            .map(|s| {
-                let (r, l) = (most_displacement[0], most_displacement[1]);
-                (r + l) * s.forward + (r * s.right).max(l * s.left) + s.balance.abs()
-            })
-            .max()
-            .unwrap_or(0);
+        let part_max = |scores: &[Score]| {
+            scores
+                .iter()
+                .map(|s| {
+                    let (r, l) = (most_displacement[0], most_displacement[1]);
+                    (r + l) * s.forward + (r * s.right).max(l * s.left) + s.balance.abs()
+                })
+                .max()
+                .unwrap_or(0)
+        };
+        let max_score = part_max(&scores) + part_max(&early_scores);
         let range = (states as i128).pow(2) * 2 * (max_score as i128 + 1);
         if range > (i64::MAX / 4) as i128 {
             return Err(NotExact::ValueRange {
@@ -581,19 +637,27 @@ impl Graph {
         }
 
         let table_len = (scores.len() as i64 * stance_span) as usize;
-        let reward_table =
-            (table_len <= MAX_REWARD_TABLE && max_score <= i32::MAX as i64).then(|| {
-                let mut table = vec![0i32; table_len];
-                for (stance, score) in scores.iter().enumerate() {
-                    for right in -reach[0]..=reach[0] {
-                        for left in -reach[1]..=reach[1] {
-                            let key =
-                                stance as i64 * stance_span + right * left_span + left + key_offset;
-                            table[key as usize] = score.of(right, left) as i32;
-                        }
+        let dense = |scores: &[Score]| {
+            let mut table = vec![0i32; table_len];
+            for (stance, score) in scores.iter().enumerate() {
+                for right in -reach[0]..=reach[0] {
+                    for left in -reach[1]..=reach[1] {
+                        let key =
+                            stance as i64 * stance_span + right * left_span + left + key_offset;
+                        table[key as usize] = score.of(right, left) as i32;
                     }
                 }
-                table
+            }
+            table
+        };
+        let reward_table =
+            (table_len <= MAX_REWARD_TABLE && max_score <= i32::MAX as i64).then(|| {
+                let early = if has_early {
+                    dense(&early_scores)
+                } else {
+                    vec![0]
+                };
+                (dense(&scores), early)
             });
 
         // Combine the lowest legs into the inner table; its size is the product of their outcome
@@ -617,6 +681,7 @@ impl Graph {
         for combined in 0..inner_span {
             let mut partial = vec![Outcome {
                 key: key_offset as i32,
+                early_key: if has_early { key_offset as i32 } else { 0 },
                 ..Outcome::default()
             }];
             let mut rest = combined;
@@ -640,6 +705,7 @@ impl Graph {
             inner,
             outer,
             scores,
+            early_scores,
             reward_table,
             score_unit,
         })
@@ -701,7 +767,7 @@ impl Graph {
 
     /// The score of a move in solver units.
     fn score(&self, outcome: &Outcome) -> i64 {
-        RewardArithmetic(&self.scores).reward(&Outcome::default(), outcome)
+        RewardArithmetic(&self.scores, &self.early_scores).reward(&Outcome::default(), outcome)
     }
 }
 
@@ -936,15 +1002,17 @@ impl<'g> Howard<'g> {
     /// state's own gain class) highest `q reward + bias(next)`. The current move starts as best, so
     /// it is kept on ties.
     fn best_moves(&self, range: std::ops::Range<usize>) -> Vec<Candidate> {
-        match (&self.graph.reward_table, self.single_gain) {
-            (Some(table), true) => self.best_moves_with::<_, true>(range, RewardTable(table)),
-            (Some(table), false) => self.best_moves_with::<_, false>(range, RewardTable(table)),
-            (None, true) => {
-                self.best_moves_with::<_, true>(range, RewardArithmetic(&self.graph.scores))
+        let graph = self.graph;
+        let arithmetic = RewardArithmetic(&graph.scores, &graph.early_scores);
+        match (&graph.reward_table, self.single_gain) {
+            (Some((late, early)), true) => {
+                self.best_moves_with::<_, true>(range, RewardTable(late, early))
             }
-            (None, false) => {
-                self.best_moves_with::<_, false>(range, RewardArithmetic(&self.graph.scores))
+            (Some((late, early)), false) => {
+                self.best_moves_with::<_, false>(range, RewardTable(late, early))
             }
+            (None, true) => self.best_moves_with::<_, true>(range, arithmetic),
+            (None, false) => self.best_moves_with::<_, false>(range, arithmetic),
         }
     }
 

@@ -4,8 +4,20 @@ use super::*;
 use crate::capabilities::{LegCapabilities, LegPatch, LegSelector};
 use crate::gait::{Gait, reference};
 
+/// The paper's model (version 1), which the worked examples of docs/model.md sections 8-12 use.
 fn model(plan: BodyPlan) -> Model {
-    Model::new(&Capabilities::defaults(plan)).unwrap()
+    Model::with_weights(&Capabilities::defaults(plan), Weights::paper(plan)).unwrap()
+}
+
+/// Both model versions on the same capabilities.
+fn both_versions(caps: &Capabilities) -> Vec<Model> {
+    [ModelVersion::V2, ModelVersion::Paper]
+        .into_iter()
+        .filter_map(|version| {
+            let weights = Weights::of(version, caps.plan(), StabilityReading::Standard);
+            Model::with_weights(caps, weights).ok()
+        })
+        .collect()
 }
 
 fn fitness(model: &Model, gait: &Gait) -> f64 {
@@ -97,35 +109,38 @@ fn fast_evaluation_matches_naive_on_many_gaits() {
     for plan in BodyPlan::ALL {
         let mut caps = Capabilities::defaults(plan);
         for variant in 0..3 {
-            let m = Model::new(&caps).unwrap();
-            for _ in 0..300 {
-                let start: Vec<Activation> = (0..next() % 4)
-                    .map(|_| Activation(next() as u16 & plan.activation_mask()))
-                    .collect();
-                let iterative: Vec<Activation> = (0..1 + next() % 9)
-                    .map(|_| Activation(next() as u16 & plan.activation_mask()))
-                    .collect();
-                let inhibitors = if plan == BodyPlan::Eight {
-                    next() as u16 & 0xff
-                } else {
-                    0
-                };
-                let fast = m.evaluate_sections(&start, &iterative, 100, inhibitors);
-                let naive = m.evaluate_naive(&start, &iterative, 100, inhibitors);
-                assert_eq!(fast, naive, "{plan:?} variant {variant}");
-                let trace_total: f64 = m
-                    .trace_sections(&start, &iterative, 100, inhibitors)
-                    .iter()
-                    .map(|t| t.score)
-                    .sum();
-                assert!((trace_total - naive.fitness() * 100.0).abs() < 1e-6);
-                let (baked_start, baked_cycle) = m.bake_inhibitors(&start, &iterative, inhibitors);
-                assert_eq!(m.evaluate_naive(&baked_start, &baked_cycle, 100, 0), naive);
+            for m in both_versions(&caps) {
+                for _ in 0..300 {
+                    let start: Vec<Activation> = (0..next() % 4)
+                        .map(|_| Activation(next() as u16 & plan.activation_mask()))
+                        .collect();
+                    let iterative: Vec<Activation> = (0..1 + next() % 9)
+                        .map(|_| Activation(next() as u16 & plan.activation_mask()))
+                        .collect();
+                    let inhibitors = if plan == BodyPlan::Eight {
+                        next() as u16 & 0xff
+                    } else {
+                        0
+                    };
+                    let fast = m.evaluate_sections(&start, &iterative, 100, inhibitors);
+                    let naive = m.evaluate_naive(&start, &iterative, 100, inhibitors);
+                    assert_eq!(fast, naive, "{plan:?} variant {variant}");
+                    let trace_total: f64 = m
+                        .trace_sections(&start, &iterative, 100, inhibitors)
+                        .iter()
+                        .map(|t| t.score)
+                        .sum();
+                    assert!((trace_total - naive.fitness() * 100.0).abs() < 1e-6);
+                    let (baked_start, baked_cycle) =
+                        m.bake_inhibitors(&start, &iterative, inhibitors);
+                    assert_eq!(m.evaluate_naive(&baked_start, &baked_cycle, 100, 0), naive);
+                }
             }
             let patch = LegPatch {
                 max_back: Some(13.5 + variant as f64),
                 horizontal_rate: Some(6.0),
                 vertical_rate: Some(4.0),
+                lift_time: Some(0.25 + 0.6 * variant as f64),
                 ..LegPatch::default()
             };
             caps = caps.patched(LegSelector::One(variant), &patch).unwrap();
@@ -141,7 +156,7 @@ fn disabled_leg_never_grounds() {
             &LegPatch::from_full(&LegCapabilities::disabled()),
         )
         .unwrap();
-    let m = Model::new(&caps).unwrap();
+    let m = Model::with_weights(&caps, Weights::paper(BodyPlan::Six)).unwrap();
     let trace = m.trace_sections(&[], reference::tripod().iterative(), 8, 0);
     assert!(trace.iter().all(|t| t.stance & 1 == 0));
     // Without leg 0 the {0, 3, 4} tripod is unstable, so half the moves make no progress.
@@ -173,8 +188,10 @@ mod fast_equals_naive {
     fn leg_capabilities() -> impl Strategy<Value = LegCapabilities> {
         // Half-unit steps, including legs that never ground, never move or move in fractions.
         let rate = prop_oneof![1 => Just(0u32), 6 => 2u32..=24];
-        (0u32..=40, 0u32..=40, 0u32..=50, rate.clone(), rate).prop_map(
-            |(up, down, back, vertical, horizontal)| {
+        // Lift times in thousandths of a move, beyond two moves (a handover at the move's end).
+        let lift = prop_oneof![1 => Just(0u32), 1 => Just(1000u32), 4 => 1u32..=2500];
+        (0u32..=40, 0u32..=40, 0u32..=50, rate.clone(), rate, lift).prop_map(
+            |(up, down, back, vertical, horizontal, lift)| {
                 let max_up = up as f64 / 2.0;
                 LegCapabilities {
                     max_up,
@@ -182,6 +199,7 @@ mod fast_equals_naive {
                     max_back: back as f64 / 2.0,
                     vertical_rate: vertical as f64 / 2.0,
                     horizontal_rate: horizontal as f64 / 2.0,
+                    lift_time: lift as f64 / 1000.0,
                 }
             },
         )
@@ -215,14 +233,15 @@ mod fast_equals_naive {
         #[test]
         fn fast_equals_naive((caps, start, iterative, inhibitors, moves) in case()) {
             // Extents too fine for their rates are refused by the model; nothing to compare.
-            let Ok(model) = Model::new(&caps) else { return Ok(()) };
             let start: Vec<Activation> = start.into_iter().map(Activation).collect();
             let iterative: Vec<Activation> = iterative.into_iter().map(Activation).collect();
-            for inhibitors in [0, inhibitors] {
-                prop_assert_eq!(
-                    model.evaluate_sections(&start, &iterative, moves, inhibitors),
-                    model.evaluate_naive(&start, &iterative, moves, inhibitors)
-                );
+            for model in both_versions(&caps) {
+                for inhibitors in [0, inhibitors] {
+                    prop_assert_eq!(
+                        model.evaluate_sections(&start, &iterative, moves, inhibitors),
+                        model.evaluate_naive(&start, &iterative, moves, inhibitors)
+                    );
+                }
             }
         }
 
@@ -233,7 +252,7 @@ mod fast_equals_naive {
         fn evaluations_up_to_the_exact_limit_stay_below_two_to_the_53(
             (caps, start, iterative, inhibitors, _moves) in case()
         ) {
-            let Ok(model) = Model::new(&caps) else { return Ok(()) };
+            for model in both_versions(&caps) {
             let bound = model.max_abs_move_ticks();
             let (mut state, mut stance) = (model.initial_state(), model.initial_stance());
             for &word in start.iter().chain(iterative.iter().cycle().take(200)) {
@@ -243,8 +262,8 @@ mod fast_equals_naive {
             let limit = model.max_exact_moves();
             prop_assert!(limit as i64 * TICKS_PER_UNIT < EXACT_INTEGER_LIMIT);
             prop_assert!(limit as i64 * bound < EXACT_INTEGER_LIMIT);
-            let start: Vec<Activation> = start.into_iter().map(Activation).collect();
-            let iterative: Vec<Activation> = iterative.into_iter().map(Activation).collect();
+            let start: Vec<Activation> = start.iter().copied().map(Activation).collect();
+            let iterative: Vec<Activation> = iterative.iter().copied().map(Activation).collect();
             let at_limit = model.evaluate_sections(&start, &iterative, limit, inhibitors);
             prop_assert!(at_limit.total_ticks.abs() < EXACT_INTEGER_LIMIT);
             if limit <= 20_000 {
@@ -252,6 +271,7 @@ mod fast_equals_naive {
                     at_limit,
                     model.evaluate_naive(&start, &iterative, limit, inhibitors)
                 );
+            }
             }
         }
     }
@@ -277,4 +297,67 @@ fn the_exact_move_limit_of_the_default_robots() {
         limit as i64 * 95 * TICKS_PER_UNIT / 10
     );
     assert_eq!(evaluation.fitness(), 9.5);
+}
+
+/// docs/model.md section 13's rows: the tripod with one, two and three moves per phase, and the
+/// quadripod, on version 2 at the defaults (lift time one move: the handover is half a move in).
+#[test]
+fn version_2_pays_for_every_switch() {
+    let six = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+    let phases = |moves: usize| {
+        let mut text = "-1\n".to_string();
+        for word in ["100101101001", "011010010110"] {
+            for _ in 0..moves {
+                text.push_str(word);
+                text.push('\n');
+            }
+        }
+        Gait::parse(&text).unwrap()
+    };
+    let printed = |m: &Model, gait: &Gait| format!("{:.6}", fitness(m, gait));
+    assert_eq!(printed(&six, &phases(1)), "0.073967");
+    assert_eq!(printed(&six, &phases(2)), "5.073967");
+    assert_eq!(printed(&six, &phases(3)), "3.373967");
+    let eight = Model::new(&Capabilities::defaults(BodyPlan::Eight)).unwrap();
+    assert_eq!(printed(&eight, &reference::quadripod()), "5.075000");
+    // The switch move of the tripod: the old group drags back 5 u in the early part, the new one
+    // pushes 5 u in the late part.
+    let trace = six.trace_sections(&[], phases(2).iterative(), 4, 0);
+    assert_eq!(trace[2].forward, 0.0);
+    assert_eq!(trace[3].forward, 10.0);
+    // A lift time of a quarter move hands over at an eighth: the switch moves the body 7.5 u.
+    let quick = Capabilities::defaults(BodyPlan::Six)
+        .patched(
+            LegSelector::All,
+            &LegPatch {
+                lift_time: Some(0.25),
+                ..LegPatch::default()
+            },
+        )
+        .unwrap();
+    let quick = Model::new(&quick).unwrap();
+    let trace = quick.trace_sections(&[], phases(2).iterative(), 4, 0);
+    assert_eq!(trace[2].forward, 7.5);
+}
+
+/// Version 2 moves the body on an unstable stance at half the mean, and a grounded leg moving
+/// forward drags it back there too; the paper's model scores such a stance exactly 0.
+#[test]
+fn version_2_charges_unstable_stances() {
+    let six = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+    let paper = model(BodyPlan::Six);
+    // Legs 0 and 1 stay down and pull back (unstable: two feet); the others lift.
+    let gait = Gait::parse("-1\n111111111111\n").unwrap();
+    let two_down = Gait::parse("-1\n010111111111\n").unwrap();
+    assert_eq!(fitness(&paper, &gait), 0.0);
+    assert_eq!(fitness(&paper, &two_down), 0.0);
+    let trace = six.trace_sections(two_down.start(), two_down.iterative(), 1, 0);
+    assert!(!trace[0].stable);
+    // Early part: all six grounded (stable), legs 0 and 1 push 5 each: 10 / 6; late part: legs 0
+    // and 1 push 5 each on an unstable stance: 10 / 2 / 2.
+    assert!(
+        (trace[0].forward - (10.0 / 6.0 + 2.5)).abs() < 1e-9,
+        "{}",
+        trace[0].forward
+    );
 }

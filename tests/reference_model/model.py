@@ -6,6 +6,7 @@ next to `gaitd evaluate` on many gaits and capability files and compares the fit
 Standard library only (Python 3.11+); all arithmetic on lengths and scores is exact.
 
 Usage: model.py GAIT_FILE... [--capabilities FILE] [--moves N] [--json] [--trace]
+                [--model v2|paper] [--stability standard|spread]
 With one gait file it prints `fitness X` (six decimals); with several, one line per file,
 `PATH<TAB>fitness X`, or one JSON object per line with --json.
 """
@@ -28,6 +29,7 @@ CAPABILITY_FIELDS = (
     "max_back",
     "vertical_rate",
     "horizontal_rate",
+    "lift_time",
 )
 DEFAULTS = {
     "max_up": 10,
@@ -35,6 +37,7 @@ DEFAULTS = {
     "max_back": 20,
     "vertical_rate": 10,
     "horizontal_rate": 10,
+    "lift_time": 1,
 }
 QUANTA_PER_UNIT = 1000
 # Section 4: 840000 x score (in quanta) is a whole number of ticks.
@@ -113,6 +116,7 @@ class Leg:
     max_back: int
     vertical_rate: int
     horizontal_rate: int
+    lift_time: int  # thousandths of a move
 
 
 def round_half_away(value: Fraction) -> int:
@@ -138,7 +142,7 @@ def validate(leg: int, values: dict[str, float]) -> None:
             raise ModelError(
                 f"leg {leg} {field} is {v}, expected at most 1000 in magnitude"
             )
-    for field in ("max_back", "vertical_rate", "horizontal_rate"):
+    for field in ("max_back", "vertical_rate", "horizontal_rate", "lift_time"):
         if values[field] < 0:
             raise ModelError(
                 f"leg {leg} {field} is {values[field]}, expected at least 0"
@@ -284,20 +288,63 @@ def missing_extremes(stance: int, legs: int) -> int:
     return sum(1 for leg in (0, 1, legs - 2, legs - 1) if not stance >> leg & 1)
 
 
+def part_ticks(
+    stance: int,
+    legs: int,
+    d_right: int,
+    d_left: int,
+    model: str,
+    turning_permille: int,
+) -> tuple[int, Fraction]:
+    """One part of a move (section 13): the body moves with the mean of its grounded feet, at half
+    that on an unstable stance (version 2; the paper's model: 0). Returns the ticks of forward
+    movement minus the turning deduction, and the turning push in quanta."""
+    grounded = [leg for leg in range(legs) if stance >> leg & 1]
+    right = [leg for leg in grounded if leg % 2 == 0]
+    left = [leg for leg in grounded if leg % 2 == 1]
+    facts = stance_facts(stance, legs)
+    if facts.stable:
+        share = 1
+    elif model == "v2" and grounded:
+        share = 2
+    else:
+        return 0, Fraction(0)
+    forward = exact_div(TICKS_PER_QUANTUM * (d_right + d_left), share * len(grounded))
+    # Ticks per quantum of mean push difference, times the weight per mille.
+    unit = TICKS_PER_QUANTUM * turning_permille // 1000
+    right_mean = exact_div(unit * d_right, share * len(right)) if right else 0
+    left_mean = exact_div(unit * d_left, share * len(left)) if left else 0
+    turn = Fraction(0)
+    if right:
+        turn += Fraction(d_right, share * len(right))
+    if left:
+        turn -= Fraction(d_left, share * len(left))
+    return forward - abs(right_mean - left_mean), turn
+
+
 def evaluate(
     gait: Gait,
     caps: list[Leg],
     moves: int = 100,
     trace: bool = False,
     stability: str = "standard",
+    model: str = "v2",
 ) -> dict:
     legs = gait.legs
     up = [c.max_down for c in caps]
     back = [0 for _ in caps]
     total_ticks = 0
+    turn_total = Fraction(0)
     records = []
-    # Bank 500, pitch 250, missing pair 500 (eight legs) / 0 (six): in u x 1/1000, i.e. quanta.
-    missing_pair_quanta = 500 if legs == 8 else 0
+    if model == "paper":
+        # Bank 500, pitch 250, missing pair 500 (eight legs) / 0 (six): in u x 1/1000 (quanta).
+        bank_quanta, pitch_quanta = 500, 250
+        missing_pair_quanta = 500 if legs == 8 else 0
+        turning_permille = 500
+    else:
+        # Section 13: version 2 deducts nothing for a stable stance's balance.
+        bank_quanta = pitch_quanta = missing_pair_quanta = 0
+        turning_permille = 62
     # The `spread` stability reading: 250 quanta per extreme leg off the ground, eight legs only.
     missing_extreme_quanta = 250 if stability == "spread" and legs == 8 else 0
     for index in range(moves):
@@ -305,6 +352,7 @@ def evaluate(
             word = gait.start[index]
         else:
             word = gait.iterative[(index - len(gait.start)) % len(gait.iterative)]
+        before = sum(1 << leg for leg in range(legs) if up[leg] <= 0)
         # Step 1 (inhibition) does not apply: Figure 4 text carries no inhibitor mask.
         for leg, c in enumerate(caps):
             if word >> (2 * leg) & 1:
@@ -312,41 +360,47 @@ def evaluate(
             else:
                 up[leg] = max(up[leg] - c.vertical_rate, c.max_down)
         stance = sum(1 << leg for leg in range(legs) if up[leg] <= 0)
-        displacement = []
+        late = [0] * legs
+        early = [0] * legs
         for leg, c in enumerate(caps):
             if word >> (2 * leg + 1) & 1:
                 new = min(back[leg] + c.horizontal_rate, c.max_back)
             else:
                 new = max(back[leg] - c.horizontal_rate, 0)
-            displacement.append(new - back[leg] if stance >> leg & 1 else 0)
+            d = new - back[leg]
             back[leg] = new
+            if model == "paper":
+                late[leg] = d if stance >> leg & 1 else 0
+                continue
+            # Section 13: the foot travels at its rate from the start of the move; the handover
+            # is half the lift time in (at most the whole move).
+            handover = min((c.lift_time + 1) // 2, 1000)
+            reach = round_half_away(Fraction(c.horizontal_rate * handover, 1000))
+            first = (1 if d > 0 else -1) * min(abs(d), reach) if d else 0
+            early[leg] = first if before >> leg & 1 else 0
+            late[leg] = d - first if stance >> leg & 1 else 0
         facts = stance_facts(stance, legs)
-        # Scores in ticks (840000 per quantum), kept as exact integers: every division below
-        # must leave no remainder, which is the page's claim that 840 is divisible by g, r, f.
-        forward = balance = asymmetry = 0
+
+        def side_sums(values: list[int]) -> tuple[int, int]:
+            return sum(values[0::2]), sum(values[1::2])
+
+        late_ticks, late_turn = part_ticks(
+            stance, legs, *side_sums(late), model, turning_permille
+        )
+        early_ticks, early_turn = part_ticks(
+            before, legs, *side_sums(early), model, turning_permille
+        )
+        balance = 0
         if facts.stable:
-            right = [leg for leg in range(legs) if stance >> leg & 1 and leg % 2 == 0]
-            left = [leg for leg in range(legs) if stance >> leg & 1 and leg % 2 == 1]
-            d_right = sum(displacement[leg] for leg in right)
-            d_left = sum(displacement[leg] for leg in left)
-            forward = exact_div(
-                TICKS_PER_QUANTUM * (d_right + d_left), len(right) + len(left)
-            )
             balance = TICKS_PER_QUANTUM * (
-                500 * abs(facts.bank_sum)
-                + 250 * abs(facts.pitch_sum)
+                bank_quanta * abs(facts.bank_sum)
+                + pitch_quanta * abs(facts.pitch_sum)
                 + (0 if facts.balanced_pair else missing_pair_quanta)
                 + missing_extreme_quanta * missing_extremes(stance, legs)
             )
-            # A stable stance has feet on both sides (feet all on x = +2 or all on x = -2
-            # cannot surround the origin), so r and f are never 0 here.
-            half = TICKS_PER_QUANTUM // 2
-            asymmetry = abs(
-                exact_div(half * d_right, len(right))
-                - exact_div(half * d_left, len(left))
-            )
-        ticks = forward - balance - asymmetry
+        ticks = late_ticks + early_ticks - balance
         total_ticks += ticks
+        turn_total += late_turn + early_turn
         if trace:
             q = QUANTA_PER_UNIT
             records.append(
@@ -358,9 +412,8 @@ def evaluate(
                     "margin": facts.margin,
                     "up": [u / q for u in up],
                     "back": [b / q for b in back],
-                    "forward": forward / (q * TICKS_PER_QUANTUM),
                     "balance_deduction": balance / (q * TICKS_PER_QUANTUM),
-                    "asymmetry_deduction": asymmetry / (q * TICKS_PER_QUANTUM),
+                    "turn": float(late_turn + early_turn) / q,
                     "score": ticks / (q * TICKS_PER_QUANTUM),
                 }
             )
@@ -372,8 +425,10 @@ def evaluate(
         "fitness": fitness,
         "fitness_6": f"{fitness:.6f}",
         "ticks": total_ticks,
+        "turn": float(turn_total) / QUANTA_PER_UNIT,
         "legs": legs,
         "moves": moves,
+        "model": model,
         "trace": records if trace else None,
     }
 
@@ -388,6 +443,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument(
         "--stability", choices=["standard", "spread"], default="standard"
     )
+    parser.add_argument("--model", choices=["v2", "paper"], default="v2")
     args = parser.parse_args(argv)
     if args.moves < 1:
         parser.error(f"--moves is {args.moves}, expected at least 1")
@@ -408,7 +464,9 @@ def main(argv: list[str]) -> int:
                     else default_capabilities(gait.legs)
                 )
             caps = caps_by_legs[gait.legs]
-            result = evaluate(gait, caps, args.moves, args.trace, args.stability)
+            result = evaluate(
+                gait, caps, args.moves, args.trace, args.stability, args.model
+            )
         except (ModelError, tomllib.TOMLDecodeError, OSError) as error:
             print(f"model.py: {path}: {error}", file=sys.stderr)
             status = 1

@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use gaitd::capabilities::Capabilities;
 use gaitd::gait::{Gait, classify};
-use gaitd::model::{MOVES_PER_EVALUATION, Model, StabilityReading, Weights};
+use gaitd::model::{MOVES_PER_EVALUATION, Model, ModelVersion, StabilityReading, Weights};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -31,6 +31,9 @@ pub struct Args {
     #[arg(long, default_value_t = MOVES_PER_EVALUATION,
           value_parser = clap::value_parser!(u32).range(1..))]
     moves: u32,
+    /// Walking model (docs/model.md): `v2` (the default) or `paper` (the paper's model, version 1).
+    #[arg(long, default_value = "v2")]
+    model: ModelVersion,
     /// Reading of the paper's stability deductions (docs/model.md, "The eight-legged optimum"):
     /// `standard` or `spread` (0.25 u per extreme leg off the ground, eight legs).
     #[arg(long, default_value = "standard")]
@@ -66,7 +69,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let gait =
         Gait::parse_any(&text).with_context(|| format!("in gait file {}", args.gait.display()))?;
     let caps = load_capabilities(args.capabilities.as_ref(), gait.plan())?;
-    let model = Model::with_weights(&caps, Weights::for_reading(caps.plan(), args.stability))
+    let model = Model::with_weights(&caps, Weights::of(args.model, caps.plan(), args.stability))
         .context("building the model")?;
     let exact_limit = model.max_exact_moves();
     if args.moves > exact_limit {
@@ -104,6 +107,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "legs": gait.plan().legs(),
             "moves": evaluation.moves,
             "fitness": evaluation.fitness(),
+            "model": args.model,
+            "turn": model.turn_sections(gait.start(), gait.iterative(), args.moves, 0),
             "class": class.to_string(),
             "trace": trace,
         });

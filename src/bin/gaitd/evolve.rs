@@ -8,7 +8,7 @@ use gaitd::capabilities::Capabilities;
 use gaitd::cga::config::{CgaConfig, CleanupAcceptance, Preset, Representation, SelectionScheme};
 use gaitd::cga::{BestGait, CgaSettings, Engine};
 use gaitd::gait::{classify, reference};
-use gaitd::model::{Model, StabilityReading, Weights};
+use gaitd::model::{Model, ModelVersion, StabilityReading, Weights};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::io::IsTerminal;
@@ -60,6 +60,9 @@ pub struct Args {
     /// the model's per-move bound).
     #[arg(long)]
     pub reference: Option<f64>,
+    /// Walking model (docs/model.md): `v2` (the default) or `paper` (the paper's model, version 1).
+    #[arg(long, default_value = "v2")]
+    pub model: ModelVersion,
     /// Reading of the paper's stability deductions (docs/model.md, "The eight-legged optimum"):
     /// `standard` or `spread` (0.25 u per extreme leg off the ground, eight legs).
     #[arg(long, default_value = "standard")]
@@ -512,7 +515,7 @@ pub fn batch_from_args(args: &Args) -> Result<Batch> {
     args.ablation.apply(&mut config);
     let settings = config.check().context("CGA settings")?;
     let caps: Capabilities = load_capabilities(args.capabilities.as_ref(), args.legs)?;
-    let model = Model::with_weights(&caps, Weights::for_reading(caps.plan(), args.stability))
+    let model = Model::with_weights(&caps, Weights::of(args.model, caps.plan(), args.stability))
         .context("building the model")?;
     anyhow::ensure!(args.runs >= 1, "--runs must be at least 1");
     let reference = match args.reference {

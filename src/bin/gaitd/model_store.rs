@@ -6,7 +6,7 @@
 use crate::learner_thread::{ToLearner, unix_now_ns};
 use gaitd::capabilities::Capabilities;
 use gaitd::ipc::{CapabilityCommand, CapabilityReply, Rejection, RejectionCode};
-use gaitd::model::Model;
+use gaitd::model::{Model, ModelVersion, StabilityReading, Weights};
 use gaitd::published::StorageStatus;
 use gaitd::state::journal::{Journal, ModelRecord};
 use std::sync::mpsc;
@@ -31,6 +31,8 @@ pub struct ModelStore {
     journal: Journal,
     learner: mpsc::Sender<ToLearner>,
     storage: StorageStatus,
+    /// The walking model (`[robot] model`) every new version's capabilities are scored by.
+    walking_model: ModelVersion,
 }
 
 impl ModelStore {
@@ -40,6 +42,7 @@ impl ModelStore {
         journal: Journal,
         learner: mpsc::Sender<ToLearner>,
         storage: StorageStatus,
+        walking_model: ModelVersion,
     ) -> ModelStore {
         ModelStore {
             capabilities,
@@ -48,6 +51,7 @@ impl ModelStore {
             journal,
             learner,
             storage,
+            walking_model,
         }
     }
 
@@ -94,7 +98,8 @@ impl ModelStore {
         if new == self.capabilities {
             return Ok(Committed::Unchanged);
         }
-        let model = Model::new(&new)
+        let weights = Weights::of(self.walking_model, new.plan(), StabilityReading::Standard);
+        let model = Model::with_weights(&new, weights)
             .map_err(|e| Rejection::new(RejectionCode::InvalidValue, e.to_string()))?;
         let Some(version) = self.next_version else {
             return Err(Rejection::new(

@@ -8,7 +8,9 @@ use gaitd::gait::{Gait, classify};
 use gaitd::model::optimum::{
     Gain, HorizonOptimum, OptimumLimits, Solution, UpperBound, solve, solve_horizon, upper_bound,
 };
-use gaitd::model::{MOVES_PER_EVALUATION, Model, StabilityReading, TICKS_PER_UNIT, Weights};
+use gaitd::model::{
+    MOVES_PER_EVALUATION, Model, ModelVersion, StabilityReading, TICKS_PER_UNIT, Weights,
+};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -34,6 +36,9 @@ pub struct Args {
     /// the relaxed state, as the CGA evaluates gaits).
     #[arg(long, default_value_t = MOVES_PER_EVALUATION)]
     moves: u32,
+    /// Walking model (docs/model.md): `v2` (the default) or `paper` (the paper's model, version 1).
+    #[arg(long, default_value = "v2")]
+    model: ModelVersion,
     /// Reading of the paper's stability deductions (docs/model.md, "The eight-legged optimum"):
     /// `standard` or `spread` (0.25 u per extreme leg off the ground, eight legs).
     #[arg(long, default_value = "standard")]
@@ -87,7 +92,7 @@ fn describe_bound(bound: &UpperBound) -> String {
 
 pub fn run(args: Args) -> Result<ExitCode> {
     let caps = load_capabilities(args.capabilities.as_ref(), args.legs)?;
-    let model = Model::with_weights(&caps, Weights::for_reading(caps.plan(), args.stability))
+    let model = Model::with_weights(&caps, Weights::of(args.model, caps.plan(), args.stability))
         .context("building the model")?;
     let threads = args.threads.unwrap_or_else(|| {
         std::thread::available_parallelism()

@@ -10,7 +10,7 @@ use gaitd::body::BodyPlan;
 use gaitd::capabilities::Capabilities;
 use gaitd::cga::config::{CgaConfig, Probability, Representation};
 use gaitd::model::optimum::upper_bound;
-use gaitd::model::{Model, StabilityReading, Weights};
+use gaitd::model::{Model, ModelVersion, StabilityReading, Weights};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::io::IsTerminal;
@@ -42,6 +42,9 @@ pub struct Args {
     /// docs/results.md "Readings"); `--readings ""` skips the table.
     #[arg(long, default_value = "docs/paper-readings.toml")]
     readings: PathBuf,
+    /// Walking model the runs are scored by (docs/model.md): `v2` (the default) or `paper`.
+    #[arg(long, default_value = "v2")]
+    model: ModelVersion,
 }
 
 /// One reading of an under-specified point of the paper: a table of CGA fields over `paper`.
@@ -436,7 +439,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let models: Vec<(BodyPlan, Model, Reference)> = BodyPlan::ALL
         .iter()
         .map(|&plan| {
-            let model = Model::new(&Capabilities::defaults(plan)).expect("default model");
+            let weights = Weights::of(args.model, plan, StabilityReading::Standard);
+            let model =
+                Model::with_weights(&Capabilities::defaults(plan), weights).expect("default model");
             let reference = default_reference(&model);
             (plan, model, reference)
         })
@@ -503,7 +508,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     // scores the paper's 9.5: both presets, against the quadripod's fitness there.
     let spread_model = Model::with_weights(
         &Capabilities::defaults(BodyPlan::Eight),
-        Weights::for_reading(BodyPlan::Eight, StabilityReading::Spread),
+        Weights::of(args.model, BodyPlan::Eight, StabilityReading::Spread),
     )
     .expect("default model");
     let spread_reference = Reference {

@@ -15,7 +15,7 @@ use gaitd::learner::Learner;
 use gaitd::link::settings::DriverSpec;
 use gaitd::link::streamer::{GaitSender, Streamer, StreamerHandle};
 use gaitd::link::{OpenedDriver, open_driver};
-use gaitd::model::Model;
+use gaitd::model::{Model, StabilityReading, Weights};
 use gaitd::pacing::Pacer;
 use gaitd::published::{DaemonStatus, PublishedGait, StorageStatus};
 use gaitd::state::checkpoint::{CHECKPOINT_FILE, Checkpoint};
@@ -280,6 +280,7 @@ impl Daemon {
             restored.journal,
             learner_commands.clone(),
             restored.storage,
+            settings.robot.model,
         )));
         let handler_store = store.clone();
         let handler = move |command| {
@@ -739,8 +740,9 @@ fn restore_or_start(settings: &Settings, state: &StateDir) -> Result<Restored, R
             (capabilities, 1)
         }
     };
-    let model =
-        Model::new(&capabilities).context("building the model from the restored capabilities")?;
+    let weights = Weights::of(settings.robot.model, plan, StabilityReading::Standard);
+    let model = Model::with_weights(&capabilities, weights)
+        .context("building the model from the restored capabilities")?;
 
     // The journal always holds the newest version, so that a lost checkpoint never lets a
     // version number be issued again.

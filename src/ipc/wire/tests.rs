@@ -174,6 +174,8 @@ fn valid_capabilities() -> impl Strategy<Value = Capabilities> {
                             max_back,
                             vertical_rate,
                             horizontal_rate,
+                            // The v2 payloads do not carry it; a read gives the default.
+                            lift_time: crate::capabilities::DEFAULT_LIFT_TIME,
                         }
                     },
                 )

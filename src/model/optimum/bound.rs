@@ -65,8 +65,12 @@ impl Bounded {
 struct DutyData {
     /// Largest one-move horizontal movement per leg (quanta); `None` for legs that never ground.
     stroke_rate: Vec<Option<i64>>,
-    /// Stable stances of grounding legs: (mask, forward multiplier, balance ticks).
+    /// Stances of grounding legs that move the body (the stable ones, and in version 2 the
+    /// unstable ones too): (mask, forward multiplier, balance ticks).
     stances: Vec<(u16, i64, i64)>,
+    /// The same for the early part of a move (version 2), by the stance before the move; empty in
+    /// the paper's model.
+    early_stances: Vec<(u16, i64, i64)>,
 }
 
 impl DutyData {
@@ -90,16 +94,21 @@ impl DutyData {
         let groundable: u16 = (0..legs)
             .filter(|&leg| stroke_rate[leg].is_some())
             .fold(0, |mask, leg| mask | 1 << leg);
-        let stances = model
-            .stances
-            .iter()
-            .zip(&model.stance_scores)
-            .filter(|(info, _)| info.stable && info.mask & !groundable == 0)
-            .map(|(info, score)| (info.mask, score.forward_multiplier, score.balance_ticks))
-            .collect();
+        let moving = |scores: &[crate::model::StanceScore]| -> Vec<(u16, i64, i64)> {
+            model
+                .stances
+                .iter()
+                .zip(scores)
+                .filter(|(info, score)| {
+                    score.forward_multiplier > 0 && info.mask & !groundable == 0
+                })
+                .map(|(info, score)| (info.mask, score.forward_multiplier, score.balance_ticks))
+                .collect()
+        };
         DutyData {
             stroke_rate,
-            stances,
+            stances: moving(&model.stance_scores),
+            early_stances: moving(&model.early_scores),
         }
     }
 
@@ -111,23 +120,26 @@ impl DutyData {
             .zip(prices)
             .map(|(r, &p)| r.unwrap_or(0) as i128 * p as i128)
             .sum();
-        let best_stance = self
-            .stances
-            .iter()
-            .map(|&(mask, forward, balance)| {
-                let push: i128 = (0..self.stroke_rate.len())
-                    .filter(|&leg| mask >> leg & 1 == 1)
-                    .map(|leg| {
-                        self.stroke_rate[leg].unwrap_or(0) as i128
-                            * (forward - prices[leg]).max(0) as i128
-                    })
-                    .sum();
-                push - balance as i128
-            })
-            .max()
-            .unwrap_or(0)
-            .max(0);
-        linear + 2 * best_stance
+        // A move's parts (version 2: early by the stance before, late by the stance after) each
+        // push at most a stroke rate per grounded leg, and together no more than the whole move.
+        let best_stance = |stances: &[(u16, i64, i64)]| {
+            stances
+                .iter()
+                .map(|&(mask, forward, balance)| {
+                    let push: i128 = (0..self.stroke_rate.len())
+                        .filter(|&leg| mask >> leg & 1 == 1)
+                        .map(|leg| {
+                            self.stroke_rate[leg].unwrap_or(0) as i128
+                                * (forward - prices[leg]).max(0) as i128
+                        })
+                        .sum();
+                    push - balance as i128
+                })
+                .max()
+                .unwrap_or(0)
+                .max(0)
+        };
+        linear + 2 * (best_stance(&self.stances) + best_stance(&self.early_stances))
     }
 
     /// The prices minimising the bound: the linear programme in model units (prices as fractions

@@ -92,8 +92,13 @@ fn layer_with<R: Rewards>(
 /// result does not depend on the thread count.
 fn layer(graph: &Graph, previous: &[i64], threads: usize) -> Vec<(i64, Choice)> {
     split_states(graph.states, threads, |range| match &graph.reward_table {
-        Some(table) => layer_with(graph, previous, range, RewardTable(table)),
-        None => layer_with(graph, previous, range, RewardArithmetic(&graph.scores)),
+        Some((late, early)) => layer_with(graph, previous, range, RewardTable(late, early)),
+        None => layer_with(
+            graph,
+            previous,
+            range,
+            RewardArithmetic(&graph.scores, &graph.early_scores),
+        ),
     })
 }
 

@@ -20,9 +20,22 @@ fn exact_with(model: &Model, threads: usize) -> Optimum {
         .expect("within the default limits")
 }
 
-/// Shared with the 100-move optimum's tests.
+/// The paper's model, whose optima docs/optimum.md quotes. Shared with the 100-move optimum's
+/// tests.
 pub(in crate::model::optimum) fn model(caps: &Capabilities) -> Model {
+    Model::with_weights(caps, crate::model::Weights::paper(caps.plan())).unwrap()
+}
+
+/// Model version 2 (the default). Shared with the 100-move optimum's tests.
+pub(in crate::model::optimum) fn v2(caps: &Capabilities) -> Model {
     Model::new(caps).unwrap()
+}
+
+fn quick_lift() -> LegPatch {
+    LegPatch {
+        lift_time: Some(0.25),
+        ..LegPatch::default()
+    }
 }
 
 /// Shared with the 100-move optimum's tests.
@@ -81,6 +94,22 @@ fn test_models() -> Vec<(&'static str, Model)> {
                 BodyPlan::Eight,
                 &[(0, disabled()), (7, disabled())],
             )),
+        ),
+        ("v2 defaults", v2(&Capabilities::defaults(BodyPlan::Six))),
+        (
+            "v2 leg 0 disabled",
+            v2(&patched(BodyPlan::Six, &[(0, disabled())])),
+        ),
+        (
+            "v2 leg 2 weakened, leg 4 quick lift",
+            v2(&patched(
+                BodyPlan::Six,
+                &[(2, weakened()), (4, quick_lift())],
+            )),
+        ),
+        (
+            "v2 leg 3 slowed",
+            v2(&patched(BodyPlan::Six, &[(3, slowed())])),
         ),
     ]
 }
@@ -297,17 +326,19 @@ fn howard_agrees_with_karp_on_small_models() {
             caps = caps.patched(LegSelector::One(leg), &post).unwrap();
         }
         caps = caps.patched(LegSelector::One(b), &patch).unwrap();
-        let m = model(&caps);
         let activations: Vec<Activation> = (0..16u16)
             .map(|bits| Activation((bits & 3) << (2 * a) | (bits >> 2) << (2 * b)))
             .collect();
-        let optimum = exact_with(&m, 1);
-        let reference = karp(&m, &activations);
-        assert!(
-            optimum.gain.cmp_exact(&reference).is_eq(),
-            "legs {a},{b}: howard {:?}, karp {reference:?}",
-            optimum.gain
-        );
+        for m in [model(&caps), v2(&caps)] {
+            let optimum = exact_with(&m, 1);
+            let reference = karp(&m, &activations);
+            assert!(
+                optimum.gain.cmp_exact(&reference).is_eq(),
+                "legs {a},{b} ({}): howard {:?}, karp {reference:?}",
+                m.weights().version,
+                optimum.gain
+            );
+        }
     }
 }
 
@@ -316,8 +347,10 @@ fn bounds_hold_and_are_tight_where_known() {
     for (name, m) in test_models() {
         let optimum = exact_with(&m, 2);
         let bound = upper_bound(&m);
+        // Version 2's per-move bound adds its two parts' largest movements, which the duty
+        // factor does not always beat; both must hold.
         assert!(
-            bound.duty_ticks <= bound.per_move_ticks,
+            name.starts_with("v2") || bound.duty_ticks <= bound.per_move_ticks,
             "{name}: {bound:?}"
         );
         assert!(

@@ -6,7 +6,7 @@ use crate::body::BodyPlan;
 use crate::capabilities::{Capabilities, LegPatch, LegSelector};
 use crate::gait::reference;
 use crate::model::optimum::solve_exact;
-use crate::model::optimum::tests::{disabled, model, patched, weakened};
+use crate::model::optimum::tests::{disabled, model, patched, v2, weakened};
 use crate::model::{MOVES_PER_EVALUATION, RobotState, TICKS_PER_UNIT};
 use std::collections::HashMap;
 
@@ -80,6 +80,8 @@ fn horizon_optimum_beats_random_gaits_and_its_witness_scores_it() {
         model(&Capabilities::defaults(BodyPlan::Six)),
         model(&patched(BodyPlan::Six, &[(0, disabled())])),
         model(&patched(BodyPlan::Six, &[(2, weakened())])),
+        v2(&Capabilities::defaults(BodyPlan::Six)),
+        v2(&patched(BodyPlan::Six, &[(0, disabled())])),
     ];
     for (index, m) in models.iter().enumerate() {
         for moves in [1, 7, MOVES_PER_EVALUATION] {
@@ -143,16 +145,30 @@ fn two_legged_models() -> Vec<(Model, Vec<Activation>)> {
     ];
     variants
         .into_iter()
-        .map(|(a, b, patch)| {
+        .flat_map(|(a, b, patch)| {
             let mut caps = Capabilities::defaults(BodyPlan::Six);
             for leg in (0..6).filter(|&l| l != a && l != b) {
                 caps = caps.patched(LegSelector::One(leg), &post).unwrap();
             }
             caps = caps.patched(LegSelector::One(b), &patch).unwrap();
-            let activations = (0..16u16)
+            let activations: Vec<Activation> = (0..16u16)
                 .map(|bits| Activation((bits & 3) << (2 * a) | (bits >> 2) << (2 * b)))
                 .collect();
-            (model(&caps), activations)
+            // Both model versions; version 2 also with a quick lift on one leg.
+            let quick = caps
+                .patched(
+                    LegSelector::One(a),
+                    &LegPatch {
+                        lift_time: Some(0.3),
+                        ..LegPatch::default()
+                    },
+                )
+                .unwrap();
+            [
+                (model(&caps), activations.clone()),
+                (v2(&caps), activations.clone()),
+                (v2(&quick), activations),
+            ]
         })
         .collect()
 }

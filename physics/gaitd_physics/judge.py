@@ -1,0 +1,402 @@
+"""`judge`: gaitd's model version 2 against the physics robot (issue 14's goals, docs/reality.md
+section 5): the ranking, the certified optimum against a direct physics search, healthy and after
+each damage of the catalogue, and the same over a table of physics parameters.
+
+Each part writes a JSON file; `--part render` turns the saved files into the markdown tables of
+docs/reality.md section 5.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import params as P
+from . import robot as robot_module
+from .calibrate import calibrate, capability_toml
+from .damage import parse_damages
+from .gait import Gait, alternating, parse_any, parse_json, reference_gaits
+from .report import CATALOGUE, MOVES, RANDOM_SEED, Binaries, random_gaits
+from .stats import spearman
+
+# The physics parameters varied for the robustness table: (label, field changes). Times are the
+# lift wire's contraction and relaxation (one move = 100 ms); the stroke scales the foot's travel
+# at the same wire times.
+VARIANTS: list[tuple[str, dict[str, float]]] = [
+    ("nominal (lift 1 move, friction 0.8, stroke 6 mm)", {}),
+    ("lift time 0.25 move", {"lift_time": 0.025, "lower_time": 0.025}),
+    ("lift time 0.5 move", {"lift_time": 0.05, "lower_time": 0.05}),
+    ("friction 0.4", {"friction": 0.4}),
+    ("friction 1.2", {"friction": 1.2}),
+    ("stroke -30 %", {"stroke_length": 0.7}),
+    ("stroke +30 %", {"stroke_length": 1.3}),
+]
+SCALED = {"stroke_length"}
+
+_VARIANT: dict[str, float] = {}
+_EVALUATORS: dict[tuple[int, tuple[str, ...]], Any] = {}
+
+
+def _use_variant(changes: dict[str, float]) -> None:
+    """Makes every robot built from now on in this process use the varied parameters."""
+    global _VARIANT
+    _VARIANT = dict(changes)
+    _EVALUATORS.clear()
+    nominal = P.parameters
+
+    def varied(legs: int) -> P.RobotParameters:
+        base = nominal(legs)
+        fields = {
+            k: (getattr(base, k) * v if k in SCALED else v) for k, v in _VARIANT.items()
+        }
+        return dataclasses.replace(base, **fields)
+
+    robot_module.parameters = varied  # type: ignore[assignment]
+
+
+def _job(job: tuple[dict[str, float], int, tuple[str, ...], str]) -> dict[str, Any]:
+    from .evaluate import Evaluator
+
+    changes, legs, damage, gait_json = job
+    if changes != _VARIANT:
+        _use_variant(changes)
+    key = (legs, damage)
+    if key not in _EVALUATORS:
+        _EVALUATORS[key] = Evaluator(legs, parse_damages(list(damage), legs))
+    return _EVALUATORS[key].run(parse_json(gait_json), MOVES).to_dict()
+
+
+class Physics:
+    def __init__(self, jobs: int) -> None:
+        self.pool = ProcessPoolExecutor(max_workers=jobs)
+
+    def run(
+        self,
+        legs: int,
+        gaits: list[Gait],
+        damage: list[str] | None = None,
+        changes: dict[str, float] | None = None,
+    ) -> list[dict[str, Any]]:
+        work = [(dict(changes or {}), legs, tuple(damage or []), g.to_json()) for g in gaits]
+        return list(self.pool.map(_job, work, chunksize=2))
+
+
+def _key(gait: Gait) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    return (gait.start, gait.iterative)
+
+
+def _mm_s(outcome: dict[str, Any]) -> float:
+    return float(outcome["speed_m_s"]) * 1000.0
+
+
+def _evaluate(bins: Binaries, gait: Gait, model: str, caps: str | None = None) -> dict[str, Any]:
+    path = bins.work / "gait.json"
+    path.write_text(gait.to_json())
+    args = [bins.gaitd, "evaluate", str(path), "--json", "--model", model]
+    if caps:
+        args += ["--capabilities", caps]
+    return json.loads(bins.run(*args))
+
+
+def _optimum(bins: Binaries, legs: int, caps: str | None = None) -> dict[str, Any]:
+    args = [bins.gaitd, "optimum", "--legs", str(legs), "--json"]
+    if caps:
+        args += ["--capabilities", caps]
+    return json.loads(bins.run(*args))
+
+
+def _witnesses(optimum: dict[str, Any]) -> list[tuple[str, Gait]]:
+    out = []
+    if "witness" in optimum:
+        out.append(("long-run witness", parse_json(json.dumps(optimum["witness"]))))
+    horizon = optimum.get("horizon") or {}
+    if "witness" in horizon:
+        out.append(("100-move witness", parse_json(json.dumps(horizon["witness"]))))
+    if not out and "best_known" in optimum:
+        out.append(("best known", parse_json(json.dumps(optimum["best_known"]))))
+    return out
+
+
+def _top_tenth(points: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    ranked = sorted(points, key=lambda p: -p["model"])
+    return ranked[: max(5, math.ceil(len(ranked) / 10))]
+
+
+def _rho(points: list[dict[str, Any]], x: str, y: str) -> float:
+    return float(spearman([p[x] for p in points], [p[y] for p in points]))
+
+
+def ranking(bins: Binaries, physics: Physics, repo: Path, winners: int, log) -> dict[str, Any]:
+    """Section 1's gait set (physics outcomes reused from docs/reality/points.json: physics does
+    not depend on the model), plus version 2's CGA winners and optimum witnesses, deduplicated."""
+    saved = json.loads((repo / "docs/reality/points.json").read_text())
+    result: dict[str, Any] = {}
+    for legs in (6, 8):
+        entries: dict[Any, dict[str, Any]] = {}
+        for p in saved[str(legs)]:
+            gait = parse_json(json.dumps(p["gait"]))
+            entries.setdefault(
+                _key(gait), {"group": p["group"], "name": p["name"], "gait": gait, "physics": p}
+            )
+        fresh: list[tuple[str, str, Gait]] = []
+        log(f"{legs} legs: {winners} v2 CGA winners, the v2 optimum")
+        for i, (gait, cls) in enumerate(bins.winners(legs, winners)):
+            fresh.append(("v2 CGA winner", f"seed {i + 1}: {cls}", gait))
+        for name, gait in _witnesses(_optimum(bins, legs)):
+            fresh.append(("v2 optimum witness", name, gait))
+        new = [(g, n, gait) for g, n, gait in fresh if _key(gait) not in entries]
+        for (group, name, gait), outcome in zip(
+            new, physics.run(legs, [gait for _, _, gait in new]), strict=True
+        ):
+            entries[_key(gait)] = {"group": group, "name": name, "gait": gait, "physics": outcome}
+        for _, name, gait in fresh:
+            entries[_key(gait)].setdefault("v2_names", []).append(name)
+        log(f"{legs} legs: model fitness of {len(entries)} distinct gaits")
+        points = []
+        for e in entries.values():
+            v2 = _evaluate(bins, e["gait"], "v2")
+            paper = _evaluate(bins, e["gait"], "paper")
+            points.append(
+                {
+                    "group": e["group"],
+                    "name": e["name"],
+                    "gait": json.loads(e["gait"].to_json()),
+                    "model": float(v2["fitness"]),
+                    "paper": float(paper["fitness"]),
+                    "turn": float(v2["turn"]),
+                    "mm_s": _mm_s(e["physics"]),
+                    "heading_deg": float(e["physics"]["heading_deg"]),
+                }
+            )
+        top = _top_tenth(points)
+        top_paper = sorted(points, key=lambda p: -p["paper"])[: len(top)]
+        result[str(legs)] = {
+            "points": points,
+            "rho_all": _rho(points, "model", "mm_s"),
+            "rho_top": _rho(top, "model", "mm_s"),
+            "top_count": len(top),
+            "paper_rho_all": _rho(points, "paper", "mm_s"),
+            "paper_rho_top": _rho(top_paper, "paper", "mm_s"),
+            "rho_heading": _rho(points, "turn", "heading_deg"),
+            "best_physics": max(points, key=lambda p: p["mm_s"]),
+            "witnesses": [p for p in points if p["group"] == "v2 optimum witness"]
+            + [
+                p
+                for p in points
+                if p["group"] != "v2 optimum witness"
+                and any("witness" in n for n in p.get("v2_names", []))
+            ],
+        }
+    return result
+
+
+def _search(
+    legs: int,
+    seeds: list[tuple[float, Gait, dict[str, Any]]],
+    physics: Physics,
+    damage: list[str] | None,
+    changes: dict[str, float] | None,
+    generations: int,
+    rng: np.random.Generator,
+) -> tuple[float, Gait, dict[str, Any], int]:
+    """The direct physics search of docs/reality.md section 2 (truncation selection, one-point
+    crossover of the iterative sections, bit-flip mutation), on the given robot."""
+    population = sorted(seeds, key=lambda t: -t[0])[:12]
+    bits = 2 * legs
+    evaluations = 0
+    for _ in range(generations):
+        children = []
+        for _ in range(12):
+            a = population[int(rng.integers(0, len(population)))][1]
+            b = population[int(rng.integers(0, len(population)))][1]
+            cut_a = int(rng.integers(0, len(a.iterative) + 1))
+            cut_b = int(rng.integers(0, len(b.iterative) + 1))
+            words = list(a.iterative[:cut_a] + b.iterative[cut_b:]) or list(a.iterative)
+            words = words[:16]
+            for i in range(len(words)):
+                for bit in range(bits):
+                    if rng.random() < 1.0 / (bits * 2):
+                        words[i] ^= 1 << bit
+            if rng.random() < 0.2 and len(words) < 16:
+                j = int(rng.integers(0, len(words)))
+                words.insert(j, words[j])
+            children.append(Gait(legs, (), tuple(words)))
+        outcomes = physics.run(legs, children, damage, changes)
+        evaluations += len(children)
+        population += [(_mm_s(o), g, o) for g, o in zip(children, outcomes, strict=True)]
+        population = sorted(population, key=lambda t: -t[0])[:12]
+    best = population[0]
+    return best[0], best[1], best[2], evaluations
+
+
+def _robot_case(
+    bins: Binaries,
+    physics: Physics,
+    legs: int,
+    damage: list[str],
+    changes: dict[str, float],
+    unadapted: Gait,
+    n_random: int,
+    generations: int,
+    seed: int,
+    log,
+) -> dict[str, Any]:
+    """Calibrate the robot, solve the model on the measurement, walk the witnesses and the
+    unadapted gait, and search physics directly (seeded from random gaits and the references)."""
+    _use_variant(changes)
+    measured = calibrate(legs, parse_damages(damage, legs))
+    caps = bins.work / f"caps-{seed}.toml"
+    caps.write_text(capability_toml(legs, measured))
+    optimum = _optimum(bins, legs, str(caps))
+    witnesses = _witnesses(optimum)
+    references = list(reference_gaits(legs).items())
+    randoms = random_gaits(legs, n_random)
+    gaits = [g for _, g in witnesses] + [unadapted] + [g for _, g in references] + randoms
+    log(f"  physics of {len(gaits)} gaits")
+    outcomes = physics.run(legs, gaits, damage, changes)
+    n_w = len(witnesses)
+    seeds = [
+        (_mm_s(o), g, o) for g, o in zip(gaits[n_w + 1 :], outcomes[n_w + 1 :], strict=True)
+    ]
+    rng = np.random.default_rng(RANDOM_SEED + 200 + seed)
+    log("  physics search")
+    best_mm_s, best_gait, best_outcome, evaluations = _search(
+        legs, seeds, physics, damage, changes, generations, rng
+    )
+    everything = [(_mm_s(o), g, o) for g, o in zip(gaits, outcomes, strict=True)]
+    everything.append((best_mm_s, best_gait, best_outcome))
+    top = max(everything, key=lambda t: t[0])
+    # The model's ranking on this robot: references and random gaits, on the measured model.
+    ranked = []
+    for g, o in zip(gaits[n_w + 1 :], outcomes[n_w + 1 :], strict=True):
+        ranked.append(
+            {"model": float(_evaluate(bins, g, "v2", str(caps))["fitness"]), "mm_s": _mm_s(o)}
+        )
+    witness_rows = []
+    for (name, gait), o in zip(witnesses, outcomes[:n_w], strict=True):
+        fitness = float(_evaluate(bins, gait, "v2", str(caps))["fitness"])
+        witness_rows.append(
+            {
+                "name": name,
+                "gait": json.loads(gait.to_json()),
+                "model": fitness,
+                "mm_s": _mm_s(o),
+                "heading_deg": float(o["heading_deg"]),
+            }
+        )
+    unadapted_outcome = outcomes[n_w]
+    return {
+        "damage": damage,
+        "changes": changes,
+        "flagged": [i for i, c in enumerate(measured) if c.flagged()],
+        "lift_time": [c.lift_time for c in measured],
+        "certified": optimum.get("exact", optimum.get("certified")),
+        "witnesses": witness_rows,
+        "unadapted_mm_s": _mm_s(unadapted_outcome),
+        "unadapted_heading_deg": float(unadapted_outcome["heading_deg"]),
+        "search_best_mm_s": best_mm_s,
+        "search_best_gait": json.loads(best_gait.to_json()),
+        "best_mm_s": top[0],
+        "best_gait": json.loads(top[1].to_json()),
+        "search_evaluations": evaluations,
+        "rho": float(spearman([r["model"] for r in ranked], [r["mm_s"] for r in ranked])),
+        "ranked": len(ranked),
+    }
+
+
+def damages(bins: Binaries, physics: Physics, n_random: int, generations: int, log) -> Any:
+    healthy = {legs: _witnesses(_optimum(bins, legs))[0][1] for legs in (6, 8)}
+    out = []
+    for i, (legs, label, damage) in enumerate(CATALOGUE):
+        log(f"{legs} legs, {label}")
+        case = _robot_case(
+            bins, physics, legs, damage, {}, healthy[legs], n_random, generations, i, log
+        )
+        case["label"] = label
+        case["legs"] = legs
+        out.append(case)
+    return out
+
+
+def robustness(bins: Binaries, physics: Physics, n_random: int, generations: int, log) -> Any:
+    """Each parameter variant, healthy six legs and six legs with leg 0 disabled: the unadapted
+    gait is the healthy nominal optimum witness."""
+    healthy = _witnesses(_optimum(bins, 6))[0][1]
+    out = []
+    for i, (label, changes) in enumerate(VARIANTS):
+        for damage in ([], ["leg=0,lift=frozen"]):
+            log(f"{label}, damage {damage or 'none'}")
+            case = _robot_case(
+                bins, physics, 6, damage, changes, healthy, n_random, generations, 50 + 2 * i, log
+            )
+            case["label"] = label
+            case["legs"] = 6
+            out.append(case)
+    return out
+
+
+def _phase_rows(bins: Binaries, physics: Physics) -> list[list[float]]:
+    rows = []
+    for legs, group in ((6, [1, 2, 5]), (8, [0, 3, 4, 7])):
+        base = alternating(legs, group)
+        a, b = base.iterative[0], base.iterative[2]
+        gaits = [Gait(legs, (), (a,) * k + (b,) * k) for k in (1, 2, 3, 4)]
+        for k, gait, o in zip((1, 2, 3, 4), gaits, physics.run(legs, gaits), strict=True):
+            rows.append(
+                [
+                    legs,
+                    k,
+                    float(_evaluate(bins, gait, "paper")["fitness"]),
+                    float(_evaluate(bins, gait, "v2")["fitness"]),
+                    _mm_s(o),
+                ]
+            )
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m gaitd_physics.judge", description=__doc__)
+    parser.add_argument(
+        "--part", choices=["ranking", "damages", "robustness", "phases"], required=True
+    )
+    parser.add_argument("--repo", default=".")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--winners", type=int, default=10)
+    parser.add_argument("--random", type=int, default=30)
+    parser.add_argument("--generations", type=int, default=3)
+    parser.add_argument("--out", required=True)
+    args = parser.parse_args(argv)
+    repo = Path(args.repo).resolve()
+
+    def log(message: str) -> None:
+        print(message, file=sys.stderr, flush=True)
+
+    with tempfile.TemporaryDirectory(prefix="gaitd-judge-") as work:
+        bins = Binaries(
+            str(repo / "target/release/gaitd"), str(repo / "target/release/gaitctl"), Path(work)
+        )
+        physics = Physics(args.jobs)
+        if args.part == "ranking":
+            value: Any = ranking(bins, physics, repo, args.winners, log)
+        elif args.part == "damages":
+            value = damages(bins, physics, args.random, args.generations, log)
+        elif args.part == "robustness":
+            value = robustness(bins, physics, args.random, args.generations, log)
+        else:
+            value = _phase_rows(bins, physics)
+        physics.pool.shutdown()
+    Path(args.out).write_text(json.dumps(value, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
