@@ -168,8 +168,11 @@ def main() -> int:
             return permission_denied(f"service {service_name!r}")
         raise
 
-    # The publisher's history hands a late subscriber the current gait.
+    # The publisher's history hands a late subscriber the current gait, once the daemon's IPC
+    # thread refreshes its connections: notifying `P/wake` makes that happen at once instead of
+    # on the thread's 50 ms fallback cycle (docs/ipc.md, "Writing a client", step 3).
     subscriber = service.subscriber_builder().history_request(1).create()
+    notify_wake(node, f"{args.service_prefix}/wake")
     deadline = time.monotonic() + args.timeout
     latest = None
     while True:
@@ -192,6 +195,17 @@ def main() -> int:
     )
     sys.stdout.write(figure4_text(latest))
     return 0
+
+
+def notify_wake(node: iox2.Node, service_name: str) -> None:
+    """Wakes the daemon's IPC thread; a daemon without the wake service is still served."""
+    try:
+        wake = node.service_builder(iox2.ServiceName.new(service_name)).event().open()
+        notifier = wake.notifier_builder().create()
+        notifier.notify()
+        notifier.delete()
+    except (iox2.EventOpenError, iox2.NotifierCreateError, iox2.NotifierNotifyError):
+        pass
 
 
 def root_path_access_problem(root: str):

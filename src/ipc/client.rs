@@ -28,10 +28,13 @@ use std::time::{Duration, Instant};
 /// history sample arrives when the publisher next refreshes its connections, and no event
 /// announces it. Once a sample has arrived every later one comes with an event.
 const HISTORY_POLL: Duration = Duration::from_millis(10);
-/// First and longest pause between two looks for a capability response: the daemon answers in
-/// well under a millisecond once woken, so the first looks come quickly.
+/// First and longest pause between two looks for a capability response. The daemon answers in
+/// well under a millisecond once woken, so the looks come quickly; the cap keeps what the client
+/// adds to a late reply below 0.1 ms (a cap of 2 ms turned a reply ready after 1.3 ms into one
+/// seen after 2.5 ms). A look is one atomic read of shared memory, so even a wait until the
+/// timeout costs little CPU.
 const RESPONSE_POLL_MIN: Duration = Duration::from_micros(20);
-const RESPONSE_POLL_MAX: Duration = Duration::from_millis(2);
+const RESPONSE_POLL_MAX: Duration = Duration::from_micros(100);
 /// Pause between two tries at a full service (after cleaning up dead nodes).
 const FULL_RETRY_PAUSE: Duration = Duration::from_millis(50);
 /// How long [`IpcClient::connect`] waits for room in a full service.

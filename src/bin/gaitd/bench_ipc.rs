@@ -145,6 +145,7 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
     let plan = current.capabilities.plan();
     let base = current.capabilities.leg(0).max_back;
     let mut new_gait = Vec::with_capacity(args.updates as usize);
+    let mut acknowledged = Vec::with_capacity(args.updates as usize);
     let mut missing = 0u32;
     for i in 0..args.updates {
         // Alternate between two values so every update is a real change.
@@ -158,6 +159,7 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
         if let Err(rejection) = &reply.outcome {
             return Err(anyhow!("the daemon rejected update {i}: {rejection}"));
         }
+        acknowledged.push(start.elapsed());
         let deadline = start + WAIT;
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
@@ -180,6 +182,7 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
 
     let (reply_p50, reply_p99, reply_max) = percentiles(&mut replies);
     let gait_figures = (!new_gait.is_empty()).then(|| percentiles(&mut new_gait));
+    let (ack_p50, ack_p99, ack_max) = percentiles(&mut acknowledged);
     if args.json {
         let gait_json = gait_figures.map(
             |(p50, p99, max)| serde_json::json!({"p50_us": p50, "p99_us": p99, "max_us": max}),
@@ -189,6 +192,7 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
             "updates": args.updates,
             "cpu_share": args.cpu_share,
             "reply": {"p50_us": reply_p50, "p99_us": reply_p99, "max_us": reply_max},
+            "update_acknowledged": {"p50_us": ack_p50, "p99_us": ack_p99, "max_us": ack_max},
             "new_model_gait": gait_json,
             "updates_without_gait": missing,
         });
@@ -197,6 +201,10 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
         println!(
             "request-reply ({} reads):        p50 {:8.1} us  p99 {:8.1} us  max {:8.1} us",
             args.requests, reply_p50, reply_p99, reply_max
+        );
+        println!(
+            "update acknowledged, durable ({} updates): p50 {:8.1} us  p99 {:8.1} us  max {:8.1} us",
+            args.updates, ack_p50, ack_p99, ack_max
         );
         match gait_figures {
             Some((p50, p99, max)) => println!(
