@@ -13,13 +13,15 @@ use crate::cga::{AdaptationPolicy, CgaConfig, CgaSettings};
 use crate::float_range;
 use crate::ipc::IpcSettings;
 use crate::link::settings::{
-    DriverSection, DriverSpec, GuardSection, LinkSections, LinkSettings, StreamerSettings,
+    DriverSection, DriverSpec, GuardSection, LinkSettings, StreamerSettings,
 };
 use crate::metrics::MetricsSettings;
 use crate::setting::{self, SettingError};
 use serde::{Deserialize, Deserializer};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
+use toml::de::{DeTable, DeValue};
+use tracing::level_filters::LevelFilter;
 
 /// A configuration that cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -33,6 +35,7 @@ pub enum ConfigError {
     },
 }
 
+/// Not `#[from]`: the message already holds the setting's, which a source would repeat.
 impl From<SettingError> for ConfigError {
     fn from(error: SettingError) -> Self {
         ConfigError::Setting(error)
@@ -72,29 +75,24 @@ impl RobotSettings {
         let Some(path) = &self.capabilities_file else {
             return Ok(None);
         };
-        let key = "robot.capabilities_file";
-        let shown = format!("{:?}", path.display().to_string());
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| SettingError::new(key, &shown, format!("cannot be read: {e}")))?;
-        let capabilities = Capabilities::from_toml(&text).map_err(|e| {
-            SettingError::new(key, &shown, format!("is not a valid capability file: {e}"))
-        })?;
+        let refused = |why: String| {
+            let shown = format!("{:?}", path.display().to_string());
+            SettingError::new("robot.capabilities_file", shown, why)
+        };
+        let text =
+            std::fs::read_to_string(path).map_err(|e| refused(format!("cannot be read: {e}")))?;
+        let capabilities = Capabilities::from_toml(&text)
+            .map_err(|e| refused(format!("is not a valid capability file: {e}")))?;
         if capabilities.plan() != self.plan {
-            return Err(SettingError::new(
-                key,
-                &shown,
-                format!(
-                    "is for {} legs: expected capabilities of robot.legs = {}",
-                    capabilities.plan().legs(),
-                    self.plan.legs()
-                ),
-            ));
+            return Err(refused(format!(
+                "is for {} legs: expected capabilities of robot.legs = {}",
+                capabilities.plan().legs(),
+                self.plan.legs()
+            )));
         }
         Ok(Some(capabilities))
     }
 }
-
-const LOG_LEVELS: [&str; 5] = ["error", "warn", "info", "debug", "trace"];
 
 /// `[daemon]`.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -102,8 +100,9 @@ const LOG_LEVELS: [&str; 5] = ["error", "warn", "info", "debug", "trace"];
 pub struct DaemonSettings {
     /// Empty in the file: resolved from the environment by `Settings::check`.
     pub state_dir: PathBuf,
-    #[serde(deserialize_with = "log_level")]
-    pub log_level: String,
+    /// tracing's own words (`off`, `error` .. `trace`), parsed by tracing.
+    #[serde(deserialize_with = "setting::parsed")]
+    pub log_level: LevelFilter,
     #[serde(
         rename = "checkpoint_interval_s",
         deserialize_with = "checkpoint_seconds"
@@ -116,10 +115,6 @@ pub struct DaemonSettings {
     pub status_interval: Duration,
 }
 
-fn log_level<'de, D: Deserializer<'de>>(d: D) -> Result<String, D::Error> {
-    setting::one_of(d, &LOG_LEVELS)
-}
-
 fn checkpoint_seconds<'de, D: Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
     let seconds = f64::deserialize(d)?;
     setting::float_in(seconds, 0.1, 86_400.0, "seconds").map(Duration::from_secs_f64)
@@ -129,7 +124,7 @@ impl Default for DaemonSettings {
     fn default() -> Self {
         DaemonSettings {
             state_dir: PathBuf::new(),
-            log_level: "info".to_string(),
+            log_level: LevelFilter::INFO,
             checkpoint_interval: Duration::from_secs(30),
             status_interval: Duration::from_secs(1),
         }
@@ -149,17 +144,18 @@ float_range!(
     /// At least 1 %: below it the learner's sleeps stretch past any use (and past `Duration`).
     cpu_share, 0.01, 1.0, "a share of one core");
 float_range!(
-    immigrant_fraction,
-    0.01,
-    0.99,
-    "a fraction of the population"
-);
-float_range!(
     publish_margin,
     0.0,
     1.0,
     "a fitness difference in u per move"
 );
+
+/// Some individuals are kept and some replaced, whatever the population size.
+fn immigrant_fraction<'de, D: Deserializer<'de>>(d: D) -> Result<Probability, D::Error> {
+    let fraction = f64::deserialize(d)?;
+    let fraction = setting::float_in(fraction, 0.01, 0.99, "a fraction of the population")?;
+    Probability::try_from(fraction).map_err(serde::de::Error::custom)
+}
 
 /// `[learner]`.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -175,7 +171,7 @@ pub struct LearnerSettings {
     #[serde(rename = "adaptation")]
     pub adaptation_kind: Adaptation,
     #[serde(deserialize_with = "immigrant_fraction")]
-    pub immigrant_fraction: f64,
+    pub immigrant_fraction: Probability,
     /// The best individual replaces the active gait when it is better by more than this (u/move).
     #[serde(deserialize_with = "publish_margin")]
     pub publish_margin: f64,
@@ -197,7 +193,7 @@ impl Default for LearnerSettings {
             cpu_share: 0.5,
             max_generations_per_second: None,
             adaptation_kind: Adaptation::Immigrants,
-            immigrant_fraction: 0.25,
+            immigrant_fraction: Probability::try_from(0.25).expect("a probability"),
             publish_margin: 0.01,
         }
     }
@@ -210,26 +206,33 @@ impl LearnerSettings {
             Adaptation::Continue => AdaptationPolicy::Continue,
             Adaptation::Restart => AdaptationPolicy::RestartRandom,
             Adaptation::Immigrants => AdaptationPolicy::RandomImmigrants {
-                fraction: Probability::try_from(self.immigrant_fraction)
-                    .expect("the key's range lies within [0, 1]"),
+                fraction: self.immigrant_fraction,
             },
         }
     }
 }
 
 /// The whole file as parsed: every section typed, every key with its default.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ConfigFile {
+    #[serde(default)]
     pub robot: RobotSettings,
+    #[serde(default)]
     pub daemon: DaemonSettings,
+    #[serde(default)]
     pub learner: LearnerSettings,
-    /// The `[cga]` table: an optional `preset` (default `improved`) and any keys of `CgaConfig`.
-    pub cga: toml::Table,
+    /// Always present: `ConfigFile::parse` lays the file's `[cga]` over its preset.
+    pub cga: CgaConfig,
+    #[serde(default)]
     pub ipc: IpcSettings,
+    #[serde(default)]
     pub driver: DriverSection,
+    #[serde(default)]
     pub streamer: StreamerSettings,
+    #[serde(default)]
     pub guard: GuardSection,
+    #[serde(default)]
     pub metrics: MetricsSettings,
 }
 
@@ -274,8 +277,17 @@ pub fn default_state_dir(env: &dyn Fn(&str) -> Option<String>) -> PathBuf {
 }
 
 impl ConfigFile {
+    /// One typed deserialization of the whole text, `[cga]` laid over its preset first.
     pub fn parse(text: &str) -> Result<ConfigFile, ConfigError> {
-        toml::from_str(text).map_err(|e| SettingError::from_toml(text, &e).into())
+        let error = |e| ConfigError::from(SettingError::from_toml(text, &e));
+        let mut root = DeTable::parse(text).map_err(error)?;
+        let cga = (root.get_mut())
+            .entry(toml::Spanned::new(0..0, "cga".into()))
+            .or_insert_with(|| toml::Spanned::new(0..0, DeValue::Table(DeTable::new())));
+        if let DeValue::Table(cga) = cga.get_mut() {
+            Preset::lay_under(cga, None).map_err(error)?;
+        }
+        ConfigFile::deserialize(toml::de::Deserializer::from(root)).map_err(error)
     }
 
     pub fn read(path: &Path) -> Result<ConfigFile, ConfigError> {
@@ -306,19 +318,9 @@ impl Settings {
         let ConfigFile {
             mut robot,
             mut daemon,
-            learner,
-            cga,
             ipc,
-            driver,
-            streamer,
-            guard,
-            metrics,
+            ..
         } = file;
-        let link = LinkSections {
-            driver,
-            streamer,
-            guard,
-        };
         if let Some(legs) = overrides.legs {
             robot.plan = BodyPlan::from_legs(legs)
                 .map_err(|_| SettingError::new("--legs", legs, "expected 6 or 8"))?;
@@ -330,22 +332,25 @@ impl Settings {
         if daemon.state_dir.as_os_str().is_empty() {
             daemon.state_dir = default_state_dir(env);
         }
-        let link = LinkSettings::check(&link, overrides.driver.as_ref(), robot.plan.legs())?;
-        let cga = CgaConfig::from_table_over(Preset::Improved, cga)?.check()?;
+        let link = LinkSettings::check(
+            file.driver,
+            file.streamer,
+            &file.guard,
+            overrides.driver.as_ref(),
+            robot.plan.legs(),
+        )?;
         let ipc = match &overrides.ipc_prefix {
-            Some(prefix) => ipc
-                .with_instance_name(prefix)
-                .map_err(|e| SettingError::new("--ipc-prefix", prefix, e.to_string()))?,
-            None => ipc,
+            Some(prefix) => ipc.with_instance_name(prefix)?,
+            None => ipc.check()?,
         };
         Ok(Settings {
             robot,
             daemon,
-            learner,
-            cga,
+            learner: file.learner,
+            cga: file.cga.check()?,
             ipc,
             link,
-            metrics,
+            metrics: file.metrics,
         })
     }
 }
@@ -387,10 +392,7 @@ mod tests {
         assert_eq!(settings(shipped).unwrap(), settings("").unwrap());
         assert_eq!(
             ConfigFile::parse(shipped).unwrap(),
-            ConfigFile {
-                cga: ConfigFile::parse(shipped).unwrap().cga,
-                ..ConfigFile::default()
-            }
+            ConfigFile::parse("").unwrap()
         );
     }
 

@@ -2,7 +2,8 @@
 //! numeric key's range, so a value out of range is refused while the file is parsed and the typed
 //! settings never hold one. Pure: no files, no environment.
 
-use serde::{Deserialize, Deserializer, de::Error as _};
+use serde::de::{DeserializeOwned, Error as _, IntoDeserializer};
+use serde::{Deserialize, Deserializer};
 use std::fmt::Display;
 use std::time::Duration;
 
@@ -21,6 +22,40 @@ impl SettingError {
             key: key.into(),
             value: value.to_string(),
             expected: expected.into(),
+        }
+    }
+
+    /// A rule that involves `key` (and other keys, which `expected` names): `holds`, or the error.
+    pub fn require(
+        holds: bool,
+        key: &str,
+        value: impl Display,
+        expected: impl Into<String>,
+    ) -> Result<(), SettingError> {
+        if holds {
+            Ok(())
+        } else {
+            Err(SettingError::new(key, value, expected))
+        }
+    }
+
+    /// `value` of `key` in `low..=high`, the same rule and words as the deserializers below; an
+    /// infinite `high` means "finite and at least `low`".
+    pub fn check_range<T: PartialOrd + Display>(
+        key: &str,
+        value: T,
+        low: T,
+        high: T,
+    ) -> Result<(), SettingError> {
+        // NaN fails both comparisons; an infinite number (only floats print "inf") is never in.
+        if low <= value && value <= high && value.to_string() != "inf" {
+            Ok(())
+        } else {
+            Err(SettingError::new(
+                key,
+                &value,
+                expected_range("", low, high, ""),
+            ))
         }
     }
 
@@ -53,57 +88,69 @@ impl SettingError {
     }
 }
 
-/// The key and the value as written are named by `SettingError::from_toml`; the message says
-/// what was expected.
-fn out_of_range<E: serde::de::Error>(_value: impl Display, expected: impl Display) -> E {
-    E::custom(format_args!("expected {expected}"))
-}
-
-/// An integer in `LO..=HI`.
-pub fn int<'de, D: Deserializer<'de>, const LO: u64, const HI: u64>(d: D) -> Result<u64, D::Error> {
-    let value = u64::deserialize(d)?;
-    if (LO..=HI).contains(&value) {
-        Ok(value)
+/// What every range error says: "expected [WHAT ]from LOW to HIGH[ UNIT]", or "expected a finite
+/// number of at least LOW" when there is no upper bound.
+fn expected_range(what: &str, low: impl Display, high: impl Display, unit: &str) -> String {
+    let what = if what.is_empty() {
+        String::new()
     } else {
-        Err(out_of_range(value, format_args!("from {LO} to {HI}")))
+        format!("{what} ")
+    };
+    match high.to_string().as_str() {
+        "inf" => format!("expected {what}a finite number of at least {low}{unit}"),
+        high => format!("expected {what}from {low} to {high}{unit}"),
     }
 }
 
-/// An integer in `LO..=HI` that fits `T` (the caller's range guarantees it does).
-pub fn small<'de, D, T, const LO: u64, const HI: u64>(d: D) -> Result<T, D::Error>
+/// A word of a serde enum (`"sim"`, `"paper"`), for `FromStr` and command-line flags: the one
+/// spelling of each word is the enum's.
+pub fn parse_word<T: DeserializeOwned>(word: &str) -> Result<T, String> {
+    T::deserialize(word.into_deserializer()).map_err(|e: serde::de::value::Error| e.to_string())
+}
+
+/// An integer in `LO..=HI`, as the `T` the key is held in.
+pub fn int<'de, D, T, const LO: u64, const HI: u64>(d: D) -> Result<T, D::Error>
 where
     D: Deserializer<'de>,
     T: TryFrom<u64>,
 {
-    let value = int::<D, LO, HI>(d)?;
-    T::try_from(value).map_err(|_| out_of_range(value, format_args!("from {LO} to {HI}")))
+    let value = u64::deserialize(d)?;
+    let error = || D::Error::custom(expected_range("", LO, HI, ""));
+    if (LO..=HI).contains(&value) {
+        T::try_from(value).map_err(|_| error())
+    } else {
+        Err(error())
+    }
+}
+
+fn duration<'de, D: Deserializer<'de>>(
+    d: D,
+    (low, high, unit): (u64, u64, &str),
+    from: fn(u64) -> Duration,
+) -> Result<Duration, D::Error> {
+    let value = u64::deserialize(d)?;
+    if (low..=high).contains(&value) {
+        Ok(from(value))
+    } else {
+        Err(D::Error::custom(expected_range("", low, high, unit)))
+    }
 }
 
 /// Milliseconds in `LO..=HI`, as a duration.
 pub fn millis<'de, D: Deserializer<'de>, const LO: u64, const HI: u64>(
     d: D,
 ) -> Result<Duration, D::Error> {
-    let value = u64::deserialize(d)?;
-    if (LO..=HI).contains(&value) {
-        Ok(Duration::from_millis(value))
-    } else {
-        Err(out_of_range(value, format_args!("from {LO} to {HI} ms")))
-    }
+    duration(d, (LO, HI, " ms"), Duration::from_millis)
 }
 
 /// Microseconds in `LO..=HI`, as a duration.
 pub fn micros<'de, D: Deserializer<'de>, const LO: u64, const HI: u64>(
     d: D,
 ) -> Result<Duration, D::Error> {
-    let value = u64::deserialize(d)?;
-    if (LO..=HI).contains(&value) {
-        Ok(Duration::from_micros(value))
-    } else {
-        Err(out_of_range(value, format_args!("from {LO} to {HI} us")))
-    }
+    duration(d, (LO, HI, " us"), Duration::from_micros)
 }
 
-/// A finite number in `low..=high`.
+/// A finite number in `low..=high`; `what` says what it measures.
 pub fn float_in<E: serde::de::Error>(
     value: f64,
     low: f64,
@@ -113,10 +160,7 @@ pub fn float_in<E: serde::de::Error>(
     if value.is_finite() && (low..=high).contains(&value) {
         Ok(value)
     } else {
-        Err(out_of_range(
-            value,
-            format_args!("{what} from {low} to {high}"),
-        ))
+        Err(E::custom(expected_range(what, low, high, "")))
     }
 }
 
@@ -132,25 +176,22 @@ macro_rules! float_range {
     };
 }
 
+/// A value of a type that parses itself (`FromStr`), whose error says what was expected.
+pub fn parsed<'de, D, T>(d: D) -> Result<T, D::Error>
+where
+    D: Deserializer<'de>,
+    T: std::str::FromStr,
+    T::Err: Display,
+{
+    String::deserialize(d)?.parse().map_err(D::Error::custom)
+}
+
 /// A path where the empty string means "not set".
 pub fn optional_path<'de, D: Deserializer<'de>>(
     d: D,
 ) -> Result<Option<std::path::PathBuf>, D::Error> {
     let path = std::path::PathBuf::deserialize(d)?;
     Ok((!path.as_os_str().is_empty()).then_some(path))
-}
-
-/// One of a fixed set of words.
-pub fn one_of<'de, D: Deserializer<'de>>(d: D, words: &[&str]) -> Result<String, D::Error> {
-    let word = String::deserialize(d)?;
-    if words.contains(&word.as_str()) {
-        Ok(word)
-    } else {
-        Err(D::Error::custom(format_args!(
-            "expected one of {}",
-            words.join(", ")
-        )))
-    }
 }
 
 #[cfg(test)]
@@ -185,6 +226,22 @@ mod tests {
         assert_eq!(
             (error.key.as_str(), error.value.as_str()),
             ("streamer.period", "3")
+        );
+    }
+
+    #[test]
+    fn checked_ranges_speak_as_parsed_ones() {
+        assert!(SettingError::check_range("a", 3, 1, 3).is_ok());
+        let error = SettingError::check_range("a", 4, 1, 3).unwrap_err();
+        assert_eq!(error.to_string(), "a = 4: expected from 1 to 3");
+        for bad in [f64::NAN, f64::INFINITY, -0.5] {
+            assert!(SettingError::check_range("t", bad, 0.0, f64::INFINITY).is_err());
+        }
+        assert_eq!(
+            SettingError::check_range("t", -1.0, 0.0, f64::INFINITY)
+                .unwrap_err()
+                .expected,
+            "expected a finite number of at least 0"
         );
     }
 }

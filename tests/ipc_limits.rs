@@ -97,9 +97,7 @@ fn limits_are_validated() {
     assert_eq!(settings.limits(), PortLimits::new(128, 48).unwrap());
     let error = toml::from_str::<gaitd::ipc::IpcSettings>("max_clients = 0\n").unwrap_err();
     assert!(
-        error
-            .to_string()
-            .contains("ipc max_clients = 0 is outside 2..=1024"),
+        error.to_string().contains("expected from 2 to 1024"),
         "{error}"
     );
 }

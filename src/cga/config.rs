@@ -1,11 +1,15 @@
-//! CGA configuration in two stages: `CgaConfig` is what serde reads (TOML `[cga]` tables, every field
-//! optional with the paper's value or a documented choice as default); `CgaConfig::validate` turns it
-//! into `CgaSettings`, whose values are known to be usable, so the engine never checks them again.
+//! CGA configuration in one typed stage: `CgaConfig` is what serde reads from a `[cga]` table (each
+//! section with its default, unknown keys refused, probabilities checked as they are parsed) or
+//! what code builds; `CgaConfig::check` applies every range and the rules across keys, and only
+//! it makes the `CgaSettings` the engine runs on. A preset is a TOML table the user's keys are
+//! laid over before that one deserialization, so an error still points into the user's text.
 
 use crate::gait::MAX_SECTION_LEN;
 use crate::model::MOVES_PER_EVALUATION;
 use crate::setting::SettingError;
 use serde::{Deserialize, Serialize};
+use toml::Spanned;
+use toml::de::{DeTable, DeValue, Deserializer, ValueDeserializer};
 
 /// Most individuals a population may have: a whole population is evaluated at start-up and on
 /// every model change, which must stay well under a second at the longest evaluation.
@@ -76,43 +80,85 @@ pub enum DiversityOrder {
 }
 
 /// A named starting point for a configuration.
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Preset {
     /// The paper's operators only (`CgaConfig::default()`).
     Paper,
     /// The paper's operators plus the improvements of docs/cga.md (`CgaConfig::improved()`).
+    #[default]
     Improved,
 }
 
+/// The `improved` preset as the keys it changes from the paper's values: leg shift and leg swap
+/// mutation, the DFS extended to task genes and always applied to the elite, repetitions mutated by
+/// one step, restarts after 200 generations without progress. It predates the paper preset's
+/// readings of issue 10 and keeps its own values of the points those changed.
+const IMPROVED: &str = r#"
+selection = "roulette"
+initial_max_repetitions = 7
+mutation.repetition_step = true
+mutation.leg_shift_rate = 1.0
+dfs.task_genes = true
+dfs.elite = true
+dfs.leg_shift = true
+stagnation.generations = 200
+"#;
+
 impl std::str::FromStr for Preset {
-    type Err = SettingError;
-    fn from_str(text: &str) -> Result<Preset, SettingError> {
-        match text {
-            "paper" => Ok(Preset::Paper),
-            "improved" => Ok(Preset::Improved),
-            other => Err(invalid(
-                "preset",
-                format!("{other:?}"),
-                "\"paper\" or \"improved\"",
-            )),
-        }
+    type Err = String;
+    fn from_str(word: &str) -> Result<Preset, String> {
+        crate::setting::parse_word(word)
     }
 }
 
 impl Preset {
-    pub fn config(self) -> CgaConfig {
+    fn table(self) -> &'static str {
         match self {
-            Preset::Paper => CgaConfig::default(),
-            Preset::Improved => CgaConfig::improved(),
+            Preset::Paper => "",
+            Preset::Improved => IMPROVED,
         }
+    }
+
+    pub fn config(self) -> CgaConfig {
+        toml::from_str(self.table()).expect("the presets are valid")
+    }
+
+    /// Lays a parsed `[cga]` table over its preset: the one `forced` names, else the one its
+    /// `preset` key names (the key is taken out), else the default. Keys of `table` win; sub-tables
+    /// merge key by key, so a user's error keeps its place in the user's text.
+    pub fn lay_under<'i>(
+        table: &mut DeTable<'i>,
+        forced: Option<Preset>,
+    ) -> Result<(), toml::de::Error> {
+        let named = match table.remove("preset") {
+            Some(value) => Some(Preset::deserialize(ValueDeserializer::from(value))?),
+            None => None,
+        };
+        let preset = forced.or(named).unwrap_or_default();
+        let base = DeTable::parse(preset.table()).expect("the presets are valid TOML");
+        fn merge<'i>(into: &mut DeTable<'i>, from: DeTable<'i>) {
+            for (key, value) in from {
+                match into.get_mut(key.get_ref().as_ref()).map(Spanned::get_mut) {
+                    None => drop(into.insert(key, value)),
+                    Some(DeValue::Table(mine)) => {
+                        if let DeValue::Table(theirs) = value.into_inner() {
+                            merge(mine, theirs);
+                        }
+                    }
+                    Some(_) => {}
+                }
+            }
+        }
+        merge(table, base.into_inner());
+        Ok(())
     }
 }
 
-/// The raw configuration, as read from TOML or built in code. Deserialized from a table whose
-/// fields are all optional: an optional `preset = "paper" | "improved"` names the values the
-/// table's fields override (default: the paper's; see `CgaConfig::from_table`).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// The configuration as read from a `[cga]` table (every key optional, the paper's values by
+/// default) or built in code; `check` makes it `CgaSettings`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CgaConfig {
     pub representation: Representation,
     /// Individuals per generation (section 5: 64).
@@ -141,37 +187,6 @@ pub struct CgaConfig {
     pub dfs: DfsConfig,
     pub stagnation: StagnationConfig,
     pub variable: VariableConfig,
-}
-
-/// Every field of `CgaConfig`, required: what a preset merged with a table deserializes through.
-#[derive(Deserialize)]
-#[serde(remote = "CgaConfig", deny_unknown_fields)]
-struct CompleteCgaConfig {
-    representation: Representation,
-    population: usize,
-    generations: u64,
-    moves: u32,
-    start_genes: usize,
-    iterative_genes: usize,
-    initial_max_repetitions: u8,
-    elitism: bool,
-    selection: SelectionScheme,
-    coordinators: bool,
-    inhibitors: bool,
-    crossover: CrossoverConfig,
-    mutation: MutationConfig,
-    temperature: TemperatureConfig,
-    gene_eval: GeneEvalConfig,
-    dfs: DfsConfig,
-    stagnation: StagnationConfig,
-    variable: VariableConfig,
-}
-
-impl<'de> Deserialize<'de> for CgaConfig {
-    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<CgaConfig, D::Error> {
-        let table = toml::Table::deserialize(deserializer)?;
-        CgaConfig::from_table(table).map_err(serde::de::Error::custom)
-    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -464,293 +479,130 @@ impl Probability {
     }
 }
 
-fn invalid(field: &str, value: impl std::fmt::Display, expected: &str) -> SettingError {
-    SettingError::new(
-        format!("cga.{field}"),
-        value,
-        format!("expected {expected}"),
-    )
-}
-
-fn non_negative(field: &str, value: f64) -> Result<(), SettingError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(field, value, "a finite number of at least 0"))
-    }
-}
-
-fn count_range(field: &str, min: usize, max: usize, population: usize) -> Result<(), SettingError> {
-    if min > max || max > population {
-        return Err(invalid(
-            field,
-            format!("{min}..={max}"),
-            "min_individuals <= max_individuals <= population",
-        ));
-    }
-    Ok(())
-}
-
-fn within(
-    field: &str,
-    value: usize,
-    low: usize,
-    high: usize,
-    expected: &str,
-) -> Result<(), SettingError> {
-    if (low..=high).contains(&value) {
-        Ok(())
-    } else {
-        Err(invalid(field, value, expected))
-    }
-}
-
 impl CgaConfig {
-    /// The paper's operators with the improvements that reach the targets of docs/results.md:
-    /// leg shift and leg swap mutation, the DFS extended to task genes (leg commands, repetitions,
-    /// leg shifts and swaps) and always applied to the elite, repetitions mutated by one step,
-    /// restarts after 200 generations without progress, and gentler mutation rates.
+    /// The paper's operators with the improvements that reach the targets of docs/results.md
+    /// (the `improved` preset).
     pub fn improved() -> CgaConfig {
-        // The improved preset predates the paper preset's readings of issue 10 and keeps its own
-        // values of the points those changed.
-        let mut config = CgaConfig {
-            selection: SelectionScheme::Roulette,
-            initial_max_repetitions: DEFAULT_INITIAL_MAX_REPETITIONS,
-            ..CgaConfig::default()
-        };
-        config.mutation.repetition_step = true;
-        config.mutation.mutate_rate = Probability(0.01);
-        config.mutation.replace_rate = Probability(0.0033);
-        config.mutation.leg_shift_rate = Probability(1.0);
-        config.dfs.task_genes = true;
-        config.dfs.elite = true;
-        config.dfs.leg_shift = true;
-        config.stagnation.generations = 200;
-        config
+        Preset::Improved.config()
     }
 
-    /// Parses a TOML table of CGA settings (the fields of `CgaConfig`, every one optional). An
-    /// optional `preset = "paper" | "improved"` picks the values the table's fields override
-    /// (default: the paper's).
-    pub fn from_toml(text: &str) -> Result<CgaConfig, SettingError> {
-        let table: toml::Table =
-            toml::from_str(text).map_err(|e| SettingError::from_toml(text, &e))?;
-        CgaConfig::from_table(table)
+    /// A file of `[cga]` keys over its preset (`forced` wins over the file's `preset` key; with
+    /// neither, `improved`), checked as far as parsing goes; a key out of range or unknown is named
+    /// with its line.
+    pub fn from_toml(text: &str, forced: Option<Preset>) -> Result<CgaConfig, SettingError> {
+        let error = |e| SettingError::from_toml(text, &e);
+        let mut table = DeTable::parse(text).map_err(error)?;
+        Preset::lay_under(table.get_mut(), forced).map_err(error)?;
+        CgaConfig::deserialize(Deserializer::from(table)).map_err(error)
     }
 
-    /// A table of settings: its `preset` (default: the paper's) with its other fields over it.
-    pub fn from_table(table: toml::Table) -> Result<CgaConfig, SettingError> {
-        CgaConfig::from_table_over(Preset::Paper, table)
-    }
-
-    /// A table of settings: its `preset` (default: `default`) with its other fields over it.
-    pub fn from_table_over(default: Preset, table: toml::Table) -> Result<CgaConfig, SettingError> {
-        let (preset, table) = CgaConfig::split_preset_table(table)?;
-        CgaConfig::overlay(&preset.unwrap_or(default).config(), table)
-    }
-
-    /// A TOML table's `preset`, if it names one, and its other fields.
-    pub fn split_preset(text: &str) -> Result<(Option<Preset>, toml::Table), SettingError> {
-        let table: toml::Table =
-            toml::from_str(text).map_err(|e| SettingError::from_toml(text, &e))?;
-        CgaConfig::split_preset_table(table)
-    }
-
-    fn split_preset_table(
-        mut table: toml::Table,
-    ) -> Result<(Option<Preset>, toml::Table), SettingError> {
-        let preset = match table.remove("preset") {
-            None => None,
-            Some(toml::Value::String(name)) => Some(name.parse()?),
-            Some(other) => {
-                return Err(invalid("preset", other, "\"paper\" or \"improved\""));
-            }
-        };
-        Ok((preset, table))
-    }
-
-    /// `base` with the fields of `table` replacing its own (tables merge field by field). A key
-    /// that does not exist or whose value is out of its range is named in the error.
-    pub fn overlay(base: &CgaConfig, table: toml::Table) -> Result<CgaConfig, SettingError> {
-        fn merge(into: &mut toml::Table, from: toml::Table) {
-            for (key, value) in from {
-                match (into.get_mut(&key), value) {
-                    (Some(toml::Value::Table(inner)), toml::Value::Table(value)) => {
-                        merge(inner, value)
-                    }
-                    (_, value) => {
-                        into.insert(key, value);
-                    }
-                }
-            }
-        }
-        fn leaves(prefix: &str, table: &toml::Table, out: &mut Vec<(String, toml::Value)>) {
-            for (key, value) in table {
-                let path = format!("{prefix}{key}");
-                match value {
-                    toml::Value::Table(inner) => leaves(&format!("{path}."), inner, out),
-                    other => out.push((path, other.clone())),
-                }
-            }
-        }
-        let base = toml::Table::try_from(base).expect("a configuration serializes to a table");
-        let complete = |table: toml::Table| {
-            let mut merged = base.clone();
-            merge(&mut merged, table);
-            CompleteCgaConfig::deserialize(toml::Value::Table(merged))
-        };
-        complete(table.clone()).map_err(|error| {
-            // Name the first key that fails on its own; serde's error knows no path.
-            let mut all = Vec::new();
-            leaves("", &table, &mut all);
-            all.into_iter()
-                .find_map(|(path, value)| {
-                    let mut single = toml::Table::new();
-                    let mut parts: Vec<&str> = path.split('.').collect();
-                    let last = parts.pop().expect("a path has a key");
-                    let mut at = &mut single;
-                    for part in parts {
-                        at = at
-                            .entry(part)
-                            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-                            .as_table_mut()
-                            .expect("built as tables");
-                    }
-                    at.insert(last.to_string(), value.clone());
-                    complete(single).err().map(|e| {
-                        SettingError::new(format!("cga.{path}"), &value, e.message().trim())
-                    })
-                })
-                .unwrap_or_else(|| SettingError::new("cga", "[cga]", error.message().trim()))
-        })
-    }
-
-    /// The ranges serde cannot see (they depend on other keys, or the config was built in code)
-    /// and the rules across keys: the checked settings the engine runs on.
+    /// Every range and the rules across keys: the checked settings the engine runs on.
     pub fn check(self) -> Result<CgaSettings, SettingError> {
-        within(
-            "population",
-            self.population,
-            2,
-            MAX_POPULATION,
-            "between 2 and 1024 individuals",
-        )?;
-        let population = self.population;
-        if self.moves == 0 || self.moves as usize > MAX_SECTION_LEN {
-            return Err(invalid("moves", self.moves, "between 1 and 4096 moves"));
-        }
-        if !(1..=MAX_GENERATIONS).contains(&self.generations) {
-            return Err(invalid(
-                "generations",
-                self.generations,
-                "between 1 and 10^12 generations",
-            ));
-        }
-        within(
-            "start_genes",
-            self.start_genes,
-            0,
-            MAX_SECTION_GENES,
-            "between 0 and 16 genes (each may expand to 255 activations)",
-        )?;
-        within(
-            "iterative_genes",
-            self.iterative_genes,
-            1,
-            MAX_SECTION_GENES,
-            "between 1 and 16 genes (each may expand to 255 activations)",
-        )?;
-        if self.initial_max_repetitions == 0 {
-            return Err(invalid("initial_max_repetitions", 0, "between 1 and 255"));
+        let range = |key: &str, value: usize, low: usize, high: usize| {
+            SettingError::check_range(&format!("cga.{key}"), value, low, high)
+        };
+        let (g, d, v) = (&self.gene_eval, &self.dfs, &self.variable);
+        range("population", self.population, 2, MAX_POPULATION)?;
+        SettingError::check_range("cga.generations", self.generations, 1, MAX_GENERATIONS)?;
+        for (key, value, low, high) in [
+            ("moves", self.moves as usize, 1, MAX_SECTION_LEN),
+            ("start_genes", self.start_genes, 0, MAX_SECTION_GENES),
+            (
+                "iterative_genes",
+                self.iterative_genes,
+                1,
+                MAX_SECTION_GENES,
+            ),
+            (
+                "initial_max_repetitions",
+                self.initial_max_repetitions.into(),
+                1,
+                255,
+            ),
+            (
+                "gene_eval.refill_max_repetitions",
+                g.refill_max_repetitions.into(),
+                1,
+                255,
+            ),
+            (
+                "gene_eval.max_individuals",
+                g.max_individuals,
+                0,
+                self.population,
+            ),
+            (
+                "gene_eval.min_individuals",
+                g.min_individuals,
+                0,
+                g.max_individuals,
+            ),
+            ("dfs.max_individuals", d.max_individuals, 0, self.population),
+            (
+                "dfs.min_individuals",
+                d.min_individuals,
+                0,
+                d.max_individuals,
+            ),
+            (
+                "dfs.iterations",
+                d.iterations as usize,
+                0,
+                MAX_DFS_ITERATIONS as usize,
+            ),
+            ("variable.max_start", v.max_start, 0, MAX_SECTION_LEN),
+            (
+                "variable.max_iterative",
+                v.max_iterative,
+                1,
+                MAX_SECTION_LEN,
+            ),
+            (
+                "variable.initial_start_max",
+                v.initial_start_max,
+                0,
+                v.max_start,
+            ),
+            (
+                "variable.initial_iterative_max",
+                v.initial_iterative_max,
+                1,
+                v.max_iterative,
+            ),
+        ] {
+            range(key, value, low, high)?;
         }
         let t = &self.temperature;
-        for (field, value) in [
-            ("temperature.max", t.max),
-            ("temperature.initial", t.initial),
-            ("temperature.last", t.last),
-            ("temperature.diversity_gain", t.diversity_gain),
-            ("temperature.model_change_heat", t.model_change_heat),
-            ("stagnation.min_gain", self.stagnation.min_gain),
+        let unbounded = f64::INFINITY;
+        for (key, value, low, high) in [
+            ("temperature.max", t.max, 0.0, unbounded),
+            ("temperature.initial", t.initial, 0.0, t.max),
+            ("temperature.last", t.last, 0.0, t.max),
+            (
+                "temperature.diversity_gain",
+                t.diversity_gain,
+                0.0,
+                unbounded,
+            ),
+            (
+                "temperature.model_change_heat",
+                t.model_change_heat,
+                0.0,
+                unbounded,
+            ),
+            (
+                "stagnation.min_gain",
+                self.stagnation.min_gain,
+                0.0,
+                unbounded,
+            ),
+            // Fractions of the model's per-move bound.
+            ("gene_eval.eliminate_below", g.eliminate_below, -1.0, 1.0),
+            ("gene_eval.good_at_least", g.good_at_least, -1.0, 1.0),
+            ("gene_eval.trim_below", g.trim_below, -1.0, 1.0),
         ] {
-            non_negative(field, value)?;
+            SettingError::check_range(&format!("cga.{key}"), value, low, high)?;
         }
-        if t.initial > t.max || t.last > t.max {
-            return Err(invalid(
-                "temperature.max",
-                t.max,
-                "at least temperature.initial and temperature.last",
-            ));
-        }
-        let g = &self.gene_eval;
-        for (field, value) in [
-            ("gene_eval.eliminate_below", g.eliminate_below),
-            ("gene_eval.good_at_least", g.good_at_least),
-            ("gene_eval.trim_below", g.trim_below),
-        ] {
-            if !value.is_finite() || !(-1.0..=1.0).contains(&value) {
-                return Err(invalid(
-                    field,
-                    value,
-                    "a fraction of the per-move bound between -1 and 1",
-                ));
-            }
-        }
-        if g.refill_max_repetitions == 0 {
-            return Err(invalid(
-                "gene_eval.refill_max_repetitions",
-                0,
-                "between 1 and 255",
-            ));
-        }
-        count_range(
-            "gene_eval.individuals",
-            g.min_individuals,
-            g.max_individuals,
-            population,
-        )?;
-        let d = &self.dfs;
-        count_range(
-            "dfs.individuals",
-            d.min_individuals,
-            d.max_individuals,
-            population,
-        )?;
-        if d.iterations > MAX_DFS_ITERATIONS {
-            return Err(invalid(
-                "dfs.iterations",
-                d.iterations,
-                "at most 65536 bit flips per individual",
-            ));
-        }
-        let v = &self.variable;
-        within(
-            "variable.max_start",
-            v.max_start,
-            0,
-            MAX_SECTION_LEN,
-            "at most 4096 activations",
-        )?;
-        within(
-            "variable.max_iterative",
-            v.max_iterative,
-            1,
-            MAX_SECTION_LEN,
-            "between 1 and 4096 activations",
-        )?;
-        within(
-            "variable.initial_start_max",
-            v.initial_start_max,
-            0,
-            v.max_start,
-            "at most variable.max_start",
-        )?;
-        within(
-            "variable.initial_iterative_max",
-            v.initial_iterative_max,
-            1,
-            v.max_iterative,
-            "between 1 and variable.max_iterative",
-        )?;
         Ok(CgaSettings(self))
     }
 }
@@ -828,70 +680,75 @@ mod tests {
     }
 
     #[test]
-    fn bad_values_name_the_field_and_value() {
+    fn bad_values_name_the_key_and_value() {
+        let paper = Some(Preset::Paper);
         assert_eq!(
-            CgaConfig::from_toml("[crossover]\nrate = 1.5\n")
+            CgaConfig::from_toml("[crossover]\nrate = 1.5\n", paper)
                 .unwrap_err()
                 .to_string(),
-            "cga.crossover.rate = 1.5: expected a probability between 0 and 1"
+            "crossover.rate = 1.5: expected a probability between 0 and 1 (line 2)"
         );
-        assert_eq!(
-            CgaConfig::from_toml("[dfs]\niterations = -1\n")
-                .unwrap_err()
-                .key,
-            "cga.dfs.iterations"
-        );
+        for (text, key) in [
+            ("[dfs]\niterations = -1\n", "dfs.iterations"),
+            ("dfs.elite = 3\n", "dfs.elite"),
+            ("populaton = 32\n", "populaton"),
+            ("preset = \"fast\"\n", "preset"),
+        ] {
+            assert_eq!(CgaConfig::from_toml(text, None).unwrap_err().key, key);
+        }
+        let key = |config: CgaConfig| config.check().unwrap_err().key;
         let config = CgaConfig {
             iterative_genes: 17,
             ..CgaConfig::default()
         };
-        assert_eq!(config.check().unwrap_err().key, "cga.iterative_genes");
+        assert_eq!(key(config), "cga.iterative_genes");
         let mut config = CgaConfig::default();
         config.dfs.min_individuals = 3;
-        assert_eq!(config.check().unwrap_err().key, "cga.dfs.individuals");
+        assert_eq!(key(config), "cga.dfs.min_individuals");
         let mut config = CgaConfig::default();
         config.temperature.initial = 3.0;
-        assert_eq!(config.check().unwrap_err().key, "cga.temperature.max");
+        assert_eq!(key(config), "cga.temperature.initial");
+        let mut config = CgaConfig::default();
+        config.temperature.diversity_gain = f64::NAN;
+        assert_eq!(key(config), "cga.temperature.diversity_gain");
         let config = CgaConfig {
             population: MAX_POPULATION + 1,
             ..CgaConfig::default()
         };
-        assert!(config.check().is_err());
-    }
-
-    #[test]
-    fn toml_overrides_single_fields() {
-        let config = CgaConfig::from_toml("population = 32\n[dfs]\nenabled = false\n").unwrap();
-        assert_eq!(config.population, 32);
-        assert!(!config.dfs.enabled);
-        assert_eq!(config.dfs.iterations, 16);
-        assert!(CgaConfig::from_toml("populaton = 32\n").is_err());
-        assert!(CgaConfig::from_toml("[dfs]\nelite = 3\n").is_err());
+        assert_eq!(
+            config.check().unwrap_err().to_string(),
+            "cga.population = 1025: expected from 2 to 1024"
+        );
     }
 
     #[test]
     fn presets_are_overlaid_field_by_field() {
-        let improved =
-            CgaConfig::from_toml("preset = \"improved\"\n[dfs]\niterations = 8\n").unwrap();
+        let paper = CgaConfig::from_toml(
+            "population = 32\n[dfs]\nenabled = false\n",
+            Some(Preset::Paper),
+        )
+        .unwrap();
+        assert_eq!(paper.population, 32);
+        assert!(!paper.dfs.enabled);
+        assert_eq!(paper.dfs.iterations, 16);
+        let improved = CgaConfig::from_toml("[dfs]\niterations = 8\n", None).unwrap();
         assert_eq!(improved.dfs.iterations, 8);
         assert!(improved.dfs.task_genes && improved.dfs.elite);
         assert_eq!(improved.stagnation, CgaConfig::improved().stagnation);
-        assert_eq!(CgaConfig::from_toml("").unwrap(), CgaConfig::default());
-        assert!(CgaConfig::from_toml("preset = \"fast\"\n").is_err());
-        assert!(CgaConfig::improved().check().is_ok());
-        // Wherever serde reads a `[cga]` table (the daemon's configuration), presets work too.
-        #[derive(Deserialize)]
-        struct File {
-            cga: CgaConfig,
-        }
-        let file: File = toml::from_str("[cga]\npreset = \"improved\"\npopulation = 40\n").unwrap();
         assert_eq!(
-            file.cga,
-            CgaConfig {
-                population: 40,
-                ..CgaConfig::improved()
-            }
+            CgaConfig::from_toml("", None).unwrap(),
+            CgaConfig::improved()
         );
-        assert!(toml::from_str::<File>("[cga]\npopulaton = 40\n").is_err());
+        let named = "preset = \"paper\"\n";
+        assert_eq!(
+            CgaConfig::from_toml(named, None).unwrap(),
+            CgaConfig::default()
+        );
+        let forced = CgaConfig::from_toml(named, Some(Preset::Improved)).unwrap();
+        assert_eq!(forced, CgaConfig::improved());
+        assert_ne!(CgaConfig::improved(), CgaConfig::default());
+        assert!(CgaConfig::improved().check().is_ok());
+        assert_eq!("paper".parse::<Preset>(), Ok(Preset::Paper));
+        assert!("fast".parse::<Preset>().is_err());
     }
 }

@@ -23,7 +23,7 @@ pub mod wire;
 pub use client::{IpcClient, IpcClientError};
 pub use command::{CapabilityCommand, CapabilityReply, Rejection, RejectionCode};
 pub use server::{CapabilityHandler, IpcServer, IpcServerError, IpcServerHandle};
-pub use settings::{IpcSettings, IpcSettingsError, PortLimits};
+pub use settings::{IpcSettings, PortLimits};
 
 /// The five services the daemon offers, named `<service prefix>/<suffix>`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]

@@ -1,11 +1,14 @@
-//! The `[ipc]` configuration: `IpcSettings`, deserialized through its one validating constructor, and the
+//! The `[ipc]` configuration: `IpcSettings`, typed as it is parsed (each name checked by its own
+//! deserializer, deferring to iceoryx2's `FileName` and `Path`), the rule across its keys (every
+//! unix socket iceoryx2 derives from the root path and prefix must fit `sun_path`), and the
 //! iceoryx2 `Config` every process of one daemon instance (daemon, gaitctl, Python) must share.
 
 use super::IpcService;
+use crate::setting::{self, SettingError};
 use iceoryx2::config::Config;
 use iceoryx2::prelude::{FileName, Path as IoxPath, SemanticString, ServiceName};
 use nix::unistd::{AccessFlags, Uid, User, access, geteuid};
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, de::Error as _};
 use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 
@@ -18,6 +21,15 @@ pub const DEFAULT_SERVICE_PREFIX: &str = "gaitd";
 pub const MAX_PREFIX_LEN: usize = 64;
 /// Longest root path accepted; iceoryx2 appends its own directories and file names to it.
 pub const MAX_ROOT_PATH_LEN: usize = 160;
+/// Longest path a unix socket may have: `sun_path` less its terminating NUL (107 on Linux).
+pub const MAX_SOCKET_PATH_LEN: usize = {
+    // SAFETY: sockaddr_un is plain old data; all zeros is a valid value.
+    let address: libc::sockaddr_un = unsafe { std::mem::zeroed() };
+    address.sun_path.len() - 1
+};
+/// Every listener of an event service is a unix datagram socket `<root>/<prefix><id><suffix>`,
+/// the id a `u128` in decimal (iceoryx2's `event_concept_name`): at most 39 digits.
+const MAX_LISTENER_ID_DIGITS: usize = 39;
 /// Default `[ipc] max_subscribers`: gait or status subscribers (gaitctl, Python, dashboards) that
 /// may be connected at once, per service. Sized for a lab, not for one operator.
 pub const DEFAULT_MAX_SUBSCRIBERS: usize = 64;
@@ -28,81 +40,50 @@ pub const DEFAULT_MAX_CLIENTS: usize = 32;
 pub const MIN_PORT_LIMIT: usize = 2;
 pub const MAX_PORT_LIMIT: usize = 1024;
 
-/// The `[ipc]` table's keys, which `IpcSettings` deserializes through its one constructor.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// `[ipc]`. Two daemons on one host stay apart when they differ in root path or iceoryx2 prefix;
+/// clients must use the same three values as the daemon they talk to. Private fields: every
+/// value went through its check, and `check` (or a constructor) through the rule across keys.
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-struct IpcKeys {
+pub struct IpcSettings {
     /// iceoryx2 `global.root-path`: where node and service files live. Absent: a private
     /// directory of the user ([`default_private_root`]).
+    #[serde(deserialize_with = "some_root_path")]
     root_path: Option<PathBuf>,
     /// iceoryx2 `global.prefix`: prefix of every file and shared-memory segment.
-    prefix: String,
+    #[serde(rename = "prefix", deserialize_with = "iceoryx_prefix")]
+    iceoryx_prefix: String,
     /// Prefix of the service names (`<service_prefix>/gait`, ...).
+    #[serde(deserialize_with = "service_prefix")]
     service_prefix: String,
     /// Subscribers per publish-subscribe service (and listeners on the event service).
+    #[serde(deserialize_with = "port_limit")]
     max_subscribers: usize,
     /// Clients of the capability service.
+    #[serde(deserialize_with = "port_limit")]
     max_clients: usize,
 }
 
-impl Default for IpcKeys {
-    fn default() -> Self {
-        IpcKeys {
-            root_path: None,
-            prefix: DEFAULT_ICEORYX_PREFIX.to_string(),
-            service_prefix: DEFAULT_SERVICE_PREFIX.to_string(),
-            max_subscribers: DEFAULT_MAX_SUBSCRIBERS,
-            max_clients: DEFAULT_MAX_CLIENTS,
-        }
-    }
+fn some_root_path<'de, D: Deserializer<'de>>(d: D) -> Result<Option<PathBuf>, D::Error> {
+    let path = PathBuf::deserialize(d)?;
+    check_root_path(&path).map_err(|e| D::Error::custom(e.expected))?;
+    Ok(Some(path))
 }
 
-impl TryFrom<IpcKeys> for IpcSettings {
-    type Error = IpcSettingsError;
-    fn try_from(keys: IpcKeys) -> Result<Self, IpcSettingsError> {
-        let limits = PortLimits::new(keys.max_subscribers, keys.max_clients)?;
-        Ok(
-            IpcSettings::new(keys.root_path, &keys.prefix, &keys.service_prefix)?
-                .with_limits(limits),
-        )
-    }
+fn iceoryx_prefix<'de, D: Deserializer<'de>>(d: D) -> Result<String, D::Error> {
+    let prefix = String::deserialize(d)?;
+    check_name("ipc.prefix", &prefix, false).map_err(|e| D::Error::custom(e.expected))?;
+    Ok(prefix)
 }
 
-/// Why `[ipc]` values were refused.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum IpcSettingsError {
-    #[error("ipc {key} {value:?} is empty or longer than {MAX_PREFIX_LEN} bytes")]
-    BadLength { key: &'static str, value: String },
-    #[error(
-        "ipc {key} {value:?} contains {found:?}; allowed are ASCII letters, digits, '_', '-' and '.'{slash}",
-        slash = if *key == "service_prefix" { " (and '/' between parts)" } else { "" }
-    )]
-    BadCharacter {
-        key: &'static str,
-        value: String,
-        found: char,
-    },
-    #[error("ipc {key} {value:?} must not start with '.' or '-', nor start, end or repeat '/'")]
-    BadShape { key: &'static str, value: String },
-    #[error("ipc root_path {path:?} must be an absolute path")]
-    RelativeRootPath { path: PathBuf },
-    #[error("ipc root_path {path:?} is not valid UTF-8 or longer than {MAX_ROOT_PATH_LEN} bytes")]
-    BadRootPath { path: PathBuf },
-    #[error("ipc root_path {path:?} is not accepted by iceoryx2")]
-    RejectedRootPath { path: PathBuf },
-    #[error("ipc {key} = {value} is outside {MIN_PORT_LIMIT}..={MAX_PORT_LIMIT}")]
-    LimitOutOfRange { key: &'static str, value: usize },
+fn service_prefix<'de, D: Deserializer<'de>>(d: D) -> Result<String, D::Error> {
+    let prefix = String::deserialize(d)?;
+    check_name("ipc.service_prefix", &prefix, true).map_err(|e| D::Error::custom(e.expected))?;
+    Ok(prefix)
 }
 
-/// Validated IPC settings. Two daemons on one host stay apart when they differ in root path or
-/// iceoryx2 prefix; clients must use the same three values as the daemon they talk to.
-#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
-#[serde(try_from = "IpcKeys")]
-pub struct IpcSettings {
-    root_path: Option<PathBuf>,
-    iceoryx_prefix: String,
-    service_prefix: String,
-    limits: PortLimits,
+fn port_limit<'de, D: Deserializer<'de>>(d: D) -> Result<usize, D::Error> {
+    setting::int::<D, usize, { MIN_PORT_LIMIT as u64 }, { MAX_PORT_LIMIT as u64 }>(d)
 }
 
 /// How many ports of each kind the daemon's services admit. Fixed when the daemon creates the
@@ -113,25 +94,12 @@ pub struct PortLimits {
     pub max_clients: usize,
 }
 
-impl Default for PortLimits {
-    fn default() -> Self {
-        PortLimits {
-            max_subscribers: DEFAULT_MAX_SUBSCRIBERS,
-            max_clients: DEFAULT_MAX_CLIENTS,
-        }
-    }
-}
-
 impl PortLimits {
-    pub fn new(max_subscribers: usize, max_clients: usize) -> Result<Self, IpcSettingsError> {
-        for (key, value) in [
-            ("max_subscribers", max_subscribers),
-            ("max_clients", max_clients),
-        ] {
-            if !(MIN_PORT_LIMIT..=MAX_PORT_LIMIT).contains(&value) {
-                return Err(IpcSettingsError::LimitOutOfRange { key, value });
-            }
-        }
+    pub fn new(max_subscribers: usize, max_clients: usize) -> Result<Self, SettingError> {
+        let range =
+            |key, value| SettingError::check_range(key, value, MIN_PORT_LIMIT, MAX_PORT_LIMIT);
+        range("ipc.max_subscribers", max_subscribers)?;
+        range("ipc.max_clients", max_clients)?;
         Ok(PortLimits {
             max_subscribers,
             max_clients,
@@ -162,7 +130,8 @@ impl Default for IpcSettings {
             root_path: None,
             iceoryx_prefix: DEFAULT_ICEORYX_PREFIX.to_string(),
             service_prefix: DEFAULT_SERVICE_PREFIX.to_string(),
-            limits: PortLimits::default(),
+            max_subscribers: DEFAULT_MAX_SUBSCRIBERS,
+            max_clients: DEFAULT_MAX_CLIENTS,
         }
     }
 }
@@ -172,46 +141,91 @@ impl IpcSettings {
         root_path: Option<PathBuf>,
         iceoryx_prefix: &str,
         service_prefix: &str,
-    ) -> Result<Self, IpcSettingsError> {
-        let root_path = root_path.map(validate_root_path).transpose()?;
-        check_name("prefix", iceoryx_prefix, false)?;
-        check_name("service_prefix", service_prefix, true)?;
-        Ok(IpcSettings {
+    ) -> Result<Self, SettingError> {
+        if let Some(path) = &root_path {
+            check_root_path(path)?;
+        }
+        check_name("ipc.prefix", iceoryx_prefix, false)?;
+        check_name("ipc.service_prefix", service_prefix, true)?;
+        IpcSettings {
             root_path,
             iceoryx_prefix: iceoryx_prefix.to_string(),
             service_prefix: service_prefix.to_string(),
-            limits: PortLimits::default(),
-        })
+            ..IpcSettings::default()
+        }
+        .check()
+    }
+
+    /// The rule across keys: the longest unix socket path iceoryx2 derives from the root path and
+    /// the prefix (a listener's `<root>/<prefix><39-digit id>.event`) fits `sun_path`; past it,
+    /// creating a listener (the daemon's events, every gaitctl) would fail.
+    pub fn check(self) -> Result<Self, SettingError> {
+        let suffix = Config::global_config()
+            .global
+            .service
+            .event_connection_suffix
+            .len();
+        let root = self.effective_root_path();
+        let longest = root.trim_end_matches('/').len()
+            + 1
+            + self.iceoryx_prefix.len()
+            + MAX_LISTENER_ID_DIGITS
+            + suffix;
+        let prefix = &self.iceoryx_prefix;
+        let (key, value, other) = match &self.root_path {
+            Some(_) => (
+                "ipc.root_path",
+                format!("{root:?}"),
+                format!("prefix {prefix:?}"),
+            ),
+            None => (
+                "ipc.prefix",
+                format!("{prefix:?}"),
+                format!("root path {root:?}"),
+            ),
+        };
+        let expected = format!(
+            "the longest unix socket path iceoryx2 derives from it and {other} \
+             (<root>/<prefix><{MAX_LISTENER_ID_DIGITS}-digit id>.event) has {longest} bytes: \
+             expected at most {MAX_SOCKET_PATH_LEN}"
+        );
+        SettingError::require(longest <= MAX_SOCKET_PATH_LEN, key, value, expected)?;
+        Ok(self)
     }
 
     pub fn with_limits(mut self, limits: PortLimits) -> Self {
-        self.limits = limits;
+        self.max_subscribers = limits.max_subscribers;
+        self.max_clients = limits.max_clients;
         self
     }
 
     pub fn limits(&self) -> PortLimits {
-        self.limits
+        PortLimits {
+            max_subscribers: self.max_subscribers,
+            max_clients: self.max_clients,
+        }
     }
 
     /// What `--ipc-prefix NAME` means: iceoryx2 prefix `NAME_` and service prefix `NAME`, so one
     /// flag separates both the shared-memory namespace and the service names.
-    pub fn with_instance_name(self, name: &str) -> Result<Self, IpcSettingsError> {
-        check_name("ipc-prefix", name, false)?;
-        Ok(IpcSettings::new(self.root_path, &format!("{name}_"), name)?.with_limits(self.limits))
+    pub fn with_instance_name(self, name: &str) -> Result<Self, SettingError> {
+        check_name("--ipc-prefix", name, false)?;
+        let limits = self.limits();
+        Ok(IpcSettings::new(self.root_path, &format!("{name}_"), name)?.with_limits(limits))
     }
 
     /// The instance name the template unit gaitd@ROBOT.service gives its daemon
     /// (`--ipc-prefix gaitd-ROBOT`), which is what `gaitctl --robot ROBOT` looks for.
-    pub fn robot_instance_name(robot: &str) -> Result<String, IpcSettingsError> {
-        check_name("robot", robot, false)?;
+    pub fn robot_instance_name(robot: &str) -> Result<String, SettingError> {
+        check_name("--robot", robot, false)?;
         Ok(format!("gaitd-{robot}"))
     }
 
-    pub fn with_root_path(self, root_path: PathBuf) -> Result<Self, IpcSettingsError> {
-        Ok(
-            IpcSettings::new(Some(root_path), &self.iceoryx_prefix, &self.service_prefix)?
-                .with_limits(self.limits),
-        )
+    pub fn with_root_path(self, root_path: PathBuf) -> Result<Self, SettingError> {
+        let limits = self.limits();
+        let settings =
+            IpcSettings::new(Some(root_path), &self.iceoryx_prefix, &self.service_prefix)?;
+        Ok(settings.with_limits(limits))
     }
 
     pub fn root_path(&self) -> Option<&Path> {
@@ -327,53 +341,55 @@ pub fn default_private_root() -> PathBuf {
     }
 }
 
-fn check_name(key: &'static str, value: &str, slashes: bool) -> Result<(), IpcSettingsError> {
+/// A name iceoryx2 and the service names can carry: ASCII letters, digits, `_`, `-`, `.` (and `/`
+/// between parts of a service prefix), a usable iceoryx2 `FileName`.
+fn check_name(key: &str, value: &str, slashes: bool) -> Result<(), SettingError> {
+    let refused = |expected: String| Err(SettingError::new(key, format!("{value:?}"), expected));
     if value.is_empty() || value.len() > MAX_PREFIX_LEN {
-        return Err(IpcSettingsError::BadLength {
-            key,
-            value: value.to_string(),
-        });
+        return refused(format!("expected from 1 to {MAX_PREFIX_LEN} bytes"));
     }
     let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
     if let Some(found) = value
         .chars()
         .find(|&c| !(allowed(c) || (slashes && c == '/')))
     {
-        return Err(IpcSettingsError::BadCharacter {
-            key,
-            value: value.to_string(),
-            found,
-        });
+        let slash = if slashes {
+            " (and '/' between parts)"
+        } else {
+            ""
+        };
+        return refused(format!(
+            "contains {found:?}; expected ASCII letters, digits, '_', '-' and '.'{slash}"
+        ));
     }
     let bad_shape =
         value.starts_with(['.', '-', '/']) || value.ends_with('/') || value.contains("//");
-    if bad_shape {
-        return Err(IpcSettingsError::BadShape {
-            key,
-            value: value.to_string(),
-        });
-    }
-    if !slashes && FileName::new(value.as_bytes()).is_err() {
-        return Err(IpcSettingsError::BadShape {
-            key,
-            value: value.to_string(),
-        });
+    if bad_shape || (!slashes && FileName::new(value.as_bytes()).is_err()) {
+        return refused("expected no '.' or '-' first, nor '/' first, last or twice".into());
     }
     Ok(())
 }
 
-fn validate_root_path(path: PathBuf) -> Result<PathBuf, IpcSettingsError> {
+fn check_root_path(path: &Path) -> Result<(), SettingError> {
+    let refused = |expected: String| {
+        let shown = format!("{:?}", path.display().to_string());
+        Err(SettingError::new("ipc.root_path", shown, expected))
+    };
     if !path.is_absolute() {
-        return Err(IpcSettingsError::RelativeRootPath { path });
+        return refused("expected an absolute path".into());
     }
     match path.to_str() {
         Some(text) if text.len() <= MAX_ROOT_PATH_LEN => {}
-        _ => return Err(IpcSettingsError::BadRootPath { path }),
+        _ => {
+            return refused(format!(
+                "expected UTF-8 of at most {MAX_ROOT_PATH_LEN} bytes"
+            ));
+        }
     }
-    if iceoryx_root_path(&path).is_none() {
-        return Err(IpcSettingsError::RejectedRootPath { path });
+    if iceoryx_root_path(path).is_none() {
+        return refused("expected a path iceoryx2 accepts".into());
     }
-    Ok(path)
+    Ok(())
 }
 
 /// iceoryx2 joins file names onto its root path, so give it a trailing separator.
@@ -428,28 +444,52 @@ mod tests {
         let err = IpcSettings::new(None, "a b", "gaitd").unwrap_err();
         assert_eq!(
             err.to_string(),
-            "ipc prefix \"a b\" contains ' '; allowed are ASCII letters, digits, '_', '-' and '.'"
+            "ipc.prefix = \"a b\": contains ' '; expected ASCII letters, digits, '_', '-' and '.'"
         );
-        assert!(matches!(
-            IpcSettings::new(None, "", "gaitd"),
-            Err(IpcSettingsError::BadLength { .. })
-        ));
-        assert!(matches!(
-            IpcSettings::new(None, "a/b", "gaitd"),
-            Err(IpcSettingsError::BadCharacter { found: '/', .. })
-        ));
-        assert!(matches!(
-            IpcSettings::new(None, "x_", "/gaitd"),
-            Err(IpcSettingsError::BadShape { .. })
-        ));
-        assert!(matches!(
-            IpcSettings::new(None, "x_", "a//b"),
-            Err(IpcSettingsError::BadShape { .. })
-        ));
-        assert!(matches!(
-            IpcSettings::new(Some(PathBuf::from("relative/dir")), "x_", "gaitd"),
-            Err(IpcSettingsError::RelativeRootPath { .. })
-        ));
-        assert!(IpcSettings::default().with_instance_name("a.b/c").is_err());
+        for (root, prefix, service, key) in [
+            (None, "", "gaitd", "ipc.prefix"),
+            (None, "a/b", "gaitd", "ipc.prefix"),
+            (None, "x_", "/gaitd", "ipc.service_prefix"),
+            (None, "x_", "a//b", "ipc.service_prefix"),
+            (Some("relative/dir"), "x_", "gaitd", "ipc.root_path"),
+        ] {
+            let root = root.map(PathBuf::from);
+            let error = IpcSettings::new(root, prefix, service).unwrap_err();
+            assert_eq!(error.key, key, "{prefix:?} {service:?}: {error}");
+        }
+        let error = IpcSettings::default()
+            .with_instance_name("a.b/c")
+            .unwrap_err();
+        assert_eq!(error.key, "--ipc-prefix");
+    }
+
+    /// Issue 8: a long root path with a long prefix passed, and then every listener failed.
+    #[test]
+    fn a_root_path_and_prefix_whose_sockets_do_not_fit_are_refused() {
+        let fits = |root_len: usize, prefix: &str| {
+            let root = PathBuf::from(format!("/{}", "r".repeat(root_len - 1)));
+            IpcSettings::new(Some(root), prefix, "gaitd")
+        };
+        // 107 = root + '/' + prefix + 39 digits + ".event".
+        let longest_root = MAX_SOCKET_PATH_LEN - 1 - "iox2_".len() - 39 - ".event".len();
+        assert!(fits(longest_root, "iox2_").is_ok());
+        let error = fits(longest_root + 1, "iox2_").unwrap_err();
+        assert_eq!(error.key, "ipc.root_path");
+        assert!(error.value.contains("rrrr"), "{error}");
+        assert!(
+            error
+                .expected
+                .ends_with("has 108 bytes: expected at most 107"),
+            "{error}"
+        );
+        let long_prefix = format!("{}_", "p".repeat(40));
+        assert!(fits(20, &long_prefix).is_ok());
+        assert!(fits(40, &long_prefix).is_err());
+        let text = format!(
+            "root_path = \"/{}\"\nprefix = \"{long_prefix}\"\n",
+            "r".repeat(39)
+        );
+        let parsed: IpcSettings = toml::from_str(&text).unwrap();
+        assert_eq!(parsed.check().unwrap_err().key, "ipc.root_path");
     }
 }

@@ -19,7 +19,7 @@ use crate::capabilities::Capabilities;
 use crate::published::DriverState;
 use std::path::PathBuf;
 
-pub use settings::{DriverKind, DriverSettings, DriverSpec, LinkSections, LinkSettings};
+pub use settings::{DriverKind, DriverSettings, DriverSpec, LinkSettings};
 pub use streamer::{GaitSender, Streamer, StreamerHandle};
 
 /// Something that puts activations on a robot.

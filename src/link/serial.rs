@@ -4,26 +4,42 @@ use crate::activation::Activation;
 use crate::link::frame::{self, FRAME_LEN, Framing};
 use crate::link::{LinkError, RobotDriver};
 use crate::published::DriverState;
+use crate::setting;
 use serialport::TTYPort;
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
 
-/// Settings of the serial driver, validated.
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// `[driver.serial]`, typed as it is parsed: the settings of the serial driver. The path may be
+/// empty in the file (the serial driver is not in use, or `--driver serial:PATH` names it).
+#[derive(Clone, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct SerialSettings {
     pub path: PathBuf,
+    #[serde(deserialize_with = "setting::int::<_, u32, 50, 4_000_000>")]
     pub baud: u32,
     pub framing: Framing,
     /// How long one frame's write may block before it counts as failed (a stuck device must not
     /// hold up the tick schedule).
+    #[serde(
+        rename = "write_timeout_ms",
+        deserialize_with = "setting::millis::<_, 1, 10_000>"
+    )]
     pub write_timeout: Duration,
 }
 
-impl SerialSettings {
-    pub const DEFAULT_BAUD: u32 = 9600;
-    pub const DEFAULT_WRITE_TIMEOUT: Duration = Duration::from_millis(50);
+impl Default for SerialSettings {
+    fn default() -> Self {
+        SerialSettings {
+            path: PathBuf::new(),
+            baud: 9600,
+            framing: Framing::Framed,
+            write_timeout: Duration::from_millis(50),
+        }
+    }
+}
 
+impl SerialSettings {
     /// Time one frame occupies the line (8N1: ten bit times per byte).
     pub fn frame_time(&self) -> Duration {
         Duration::from_nanos(

@@ -1,11 +1,10 @@
 //! The link's settings, typed as they are parsed: the `[driver]`, `[driver.serial]`,
 //! `[driver.parport]`, `[streamer]` and `[guard]` sections deserialize straight into the types the
 //! drivers and the streamer use, each key with its range and its default on the type. What needs
-//! the command line (`--driver sim|null|log|serial:PATH|parport:PATH`, `DriverSpec`) or two keys
-//! at once is checked by `LinkSettings::check`. Every section is checked, in use or not.
+//! the command line (`--driver`, `DriverSpec`) or two keys at once is checked by
+//! `LinkSettings::check`. Every section is checked, in use or not.
 
 use crate::guard::{ACTUATORS, DEFAULT_MAX_CONTRACTED_MOVES, GuardLimits};
-use crate::link::frame::Framing;
 use crate::link::parport::{
     ControlLine, LatchMap, OutputLine, ParportMode, ParportSettings, PinMap,
 };
@@ -18,7 +17,7 @@ use std::path::PathBuf;
 use std::str::FromStr;
 use std::time::Duration;
 
-/// The robot output `[driver] kind` names.
+/// The robot output `[driver] kind` and `--driver` name.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DriverKind {
@@ -31,15 +30,10 @@ pub enum DriverKind {
     Parport,
 }
 
-impl DriverKind {
-    pub const fn name(self) -> &'static str {
-        match self {
-            DriverKind::Sim => "sim",
-            DriverKind::Null => "null",
-            DriverKind::Log => "log",
-            DriverKind::Serial => "serial",
-            DriverKind::Parport => "parport",
-        }
+impl std::fmt::Display for DriverKind {
+    /// The word of the file and the command line (every variant is one lowercase word).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&format!("{self:?}").to_lowercase())
     }
 }
 
@@ -58,7 +52,7 @@ pub struct DriverSection {
         deserialize_with = "setting::millis::<_, 1, 600_000>"
     )]
     pub reconnect_max: Duration,
-    pub serial: SerialSection,
+    pub serial: SerialSettings,
     pub parport: ParportSection,
 }
 
@@ -69,35 +63,8 @@ impl Default for DriverSection {
             kind: DriverKind::Sim,
             reconnect_initial: reconnect.initial,
             reconnect_max: reconnect.max,
-            serial: SerialSection::default(),
+            serial: SerialSettings::default(),
             parport: ParportSection::default(),
-        }
-    }
-}
-
-/// `[driver.serial]`; the path is required only when the serial driver is used.
-#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SerialSection {
-    #[serde(deserialize_with = "setting::optional_path")]
-    pub path: Option<PathBuf>,
-    #[serde(deserialize_with = "setting::small::<_, u32, 50, 4_000_000>")]
-    pub baud: u32,
-    pub framing: Framing,
-    #[serde(
-        rename = "write_timeout_ms",
-        deserialize_with = "setting::millis::<_, 1, 10_000>"
-    )]
-    pub write_timeout: Duration,
-}
-
-impl Default for SerialSection {
-    fn default() -> Self {
-        SerialSection {
-            path: None,
-            baud: SerialSettings::DEFAULT_BAUD,
-            framing: Framing::Framed,
-            write_timeout: SerialSettings::DEFAULT_WRITE_TIMEOUT,
         }
     }
 }
@@ -222,7 +189,7 @@ pub struct StreamerSettings {
 }
 
 fn realtime_priority<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u8>, D::Error> {
-    let priority: u8 = setting::small::<D, u8, 0, 99>(d)?;
+    let priority: u8 = setting::int::<D, u8, 0, 99>(d)?;
     Ok((priority > 0).then_some(priority))
 }
 
@@ -243,7 +210,7 @@ impl Default for StreamerSettings {
 #[serde(default, deny_unknown_fields)]
 pub struct GuardSection {
     /// 65535 = unlimited.
-    #[serde(deserialize_with = "setting::small::<_, u16, 1, 65_535>")]
+    #[serde(deserialize_with = "setting::int::<_, u16, 1, 65_535>")]
     pub max_contracted_moves: u16,
     pub leg: BTreeMap<String, LegGuard>,
 }
@@ -268,7 +235,7 @@ pub struct LegGuard {
 }
 
 fn some_moves<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u16>, D::Error> {
-    setting::small::<D, u16, 1, 65_535>(d).map(Some)
+    setting::int::<D, u16, 1, 65_535>(d).map(Some)
 }
 
 impl GuardSection {
@@ -310,71 +277,34 @@ impl GuardSection {
     }
 }
 
-/// The driver named on the command line.
+/// The driver named on the command line: `sim`, `null`, `log`, `serial[:PATH]`, `parport[:PATH]`
+/// (without a path, the configured one).
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum DriverSpec {
-    Sim,
-    Null,
-    Log,
-    /// `serial:PATH`, or `serial` for the configured path.
-    Serial(Option<PathBuf>),
-    /// `parport:PATH`, or `parport` for the configured path.
-    Parport(Option<PathBuf>),
-}
-
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("driver {value:?}: {reason}")]
-pub struct DriverSpecError {
-    pub value: String,
-    pub reason: &'static str,
+pub struct DriverSpec {
+    pub kind: DriverKind,
+    pub path: Option<PathBuf>,
 }
 
 impl FromStr for DriverSpec {
-    type Err = DriverSpecError;
+    type Err = SettingError;
 
-    fn from_str(value: &str) -> Result<Self, Self::Err> {
-        let error = |reason| DriverSpecError {
-            value: value.to_string(),
-            reason,
-        };
+    fn from_str(value: &str) -> Result<Self, SettingError> {
+        let error = |reason: &str| SettingError::new("--driver", value, reason);
         let (kind, path) = match value.split_once(':') {
             Some((kind, path)) => (kind, Some(path)),
             None => (value, None),
         };
-        let path = match path {
-            Some("") => return Err(error("the path after ':' is empty")),
-            Some(p) => Some(PathBuf::from(p)),
-            None => None,
-        };
+        let kind = setting::parse_word(kind)
+            .map_err(|_| error("expected sim, null, log, serial:PATH or parport:PATH"))?;
         match (kind, path) {
-            ("sim", None) => Ok(DriverSpec::Sim),
-            ("null", None) => Ok(DriverSpec::Null),
-            ("log", None) => Ok(DriverSpec::Log),
-            ("sim" | "null" | "log", Some(_)) => Err(error("this driver takes no path")),
-            ("serial", path) => Ok(DriverSpec::Serial(path)),
-            ("parport", path) => Ok(DriverSpec::Parport(path)),
-            _ => Err(error(
-                "expected sim, null, log, serial:PATH or parport:PATH",
-            )),
-        }
-    }
-}
-
-impl DriverSpec {
-    fn kind(&self) -> DriverKind {
-        match self {
-            DriverSpec::Sim => DriverKind::Sim,
-            DriverSpec::Null => DriverKind::Null,
-            DriverSpec::Log => DriverKind::Log,
-            DriverSpec::Serial(_) => DriverKind::Serial,
-            DriverSpec::Parport(_) => DriverKind::Parport,
-        }
-    }
-
-    fn path(&self) -> Option<PathBuf> {
-        match self {
-            DriverSpec::Serial(p) | DriverSpec::Parport(p) => p.clone(),
-            _ => None,
+            (_, Some("")) => Err(error("the path after ':' is empty")),
+            (DriverKind::Sim | DriverKind::Null | DriverKind::Log, Some(_)) => {
+                Err(error("this driver takes no path"))
+            }
+            (kind, path) => Ok(DriverSpec {
+                kind,
+                path: path.map(PathBuf::from),
+            }),
         }
     }
 }
@@ -390,24 +320,15 @@ pub enum DriverSettings {
 }
 
 impl DriverSettings {
-    pub fn kind(&self) -> &'static str {
+    pub fn kind(&self) -> DriverKind {
         match self {
-            DriverSettings::Sim => DriverKind::Sim.name(),
-            DriverSettings::Null => DriverKind::Null.name(),
-            DriverSettings::Log => DriverKind::Log.name(),
-            DriverSettings::Serial(_) => DriverKind::Serial.name(),
-            DriverSettings::Parport(_) => DriverKind::Parport.name(),
+            DriverSettings::Sim => DriverKind::Sim,
+            DriverSettings::Null => DriverKind::Null,
+            DriverSettings::Log => DriverKind::Log,
+            DriverSettings::Serial(_) => DriverKind::Serial,
+            DriverSettings::Parport(_) => DriverKind::Parport,
         }
     }
-}
-
-/// The link sections of a config file, as parsed.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct LinkSections {
-    pub driver: DriverSection,
-    pub streamer: StreamerSettings,
-    pub guard: GuardSection,
 }
 
 /// Everything the link needs: the sections after the cross-key checks, with the driver in use
@@ -420,107 +341,75 @@ pub struct LinkSettings {
     pub guard: GuardLimits,
 }
 
-impl Default for LinkSettings {
-    /// The embedded defaults: the simulated robot at 100 ms, switching at cycle ends, guard 30.
-    fn default() -> Self {
-        LinkSettings::check(
-            &LinkSections::default(),
-            None,
-            crate::body::BodyPlan::Six.legs(),
-        )
-        .expect("the defaults are valid")
-    }
-}
-
 impl LinkSettings {
     /// The rules that involve two keys, every driver section whether in use or not, and the
     /// driver of the command line (it replaces `driver.kind` and, when it names one, the path).
     pub fn check(
-        sections: &LinkSections,
+        driver: DriverSection,
+        streamer: StreamerSettings,
+        guard: &GuardSection,
         spec: Option<&DriverSpec>,
         legs: usize,
     ) -> Result<LinkSettings, SettingError> {
-        let streamer = sections.streamer;
-        let period_us = streamer.period.as_micros();
-        if streamer.late_threshold >= streamer.period {
-            return Err(SettingError::new(
-                "streamer.late_threshold_us",
-                streamer.late_threshold.as_micros(),
-                format!("expected less than the period ({period_us} us)"),
-            ));
-        }
-        if streamer.spin * 4 > streamer.period {
-            return Err(SettingError::new(
-                "streamer.spin_us",
-                streamer.spin.as_micros(),
-                format!(
-                    "expected at most a quarter of the period ({} us)",
-                    period_us / 4
-                ),
-            ));
-        }
-        let driver = &sections.driver;
+        let period = streamer.period;
         let reconnect = ReconnectPolicy {
             initial: driver.reconnect_initial,
             max: driver.reconnect_max,
         };
-        if reconnect.max < reconnect.initial {
-            return Err(SettingError::new(
-                "driver.reconnect_max_ms",
-                reconnect.max.as_millis(),
-                format!(
-                    "expected at least driver.reconnect_initial_ms ({})",
-                    reconnect.initial.as_millis()
-                ),
-            ));
-        }
-        let serial = &driver.serial;
-        if serial.write_timeout >= streamer.period {
-            return Err(SettingError::new(
-                "driver.serial.write_timeout_ms",
-                serial.write_timeout.as_millis(),
-                format!(
-                    "expected less than streamer.period_ms ({})",
-                    streamer.period.as_millis()
-                ),
-            ));
-        }
-        let serial_settings = |path: PathBuf| SerialSettings {
-            path,
-            baud: serial.baud,
-            framing: serial.framing,
-            write_timeout: serial.write_timeout,
-        };
-        let frame_time = serial_settings(PathBuf::new()).frame_time();
-        if frame_time >= streamer.period {
-            return Err(SettingError::new(
-                "driver.serial.baud",
-                serial.baud,
-                format!(
-                    "a {} frame takes {} us at this rate: expected a rate whose frame is shorter than the {} ms period",
-                    serial.framing.name(),
-                    frame_time.as_micros(),
-                    streamer.period.as_millis(),
-                ),
-            ));
-        }
-        let parport = &driver.parport;
-        let parport_mode = parport.port_mode()?;
-        let guard = sections.guard.limits(legs)?;
-
-        let kind = spec.map_or(driver.kind, DriverSpec::kind);
-        let path = |key: &str, configured: &Option<PathBuf>| {
-            spec.and_then(DriverSpec::path)
-                .or_else(|| configured.clone())
+        let mut serial = driver.serial;
+        let (period_us, period_ms) = (period.as_micros(), period.as_millis());
+        let late = streamer.late_threshold;
+        let late_expected = format!("expected less than the period ({period_us} us)");
+        SettingError::require(
+            late < period,
+            "streamer.late_threshold_us",
+            late.as_micros(),
+            late_expected,
+        )?;
+        let spin_expected = format!(
+            "expected at most a quarter of the period ({} us)",
+            period_us / 4
+        );
+        SettingError::require(
+            streamer.spin * 4 <= period,
+            "streamer.spin_us",
+            streamer.spin.as_micros(),
+            spin_expected,
+        )?;
+        let (initial, max) = (reconnect.initial.as_millis(), reconnect.max.as_millis());
+        let max_expected = format!("expected at least driver.reconnect_initial_ms ({initial})");
+        SettingError::require(initial <= max, "driver.reconnect_max_ms", max, max_expected)?;
+        let timeout = serial.write_timeout;
+        let timeout_expected = format!("expected less than streamer.period_ms ({period_ms})");
+        SettingError::require(
+            timeout < period,
+            "driver.serial.write_timeout_ms",
+            timeout.as_millis(),
+            timeout_expected,
+        )?;
+        let frame = serial.frame_time();
+        let frame_expected = format!(
+            "a {} frame takes {} us at this rate: expected a rate whose frame is shorter than the {period_ms} ms period",
+            serial.framing.name(),
+            frame.as_micros()
+        );
+        SettingError::require(
+            frame < period,
+            "driver.serial.baud",
+            serial.baud,
+            frame_expected,
+        )?;
+        let parport_mode = driver.parport.port_mode()?;
+        let guard = guard.limits(legs)?;
+        let kind = spec.map_or(driver.kind, |spec| spec.kind);
+        let path = |key: &str, configured: Option<PathBuf>| {
+            spec.and_then(|spec| spec.path.clone())
+                .or(configured)
                 .ok_or_else(|| {
                     SettingError::new(
                         key,
                         "\"\"",
-                        format!(
-                            "expected a device path for the {} driver (set it, or pass --driver {}:PATH)",
-                            kind.name(),
-                            kind.name()
-                        ),
+                        format!("expected a device path for the {kind} driver (set it, or pass --driver {kind}:PATH)"),
                     )
                 })
         };
@@ -529,11 +418,13 @@ impl LinkSettings {
             DriverKind::Null => DriverSettings::Null,
             DriverKind::Log => DriverSettings::Log,
             DriverKind::Serial => {
-                DriverSettings::Serial(serial_settings(path("driver.serial.path", &serial.path)?))
+                let configured = Some(serial.path).filter(|p| !p.as_os_str().is_empty());
+                serial.path = path("driver.serial.path", configured)?;
+                DriverSettings::Serial(serial)
             }
             DriverKind::Parport => DriverSettings::Parport(ParportSettings {
-                path: path("driver.parport.path", &parport.path)?,
-                exclusive: parport.exclusive,
+                path: path("driver.parport.path", driver.parport.path)?,
+                exclusive: driver.parport.exclusive,
                 mode: parport_mode,
             }),
         };
@@ -549,14 +440,24 @@ impl LinkSettings {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::{ConfigError, ConfigFile};
+    use crate::link::frame::Framing;
     use std::path::Path;
 
-    fn sections(text: &str) -> Result<LinkSections, SettingError> {
-        toml::from_str(text).map_err(|e| SettingError::from_toml(text, &e))
+    fn check(
+        text: &str,
+        spec: Option<&DriverSpec>,
+        legs: usize,
+    ) -> Result<LinkSettings, SettingError> {
+        let file = ConfigFile::parse(text).map_err(|e| match e {
+            ConfigError::Setting(e) => e,
+            other => panic!("{other}"),
+        })?;
+        LinkSettings::check(file.driver, file.streamer, &file.guard, spec, legs)
     }
 
     fn parse(text: &str) -> Result<LinkSettings, SettingError> {
-        LinkSettings::check(&sections(text)?, None, 8)
+        check(text, None, 8)
     }
 
     #[test]
@@ -567,7 +468,6 @@ mod tests {
         assert_eq!(s.streamer.period, Duration::from_millis(100));
         assert_eq!(s.guard, GuardLimits::uniform(30));
         assert_eq!(s.reconnect, ReconnectPolicy::default());
-        assert_eq!(LinkSettings::default(), s);
     }
 
     #[test]
@@ -682,34 +582,29 @@ mod tests {
 
     #[test]
     fn guard_legs_must_exist_on_the_robot_and_be_named_once() {
-        let six = sections("[guard.leg.7]\nlift = 3").unwrap();
-        assert!(LinkSettings::check(&six, None, 8).is_ok());
-        let error = LinkSettings::check(&six, None, 6).unwrap_err();
-        assert_eq!(error.key, "guard.leg.7");
-        let twice = sections("[guard.leg.1]\nlift = 3\n[guard.leg.01]\npull = 4").unwrap();
-        assert!(LinkSettings::check(&twice, None, 6).is_err());
+        let seven = "[guard.leg.7]\nlift = 3";
+        assert!(check(seven, None, 8).is_ok());
+        assert_eq!(check(seven, None, 6).unwrap_err().key, "guard.leg.7");
+        let twice = "[guard.leg.1]\nlift = 3\n[guard.leg.01]\npull = 4";
+        assert!(check(twice, None, 6).is_err());
     }
 
     #[test]
     fn driver_spec_parses_and_overrides_the_configured_driver() {
-        assert_eq!("sim".parse::<DriverSpec>().unwrap(), DriverSpec::Sim);
-        assert_eq!(
-            "serial:/dev/ttyS1".parse::<DriverSpec>().unwrap(),
-            DriverSpec::Serial(Some("/dev/ttyS1".into()))
-        );
-        assert_eq!(
-            "parport".parse::<DriverSpec>().unwrap(),
-            DriverSpec::Parport(None)
-        );
-        for bad in ["usb", "sim:/x", "serial:", ""] {
-            assert!(bad.parse::<DriverSpec>().is_err(), "{bad}");
+        let spec = |text: &str| text.parse::<DriverSpec>();
+        let (kind, path) = (DriverKind::Serial, Some("/dev/ttyS1".into()));
+        assert_eq!(spec("serial:/dev/ttyS1"), Ok(DriverSpec { kind, path }));
+        let parport = DriverSpec {
+            kind: DriverKind::Parport,
+            path: None,
+        };
+        assert_eq!(spec("parport"), Ok(parport.clone()));
+        assert_eq!(spec("sim").unwrap().kind, DriverKind::Sim);
+        for bad in ["usb", "sim:/x", "serial:", "", "Sim"] {
+            assert_eq!(spec(bad).unwrap_err().key, "--driver", "{bad}");
         }
-        let raw = sections(
-            "[driver]\nkind = \"log\"\n[driver.serial]\nbaud = 19200\n[driver.parport]\npath = \"/dev/parport1\"",
-        )
-        .unwrap();
-        let spec = "serial:/dev/pts/7".parse().unwrap();
-        let s = LinkSettings::check(&raw, Some(&spec), 6).unwrap();
+        let raw = "[driver]\nkind = \"log\"\n[driver.serial]\nbaud = 19200\n[driver.parport]\npath = \"/dev/parport1\"";
+        let s = check(raw, Some(&spec("serial:/dev/pts/7").unwrap()), 6).unwrap();
         let DriverSettings::Serial(serial) = s.driver else {
             panic!()
         };
@@ -717,13 +612,11 @@ mod tests {
             (serial.path.to_str(), serial.baud),
             (Some("/dev/pts/7"), 19200)
         );
-        let s = LinkSettings::check(&raw, Some(&DriverSpec::Parport(None)), 6).unwrap();
+        let s = check(raw, Some(&parport), 6).unwrap();
         assert!(
             matches!(s.driver, DriverSettings::Parport(p) if p.path == Path::new("/dev/parport1"))
         );
-        assert_eq!(
-            LinkSettings::check(&raw, None, 6).unwrap().driver,
-            DriverSettings::Log
-        );
+        assert_eq!(check(raw, None, 6).unwrap().driver, DriverSettings::Log);
+        assert_eq!(DriverKind::Parport.to_string(), "parport");
     }
 }

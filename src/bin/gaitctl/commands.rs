@@ -113,9 +113,11 @@ fn ipc_settings(cli: &Cli) -> anyhow::Result<IpcSettings> {
         .filter(|path| path.exists());
     let mut settings = match cli.config.as_ref().or(robot_config.as_ref()) {
         Some(path) => {
-            ConfigFile::read(path)
+            let file = ConfigFile::read(path)
+                .with_context(|| format!("in config file {}", path.display()))?;
+            file.ipc
+                .check()
                 .with_context(|| format!("in config file {}", path.display()))?
-                .ipc
         }
         None => IpcSettings::default(),
     };

@@ -82,7 +82,7 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
         threads: 2,
         ..OptimumLimits::default()
     };
-    let preset: Preset = args.preset.parse()?;
+    let preset: Preset = args.preset.parse().map_err(anyhow::Error::msg)?;
     let settings = preset.config().check()?;
     // The yardstick is the best fitness over the CGA's own horizon (its moves per evaluation),
     // which includes the start transient; the long-run optimum when that cannot be solved.

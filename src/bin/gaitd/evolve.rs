@@ -226,18 +226,13 @@ pub fn quadripod_fitness(model: &Model) -> f64 {
 }
 
 pub fn load_settings(path: Option<&PathBuf>, preset: Option<Preset>) -> Result<CgaConfig> {
-    let (file_preset, table) = match path {
-        None => (None, toml::Table::new()),
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading CGA configuration {}", path.display()))?;
-            CgaConfig::split_preset(&text)
-                .with_context(|| format!("in CGA configuration {}", path.display()))?
-        }
+    let Some(path) = path else {
+        return Ok(preset.unwrap_or_default().config());
     };
-    let base = preset.or(file_preset).unwrap_or(Preset::Improved).config();
-    let shown = path.map(|p| p.display().to_string()).unwrap_or_default();
-    CgaConfig::overlay(&base, table).with_context(|| format!("in CGA configuration {shown}"))
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading CGA configuration {}", path.display()))?;
+    CgaConfig::from_toml(&text, preset)
+        .with_context(|| format!("in CGA configuration {}", path.display()))
 }
 
 fn run_one(batch: &Batch, run: usize, progress: Option<&ProgressBar>) -> RunResult {

@@ -54,9 +54,9 @@ struct Reading {
     reading: String,
     /// The paper's sentence the reading rests on.
     sentence: String,
-    /// Fields over the `paper` preset (the fields of docs/cga.md).
+    /// Fields over the `paper` preset (the fields of docs/cga.md), which are its defaults.
     #[serde(default)]
-    cga: toml::Table,
+    cga: CgaConfig,
 }
 
 #[derive(serde::Deserialize)]
@@ -73,14 +73,14 @@ fn load_readings(path: &std::path::Path) -> Result<Vec<(Reading, CgaConfig)>> {
         .with_context(|| format!("reading the readings file {}", path.display()))?;
     let file: ReadingsFile =
         toml::from_str(&text).with_context(|| format!("in readings file {}", path.display()))?;
-    file.reading
+    Ok(file
+        .reading
         .into_iter()
         .map(|r| {
-            let config = CgaConfig::overlay(&CgaConfig::default(), r.cga.clone())
-                .with_context(|| format!("in readings file {}: {}", path.display(), r.reading))?;
-            Ok((r, config))
+            let config = r.cga.clone();
+            (r, config)
         })
-        .collect()
+        .collect())
 }
 
 /// A change to a configuration, for one row of the ablation table.

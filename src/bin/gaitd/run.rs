@@ -249,7 +249,7 @@ impl Daemon {
         let settings = load_settings(&args.config, &args.overrides())
             .map_err(|e| Refusal::new(exit::CONFIG, e))?;
         wakeups.set_intervals(&settings);
-        let sink = crate::logging::init(&settings.daemon.log_level);
+        let sink = crate::logging::init(&settings.daemon.log_level.to_string());
         info!(
             version = env!("CARGO_PKG_VERSION"),
             logs = sink,
