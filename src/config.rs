@@ -20,7 +20,7 @@ use crate::setting::{self, SettingError};
 use serde::{Deserialize, Deserializer};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-use toml::de::{DeTable, DeValue};
+use toml::de::DeTable;
 use tracing::level_filters::LevelFilter;
 
 /// A configuration that cannot be used.
@@ -281,12 +281,7 @@ impl ConfigFile {
     pub fn parse(text: &str) -> Result<ConfigFile, ConfigError> {
         let error = |e| ConfigError::from(SettingError::from_toml(text, &e));
         let mut root = DeTable::parse(text).map_err(error)?;
-        let cga = (root.get_mut())
-            .entry(toml::Spanned::new(0..0, "cga".into()))
-            .or_insert_with(|| toml::Spanned::new(0..0, DeValue::Table(DeTable::new())));
-        if let DeValue::Table(cga) = cga.get_mut() {
-            Preset::lay_under(cga, None).map_err(error)?;
-        }
+        Preset::lay_under_key(root.get_mut(), "cga", None).map_err(error)?;
         ConfigFile::deserialize(toml::de::Deserializer::from(root)).map_err(error)
     }
 

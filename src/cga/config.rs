@@ -5,7 +5,6 @@
 //! laid over before that one deserialization, so an error still points into the user's text.
 
 use crate::gait::MAX_SECTION_LEN;
-use crate::model::MOVES_PER_EVALUATION;
 use crate::setting::SettingError;
 use serde::{Deserialize, Serialize};
 use toml::Spanned;
@@ -23,14 +22,6 @@ pub const MAX_GENERATIONS: u64 = 1_000_000_000_000;
 
 /// Largest repetition count a fixed-length gene holds (its 8-bit repetitions integer).
 pub const MAX_REPETITIONS: u8 = u8::MAX;
-
-/// Repetitions of a randomly made gene are drawn from `0..=` this (docs/cga.md, "Repetitions": a
-/// random gene held for up to 255 moves would play one activation for most of an evaluation).
-pub const DEFAULT_INITIAL_MAX_REPETITIONS: u8 = 7;
-
-/// The `paper` preset's range of random repetitions, `0..=` this (docs/cga.md, "The paper preset,
-/// point by point": measured best of 3, 7 and 15 with the paper's operators).
-pub const PAPER_INITIAL_MAX_REPETITIONS: u8 = 3;
 
 /// Most genes a fixed-length section may have: every gene at 255 repetitions must still fit the
 /// controller's list (`MAX_SECTION_LEN`).
@@ -90,10 +81,90 @@ pub enum Preset {
     Improved,
 }
 
-/// The `improved` preset as the keys it changes from the paper's values: leg shift and leg swap
-/// mutation, the DFS extended to task genes and always applied to the elite, repetitions mutated by
-/// one step, restarts after 200 generations without progress. It predates the paper preset's
-/// readings of issue 10 and keeps its own values of the points those changed.
+/// The `paper` preset: every key, with the paper's value where it gives one (population,
+/// generations, moves, section sizes, 16 DFS flips, one or two individuals for the special
+/// operators, elitism of one) and our documented choices elsewhere (docs/cga.md). Every other
+/// configuration is keys laid over this table, so it is the one place each default is written.
+const PAPER: &str = r#"
+representation = "fixed"
+population = 64
+generations = 2000
+moves = 100
+start_genes = 1
+iterative_genes = 12
+# Random repetitions in 0..=3: measured best of 3, 7 and 15 with the paper's operators (docs/cga.md,
+# "The paper preset, point by point"); 255 would play one activation for most of an evaluation.
+initial_max_repetitions = 3
+elitism = true
+selection = "windowed_roulette"
+coordinators = true
+inhibitors = true
+
+[crossover]
+rate = 0.7
+start_single_point = true
+circular = true
+gene_by_gene = true
+gene_by_gene_share = 0.3
+
+[mutation]
+gene_replace = true
+gene_mutate = true
+replace_rate = 0.0033
+mutate_rate = 0.01
+repetition_step = false
+leg_shift_rate = 0.0
+
+[temperature]
+initial = 1.0
+last = 0.1
+equal_fitness_threshold = 0.25
+diversity_gain = 0.1
+heat_decay = 0.9
+max = 2.0
+model_change_heat = 0.5
+diversity_feedback = true
+diversity_order = "population"
+
+[gene_eval]
+enabled = true
+min_individuals = 1
+max_individuals = 2
+eliminate_below = 0.05
+good_at_least = 0.25
+trim_below = 0.05
+min_genes = 2
+min_repetitions = 2
+refill_max_repetitions = 4
+acceptance = "always"
+
+[dfs]
+enabled = true
+min_individuals = 1
+max_individuals = 2
+iterations = 16
+accept_equal = true
+task_genes = false
+elite = false
+leg_shift = false
+
+[stagnation]
+generations = 0
+min_gain = 0.0
+restart = true
+immigrant_fraction = 0.5
+
+[variable]
+initial_start_max = 4
+initial_iterative_max = 16
+max_start = 16
+max_iterative = 32
+"#;
+
+/// The `improved` preset: the keys it changes from `paper`. Leg shift and leg swap mutation, the
+/// DFS extended to task genes and always applied to the elite, repetitions mutated by one step and
+/// drawn from 0..=7, restarts after 200 generations without progress. It predates the paper
+/// preset's readings of issue 10 and keeps its own values of the points those changed.
 const IMPROVED: &str = r#"
 selection = "roulette"
 initial_max_repetitions = 7
@@ -113,30 +184,22 @@ impl std::str::FromStr for Preset {
 }
 
 impl Preset {
-    fn table(self) -> &'static str {
-        match self {
-            Preset::Paper => "",
-            Preset::Improved => IMPROVED,
-        }
-    }
-
     pub fn config(self) -> CgaConfig {
-        toml::from_str(self.table()).expect("the presets are valid")
+        CgaConfig::from_toml("", Some(self)).expect("the presets are valid")
     }
 
     /// Lays a parsed `[cga]` table over its preset: the one `forced` names, else the one its
     /// `preset` key names (the key is taken out), else the default. Keys of `table` win; sub-tables
-    /// merge key by key, so a user's error keeps its place in the user's text.
-    pub fn lay_under<'i>(
-        table: &mut DeTable<'i>,
+    /// merge key by key, so the result is complete and a user's error keeps its place in the
+    /// user's text.
+    pub fn lay_under(
+        table: &mut DeTable<'_>,
         forced: Option<Preset>,
     ) -> Result<(), toml::de::Error> {
         let named = match table.remove("preset") {
             Some(value) => Some(Preset::deserialize(ValueDeserializer::from(value))?),
             None => None,
         };
-        let preset = forced.or(named).unwrap_or_default();
-        let base = DeTable::parse(preset.table()).expect("the presets are valid TOML");
         fn merge<'i>(into: &mut DeTable<'i>, from: DeTable<'i>) {
             for (key, value) in from {
                 match into.get_mut(key.get_ref().as_ref()).map(Spanned::get_mut) {
@@ -150,15 +213,40 @@ impl Preset {
                 }
             }
         }
-        merge(table, base.into_inner());
+        let parse = |text| {
+            DeTable::parse(text)
+                .expect("the presets are TOML")
+                .into_inner()
+        };
+        if forced.or(named).unwrap_or_default() == Preset::Improved {
+            merge(table, parse(IMPROVED));
+        }
+        merge(table, parse(PAPER));
         Ok(())
+    }
+
+    /// `lay_under` for the table `parent[key]`, made empty when absent (a value that is not a
+    /// table is left for serde to refuse).
+    pub fn lay_under_key(
+        parent: &mut DeTable<'_>,
+        key: &'static str,
+        forced: Option<Preset>,
+    ) -> Result<(), toml::de::Error> {
+        let empty = || Spanned::new(0..0, DeValue::Table(DeTable::new()));
+        let entry = parent
+            .entry(Spanned::new(0..0, key.into()))
+            .or_insert_with(empty);
+        match entry.get_mut() {
+            DeValue::Table(table) => Preset::lay_under(table, forced),
+            _ => Ok(()),
+        }
     }
 }
 
-/// The configuration as read from a `[cga]` table (every key optional, the paper's values by
-/// default) or built in code; `check` makes it `CgaSettings`.
+/// The configuration as read from a `[cga]` table laid over its preset (`Preset::lay_under`) or
+/// built in code; `check` makes it `CgaSettings`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
 pub struct CgaConfig {
     pub representation: Representation,
     /// Individuals per generation (section 5: 64).
@@ -190,7 +278,7 @@ pub struct CgaConfig {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
 pub struct CrossoverConfig {
     /// Probability that a pair of mates is crossed at all.
     pub rate: Probability,
@@ -204,7 +292,7 @@ pub struct CrossoverConfig {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
 pub struct MutationConfig {
     pub gene_replace: bool,
     pub gene_mutate: bool,
@@ -222,7 +310,7 @@ pub struct MutationConfig {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
 pub struct TemperatureConfig {
     /// Temperature at generation 0.
     pub initial: f64,
@@ -246,7 +334,7 @@ pub struct TemperatureConfig {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
 pub struct GeneEvalConfig {
     pub enabled: bool,
     /// Individuals cleaned up per generation: drawn uniformly from `min_individuals..=max_individuals`.
@@ -269,7 +357,7 @@ pub struct GeneEvalConfig {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
 pub struct DfsConfig {
     pub enabled: bool,
     pub min_individuals: usize,
@@ -290,7 +378,7 @@ pub struct DfsConfig {
 /// Improvement: when the best has not improved for a while, part of the population is replaced by
 /// random individuals (the best is kept).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
 pub struct StagnationConfig {
     /// Generations without improvement of the best that trigger the immigration; 0 = never.
     pub generations: u64,
@@ -305,7 +393,7 @@ pub struct StagnationConfig {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
 pub struct VariableConfig {
     /// Random start sections have `0..=initial_start_max` activations.
     pub initial_start_max: usize,
@@ -318,122 +406,9 @@ pub struct VariableConfig {
 }
 
 impl Default for CgaConfig {
+    /// The `paper` preset.
     fn default() -> Self {
-        CgaConfig {
-            representation: Representation::Fixed,
-            population: 64,
-            generations: 2000,
-            moves: MOVES_PER_EVALUATION,
-            start_genes: 1,
-            iterative_genes: 12,
-            initial_max_repetitions: PAPER_INITIAL_MAX_REPETITIONS,
-            elitism: true,
-            selection: SelectionScheme::WindowedRoulette,
-            coordinators: true,
-            inhibitors: true,
-            crossover: CrossoverConfig::default(),
-            mutation: MutationConfig::default(),
-            temperature: TemperatureConfig::default(),
-            gene_eval: GeneEvalConfig::default(),
-            dfs: DfsConfig::default(),
-            stagnation: StagnationConfig::default(),
-            variable: VariableConfig::default(),
-        }
-    }
-}
-
-impl Default for CrossoverConfig {
-    fn default() -> Self {
-        CrossoverConfig {
-            rate: Probability(0.7),
-            start_single_point: true,
-            circular: true,
-            gene_by_gene: true,
-            gene_by_gene_share: Probability(0.3),
-        }
-    }
-}
-
-impl Default for MutationConfig {
-    fn default() -> Self {
-        MutationConfig {
-            gene_replace: true,
-            gene_mutate: true,
-            replace_rate: Probability(0.0033),
-            mutate_rate: Probability(0.01),
-            repetition_step: false,
-            leg_shift_rate: Probability(0.0),
-        }
-    }
-}
-
-impl Default for TemperatureConfig {
-    fn default() -> Self {
-        TemperatureConfig {
-            initial: 1.0,
-            last: 0.1,
-            equal_fitness_threshold: Probability(0.25),
-            diversity_gain: 0.1,
-            heat_decay: Probability(0.9),
-            max: 2.0,
-            model_change_heat: 0.5,
-            diversity_feedback: true,
-            diversity_order: DiversityOrder::Population,
-        }
-    }
-}
-
-impl Default for GeneEvalConfig {
-    fn default() -> Self {
-        GeneEvalConfig {
-            enabled: true,
-            min_individuals: 1,
-            max_individuals: 2,
-            eliminate_below: 0.05,
-            good_at_least: 0.25,
-            trim_below: 0.05,
-            min_genes: 2,
-            min_repetitions: 2,
-            refill_max_repetitions: 4,
-            acceptance: CleanupAcceptance::Always,
-        }
-    }
-}
-
-impl Default for DfsConfig {
-    fn default() -> Self {
-        DfsConfig {
-            enabled: true,
-            min_individuals: 1,
-            max_individuals: 2,
-            iterations: 16,
-            accept_equal: true,
-            task_genes: false,
-            elite: false,
-            leg_shift: false,
-        }
-    }
-}
-
-impl Default for StagnationConfig {
-    fn default() -> Self {
-        StagnationConfig {
-            generations: 0,
-            min_gain: 0.0,
-            restart: true,
-            immigrant_fraction: Probability(0.5),
-        }
-    }
-}
-
-impl Default for VariableConfig {
-    fn default() -> Self {
-        VariableConfig {
-            initial_start_max: 4,
-            initial_iterative_max: 16,
-            max_start: 16,
-            max_iterative: 32,
-        }
+        Preset::Paper.config()
     }
 }
 
@@ -673,7 +648,7 @@ mod tests {
         let s = CgaSettings::paper();
         assert_eq!(s.population(), 64);
         assert_eq!(s.generations(), 2000);
-        assert_eq!(s.moves(), 100);
+        assert_eq!(s.moves(), crate::model::MOVES_PER_EVALUATION);
         assert_eq!((s.start_genes(), s.iterative_genes()), (1, 12));
         assert_eq!(s.dfs.iterations, 16);
         assert_eq!((s.dfs.min_individuals, s.dfs.max_individuals), (1, 2));
@@ -731,6 +706,13 @@ mod tests {
         assert_eq!(paper.population, 32);
         assert!(!paper.dfs.enabled);
         assert_eq!(paper.dfs.iterations, 16);
+        let inline = "mutation = { mutate_rate = 0.03 }\n";
+        let inline = CgaConfig::from_toml(inline, Some(Preset::Paper)).unwrap();
+        assert_eq!(inline.mutation.mutate_rate.get(), 0.03);
+        assert_eq!(
+            inline.mutation.gene_mutate,
+            CgaConfig::default().mutation.gene_mutate
+        );
         let improved = CgaConfig::from_toml("[dfs]\niterations = 8\n", None).unwrap();
         assert_eq!(improved.dfs.iterations, 8);
         assert!(improved.dfs.task_genes && improved.dfs.elite);

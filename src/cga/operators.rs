@@ -813,7 +813,7 @@ mod tests {
             mutation: crate::cga::config::MutationConfig {
                 gene_replace: false,
                 mutate_rate: Probability::ONE,
-                ..Default::default()
+                ..crate::cga::config::CgaConfig::default().mutation
             },
             ..Default::default()
         }

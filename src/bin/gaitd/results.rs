@@ -8,9 +8,10 @@ use crate::evolve::{
 use anyhow::{Context, Result};
 use gaitd::body::BodyPlan;
 use gaitd::capabilities::Capabilities;
-use gaitd::cga::config::{CgaConfig, Probability, Representation};
+use gaitd::cga::config::{CgaConfig, Preset, Probability, Representation};
 use gaitd::model::optimum::upper_bound;
 use gaitd::model::{Model, StabilityReading, Weights};
+use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::io::IsTerminal;
@@ -54,8 +55,7 @@ struct Reading {
     reading: String,
     /// The paper's sentence the reading rests on.
     sentence: String,
-    /// Fields over the `paper` preset (the fields of docs/cga.md), which are its defaults.
-    #[serde(default)]
+    /// Fields over the `paper` preset (the fields of docs/cga.md), laid over it as it is read.
     cga: CgaConfig,
 }
 
@@ -71,8 +71,21 @@ fn load_readings(path: &std::path::Path) -> Result<Vec<(Reading, CgaConfig)>> {
     }
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("reading the readings file {}", path.display()))?;
-    let file: ReadingsFile =
-        toml::from_str(&text).with_context(|| format!("in readings file {}", path.display()))?;
+    let context = || format!("in readings file {}", path.display());
+    let mut root = toml::de::DeTable::parse(&text).with_context(context)?;
+    if let Some(toml::de::DeValue::Array(readings)) = root
+        .get_mut()
+        .get_mut("reading")
+        .map(toml::Spanned::get_mut)
+    {
+        for reading in readings.iter_mut() {
+            if let toml::de::DeValue::Table(reading) = reading.get_mut() {
+                Preset::lay_under_key(reading, "cga", Some(Preset::Paper)).with_context(context)?;
+            }
+        }
+    }
+    let file =
+        ReadingsFile::deserialize(toml::de::Deserializer::from(root)).with_context(context)?;
     Ok(file
         .reading
         .into_iter()
