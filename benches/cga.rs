@@ -27,7 +27,7 @@ fn full_runs(c: &mut Criterion) {
                         model.clone(),
                         1,
                     );
-                    for _ in 0..settings.generations() {
+                    for _ in 0..settings.generations {
                         black_box(engine.step());
                     }
                     engine.best().fitness

@@ -464,7 +464,7 @@ mod tests {
         assert_eq!(settings("").unwrap().cga, improved);
         assert_ne!(improved, CgaConfig::default().check().unwrap());
         let s = settings("[cga]\npreset = \"paper\"\npopulation = 32\n").unwrap();
-        assert_eq!(s.cga.population(), 32);
+        assert_eq!(s.cga.population, 32);
         assert!(settings("[cga]\npopulaton = 32\n").is_err());
         assert!(settings("[cga]\nguard_limit = 10\n").is_err());
     }

@@ -72,7 +72,7 @@ impl Learner {
                 let gait = &active.gait;
                 evaluate_guarded(
                     self.engine.model(),
-                    Play::gait(gait, settings.moves()),
+                    Play::gait(gait, settings.moves),
                     self.engine.guard(),
                 )
                 .fitness()

@@ -249,17 +249,16 @@ impl Preset {
 #[serde(deny_unknown_fields)]
 pub struct CgaConfig {
     pub representation: Representation,
-    /// Individuals per generation (section 5: 64).
+    /// Individuals per generation.
     pub population: usize,
-    /// Generations of an offline run and the horizon over which the temperature falls (2000).
+    /// Generations of an offline run and the horizon over which the temperature falls.
     pub generations: u64,
-    /// Moves per fitness evaluation (100).
+    /// Moves per fitness evaluation.
     pub moves: u32,
-    /// Genes of a fixed-length start section (1).
+    /// Genes of a fixed-length start section and of its iterative section.
     pub start_genes: usize,
-    /// Genes of a fixed-length iterative section (12).
     pub iterative_genes: usize,
-    /// Largest repetition count of a randomly made gene (the 8-bit range: 255).
+    /// Repetitions of a randomly made gene are drawn from `0..=` this.
     pub initial_max_repetitions: u8,
     /// Keep the best individual unchanged into the next generation.
     pub elitism: bool,
@@ -362,7 +361,7 @@ pub struct DfsConfig {
     pub enabled: bool,
     pub min_individuals: usize,
     pub max_individuals: usize,
-    /// Bit flips tried per individual (16).
+    /// Bit flips tried per individual.
     pub iterations: u32,
     /// Keep a flip that leaves the fitness unchanged (drift across plateaus).
     pub accept_equal: bool,
@@ -609,34 +608,6 @@ impl CgaSettings {
             .check()
             .expect("the improved configuration is valid")
     }
-
-    pub fn representation(&self) -> Representation {
-        self.representation
-    }
-    pub fn population(&self) -> usize {
-        self.population
-    }
-    pub fn generations(&self) -> u64 {
-        self.generations
-    }
-    pub fn moves(&self) -> u32 {
-        self.moves
-    }
-    pub fn start_genes(&self) -> usize {
-        self.start_genes
-    }
-    pub fn iterative_genes(&self) -> usize {
-        self.iterative_genes
-    }
-    pub fn coordinators(&self) -> bool {
-        self.coordinators
-    }
-    pub fn inhibitors(&self) -> bool {
-        self.inhibitors
-    }
-    pub fn temperature(&self) -> &TemperatureConfig {
-        &self.temperature
-    }
 }
 
 #[cfg(test)]
@@ -646,10 +617,10 @@ mod tests {
     #[test]
     fn defaults_are_the_papers_and_validate() {
         let s = CgaSettings::paper();
-        assert_eq!(s.population(), 64);
-        assert_eq!(s.generations(), 2000);
-        assert_eq!(s.moves(), crate::model::MOVES_PER_EVALUATION);
-        assert_eq!((s.start_genes(), s.iterative_genes()), (1, 12));
+        assert_eq!(s.population, 64);
+        assert_eq!(s.generations, 2000);
+        assert_eq!(s.moves, crate::model::MOVES_PER_EVALUATION);
+        assert_eq!((s.start_genes, s.iterative_genes), (1, 12));
         assert_eq!(s.dfs.iterations, 16);
         assert_eq!((s.dfs.min_individuals, s.dfs.max_individuals), (1, 2));
     }

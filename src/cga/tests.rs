@@ -216,7 +216,7 @@ fn a_new_model_is_taken_up_by_each_policy() {
                 assert_eq!(same, was);
             }
             AdaptationPolicy::RestartRandom => {
-                assert_eq!(engine.temperature(), s.temperature().initial);
+                assert_eq!(engine.temperature(), s.temperature.initial);
             }
             AdaptationPolicy::RandomImmigrants { .. } => {
                 let kept = after
@@ -323,7 +323,7 @@ fn a_stagnating_population_restarts_and_the_best_survives() {
                 .filter(|m| population_before.contains(m))
                 .count();
             assert!(kept <= 1, "{kept} individuals survived the restart");
-            assert_eq!(engine.temperature(), s.temperature().initial);
+            assert_eq!(engine.temperature(), s.temperature.initial);
         }
     }
     assert!(restarts > 0);

@@ -86,7 +86,7 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
     let settings = preset.config().check()?;
     // The yardstick is the best fitness over the CGA's own horizon (its moves per evaluation),
     // which includes the start transient; the long-run optimum when that cannot be solved.
-    let (optimum, exact) = match solve_horizon(&damaged_model, settings.moves(), &limits)? {
+    let (optimum, exact) = match solve_horizon(&damaged_model, settings.moves, &limits)? {
         Ok(horizon) => (horizon.evaluation.fitness(), true),
         Err(_) => match solve(&damaged_model, &limits)? {
             Solution::Exact(optimum) => (optimum.gain.fitness(), true),

@@ -470,7 +470,7 @@ fn write_outputs(dir: &Path, batch: &Batch, results: &[RunResult]) -> Result<()>
         batch.plan.legs(),
         results.len(),
         if results.len() == 1 { "" } else { "s" },
-        batch.settings.population()
+        batch.settings.population
     );
     write_curve_svg(
         &dir.join("curve.svg"),
@@ -525,7 +525,7 @@ pub fn batch_from_args(args: &Args) -> Result<Batch> {
     };
     Ok(Batch {
         plan: args.legs,
-        generations: settings.generations(),
+        generations: settings.generations,
         settings,
         model,
         seed: args.seed,
@@ -546,7 +546,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let report = serde_json::json!({
             "legs": batch.plan.legs(),
             "generations": batch.generations,
-            "population": batch.settings.population(),
+            "population": batch.settings.population,
             "reference": batch.reference,
             "settings": batch.settings,
             "runs": results,
