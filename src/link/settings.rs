@@ -357,48 +357,55 @@ impl LinkSettings {
             max: driver.reconnect_max,
         };
         let mut serial = driver.serial;
-        let (period_us, period_ms) = (period.as_micros(), period.as_millis());
-        let late = streamer.late_threshold;
-        let late_expected = format!("expected less than the period ({period_us} us)");
-        SettingError::require(
-            late < period,
-            "streamer.late_threshold_us",
-            late.as_micros(),
-            late_expected,
-        )?;
-        let spin_expected = format!(
-            "expected at most a quarter of the period ({} us)",
-            period_us / 4
-        );
-        SettingError::require(
-            streamer.spin * 4 <= period,
-            "streamer.spin_us",
-            streamer.spin.as_micros(),
-            spin_expected,
-        )?;
-        let (initial, max) = (reconnect.initial.as_millis(), reconnect.max.as_millis());
-        let max_expected = format!("expected at least driver.reconnect_initial_ms ({initial})");
-        SettingError::require(initial <= max, "driver.reconnect_max_ms", max, max_expected)?;
-        let timeout = serial.write_timeout;
-        let timeout_expected = format!("expected less than streamer.period_ms ({period_ms})");
-        SettingError::require(
-            timeout < period,
-            "driver.serial.write_timeout_ms",
-            timeout.as_millis(),
-            timeout_expected,
-        )?;
+        let (us, ms) = (|d: Duration| d.as_micros(), |d: Duration| d.as_millis());
+        let (late, spin, timeout) = (streamer.late_threshold, streamer.spin, serial.write_timeout);
         let frame = serial.frame_time();
         let frame_expected = format!(
-            "a {} frame takes {} us at this rate: expected a rate whose frame is shorter than the {period_ms} ms period",
+            "a {} frame takes {} us at this rate: expected a rate whose frame is shorter than the {} ms period",
             serial.framing.name(),
-            frame.as_micros()
+            us(frame),
+            ms(period)
         );
-        SettingError::require(
-            frame < period,
-            "driver.serial.baud",
-            serial.baud,
-            frame_expected,
-        )?;
+        for (holds, key, value, expected) in [
+            (
+                late < period,
+                "streamer.late_threshold_us",
+                us(late),
+                format!("expected less than the period ({} us)", us(period)),
+            ),
+            (
+                spin * 4 <= period,
+                "streamer.spin_us",
+                us(spin),
+                format!(
+                    "expected at most a quarter of the period ({} us)",
+                    us(period) / 4
+                ),
+            ),
+            (
+                reconnect.initial <= reconnect.max,
+                "driver.reconnect_max_ms",
+                ms(reconnect.max),
+                format!(
+                    "expected at least driver.reconnect_initial_ms ({})",
+                    ms(reconnect.initial)
+                ),
+            ),
+            (
+                timeout < period,
+                "driver.serial.write_timeout_ms",
+                ms(timeout),
+                format!("expected less than streamer.period_ms ({})", ms(period)),
+            ),
+            (
+                frame < period,
+                "driver.serial.baud",
+                serial.baud.into(),
+                frame_expected,
+            ),
+        ] {
+            SettingError::require(holds, key, value, expected)?;
+        }
         let parport_mode = driver.parport.port_mode()?;
         let guard = guard.limits(legs)?;
         let kind = spec.map_or(driver.kind, |spec| spec.kind);
