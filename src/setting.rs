@@ -39,24 +39,22 @@ impl SettingError {
         }
     }
 
-    /// `value` of `key` in `low..=high`, the same rule and words as the deserializers below; an
-    /// infinite `high` means "finite and at least `low`".
+    /// `value` of `key` in `low..=high`, in the same words as the deserializers below.
     pub fn check_range<T: PartialOrd + Display>(
         key: &str,
         value: T,
         low: T,
         high: T,
     ) -> Result<(), SettingError> {
-        // NaN fails both comparisons; an infinite number (only floats print "inf") is never in.
-        if low <= value && value <= high && value.to_string() != "inf" {
-            Ok(())
-        } else {
-            Err(SettingError::new(
-                key,
-                &value,
-                expected_range("", low, high, ""),
-            ))
-        }
+        let expected = expected_range("", &low, &high, "");
+        SettingError::require(low <= value && value <= high, key, &value, expected)
+    }
+
+    /// A finite `value` of `key` in `low..=high` (an infinite `high`: at least `low`).
+    pub fn check_finite(key: &str, value: f64, low: f64, high: f64) -> Result<(), SettingError> {
+        float_in::<serde::de::value::Error>(value, low, high, "")
+            .map(drop)
+            .map_err(|e| SettingError::new(key, value, e.to_string()))
     }
 
     /// A TOML or range error of `text`, named by the key it points at (`[table]` header plus the
@@ -235,10 +233,11 @@ mod tests {
         let error = SettingError::check_range("a", 4, 1, 3).unwrap_err();
         assert_eq!(error.to_string(), "a = 4: expected from 1 to 3");
         for bad in [f64::NAN, f64::INFINITY, -0.5] {
-            assert!(SettingError::check_range("t", bad, 0.0, f64::INFINITY).is_err());
+            assert!(SettingError::check_finite("t", bad, 0.0, f64::INFINITY).is_err());
         }
+        assert!(SettingError::check_finite("t", 1e300, 0.0, f64::INFINITY).is_ok());
         assert_eq!(
-            SettingError::check_range("t", -1.0, 0.0, f64::INFINITY)
+            SettingError::check_finite("t", -1.0, 0.0, f64::INFINITY)
                 .unwrap_err()
                 .expected,
             "expected a finite number of at least 0"

@@ -575,7 +575,7 @@ impl CgaConfig {
             ("gene_eval.good_at_least", g.good_at_least, -1.0, 1.0),
             ("gene_eval.trim_below", g.trim_below, -1.0, 1.0),
         ] {
-            SettingError::check_range(&format!("cga.{key}"), value, low, high)?;
+            SettingError::check_finite(&format!("cga.{key}"), value, low, high)?;
         }
         Ok(CgaSettings(self))
     }
