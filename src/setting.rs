@@ -64,7 +64,9 @@ impl SettingError {
         let Some(span) = error.span() else {
             return SettingError::new("config", "", message);
         };
-        let before = &text[..span.start.min(text.len())];
+        // A span always falls on a character boundary of the text it came from; anything else
+        // (a span of another text) names the whole text rather than panicking.
+        let before = text.get(..span.start).unwrap_or(text);
         let line_number = before.matches('\n').count() + 1;
         let line_start = before.rfind('\n').map_or(0, |i| i + 1);
         let line = text[line_start..].lines().next().unwrap_or("");

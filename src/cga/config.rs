@@ -476,7 +476,8 @@ impl CgaConfig {
             SettingError::check_range(&format!("cga.{key}"), value, low, high)
         };
         let (g, d, v) = (&self.gene_eval, &self.dfs, &self.variable);
-        range("population", self.population, 2, MAX_POPULATION)?;
+        let (population, repetitions) = (self.population, MAX_REPETITIONS.into());
+        range("population", population, 2, MAX_POPULATION)?;
         SettingError::check_range("cga.generations", self.generations, 1, MAX_GENERATIONS)?;
         for (key, value, low, high) in [
             ("moves", self.moves as usize, 1, MAX_SECTION_LEN),
@@ -491,19 +492,19 @@ impl CgaConfig {
                 "initial_max_repetitions",
                 self.initial_max_repetitions.into(),
                 1,
-                255,
+                repetitions,
             ),
             (
                 "gene_eval.refill_max_repetitions",
                 g.refill_max_repetitions.into(),
                 1,
-                255,
+                repetitions,
             ),
             (
                 "gene_eval.max_individuals",
                 g.max_individuals,
                 0,
-                self.population,
+                population,
             ),
             (
                 "gene_eval.min_individuals",
@@ -511,7 +512,7 @@ impl CgaConfig {
                 0,
                 g.max_individuals,
             ),
-            ("dfs.max_individuals", d.max_individuals, 0, self.population),
+            ("dfs.max_individuals", d.max_individuals, 0, population),
             (
                 "dfs.min_individuals",
                 d.min_individuals,
