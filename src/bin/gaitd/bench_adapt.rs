@@ -82,11 +82,11 @@ pub fn run(args: AdaptationArgs) -> Result<ExitCode> {
         threads: 2,
         ..OptimumLimits::default()
     };
-    let preset: Preset = args.preset.parse()?;
+    let preset: Preset = args.preset.parse().map_err(anyhow::Error::msg)?;
     let settings = preset.config().check()?;
     // The yardstick is the best fitness over the CGA's own horizon (its moves per evaluation),
     // which includes the start transient; the long-run optimum when that cannot be solved.
-    let (optimum, exact) = match solve_horizon(&damaged_model, settings.moves(), &limits)? {
+    let (optimum, exact) = match solve_horizon(&damaged_model, settings.moves, &limits)? {
         Ok(horizon) => (horizon.evaluation.fitness(), true),
         Err(_) => match solve(&damaged_model, &limits)? {
             Solution::Exact(optimum) => (optimum.gain.fitness(), true),

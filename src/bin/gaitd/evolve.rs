@@ -226,18 +226,13 @@ pub fn quadripod_fitness(model: &Model) -> f64 {
 }
 
 pub fn load_settings(path: Option<&PathBuf>, preset: Option<Preset>) -> Result<CgaConfig> {
-    let (file_preset, table) = match path {
-        None => (None, toml::Table::new()),
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading CGA configuration {}", path.display()))?;
-            CgaConfig::split_preset(&text)
-                .with_context(|| format!("in CGA configuration {}", path.display()))?
-        }
+    let Some(path) = path else {
+        return Ok(preset.unwrap_or_default().config());
     };
-    let base = preset.or(file_preset).unwrap_or(Preset::Improved).config();
-    let shown = path.map(|p| p.display().to_string()).unwrap_or_default();
-    CgaConfig::overlay(&base, table).with_context(|| format!("in CGA configuration {shown}"))
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading CGA configuration {}", path.display()))?;
+    CgaConfig::from_toml(&text, preset)
+        .with_context(|| format!("in CGA configuration {}", path.display()))
 }
 
 fn run_one(batch: &Batch, run: usize, progress: Option<&ProgressBar>) -> RunResult {
@@ -475,7 +470,7 @@ fn write_outputs(dir: &Path, batch: &Batch, results: &[RunResult]) -> Result<()>
         batch.plan.legs(),
         results.len(),
         if results.len() == 1 { "" } else { "s" },
-        batch.settings.population()
+        batch.settings.population
     );
     write_curve_svg(
         &dir.join("curve.svg"),
@@ -530,7 +525,7 @@ pub fn batch_from_args(args: &Args) -> Result<Batch> {
     };
     Ok(Batch {
         plan: args.legs,
-        generations: settings.generations(),
+        generations: settings.generations,
         settings,
         model,
         seed: args.seed,
@@ -551,7 +546,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let report = serde_json::json!({
             "legs": batch.plan.legs(),
             "generations": batch.generations,
-            "population": batch.settings.population(),
+            "population": batch.settings.population,
             "reference": batch.reference,
             "settings": batch.settings,
             "runs": results,
