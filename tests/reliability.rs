@@ -573,7 +573,9 @@ fn bench_crash_loses_no_acknowledged_update() {
 #[test]
 fn bench_soak_runs_and_the_daemon_stops_cleanly() {
     let report = bench(&["soak", "--minutes", "0.1", "--every-s", "1"]);
-    assert!(report["samples"].as_array().unwrap().len() >= 5, "{report}");
+    // The bench takes at least two samples however slow the machine (growth is measured from the
+    // second); how many fit in 6 s depends on the load, so the count is not the test.
+    assert!(report["samples"].as_array().unwrap().len() >= 2, "{report}");
     assert_eq!(report["exit_code"], 0, "{report}");
     assert_eq!(report["panics"], 0, "{report}");
     assert_eq!(report["thread_growth"], 0, "{report}");
