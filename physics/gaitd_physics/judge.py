@@ -14,6 +14,7 @@ import json
 import math
 import sys
 import tempfile
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,7 @@ from . import params as P
 from . import robot as robot_module
 from .calibrate import calibrate, capability_toml
 from .damage import parse_damages
-from .gait import Gait, alternating, parse_any, parse_json, reference_gaits
+from .gait import Gait, alternating, parse_json, reference_gaits
 from .report import CATALOGUE, MOVES, RANDOM_SEED, Binaries, random_gaits
 from .stats import spearman
 
@@ -42,6 +43,8 @@ VARIANTS: list[tuple[str, dict[str, float]]] = [
 ]
 SCALED = {"stroke_length"}
 
+Log = Callable[[str], None]
+
 _VARIANT: dict[str, float] = {}
 _EVALUATORS: dict[tuple[int, tuple[str, ...]], Any] = {}
 
@@ -55,9 +58,7 @@ def _use_variant(changes: dict[str, float]) -> None:
 
     def varied(legs: int) -> P.RobotParameters:
         base = nominal(legs)
-        fields = {
-            k: (getattr(base, k) * v if k in SCALED else v) for k, v in _VARIANT.items()
-        }
+        fields = {k: (getattr(base, k) * v if k in SCALED else v) for k, v in _VARIANT.items()}
         return dataclasses.replace(base, **fields)
 
     robot_module.parameters = varied  # type: ignore[assignment]
@@ -135,7 +136,7 @@ def _rho(points: list[dict[str, Any]], x: str, y: str) -> float:
     return float(spearman([p[x] for p in points], [p[y] for p in points]))
 
 
-def ranking(bins: Binaries, physics: Physics, repo: Path, winners: int, log) -> dict[str, Any]:
+def ranking(bins: Binaries, physics: Physics, repo: Path, winners: int, log: Log) -> dict[str, Any]:
     """Section 1's gait set (physics outcomes reused from docs/reality/points.json: physics does
     not depend on the model), plus version 2's CGA winners and optimum witnesses, deduplicated."""
     saved = json.loads((repo / "docs/reality/points.json").read_text())
@@ -248,7 +249,7 @@ def _robot_case(
     n_random: int,
     generations: int,
     seed: int,
-    log,
+    log: Log,
 ) -> dict[str, Any]:
     """Calibrate the robot, solve the model on the measurement, walk the witnesses and the
     unadapted gait, and search physics directly (seeded from random gaits and the references)."""
@@ -264,9 +265,7 @@ def _robot_case(
     log(f"  physics of {len(gaits)} gaits")
     outcomes = physics.run(legs, gaits, damage, changes)
     n_w = len(witnesses)
-    seeds = [
-        (_mm_s(o), g, o) for g, o in zip(gaits[n_w + 1 :], outcomes[n_w + 1 :], strict=True)
-    ]
+    seeds = [(_mm_s(o), g, o) for g, o in zip(gaits[n_w + 1 :], outcomes[n_w + 1 :], strict=True)]
     rng = np.random.default_rng(RANDOM_SEED + 200 + seed)
     log("  physics search")
     best_mm_s, best_gait, best_outcome, evaluations = _search(
@@ -313,7 +312,7 @@ def _robot_case(
     }
 
 
-def damages(bins: Binaries, physics: Physics, n_random: int, generations: int, log) -> Any:
+def damages(bins: Binaries, physics: Physics, n_random: int, generations: int, log: Log) -> Any:
     healthy = {legs: _witnesses(_optimum(bins, legs))[0][1] for legs in (6, 8)}
     out = []
     for i, (legs, label, damage) in enumerate(CATALOGUE):
@@ -327,7 +326,7 @@ def damages(bins: Binaries, physics: Physics, n_random: int, generations: int, l
     return out
 
 
-def robustness(bins: Binaries, physics: Physics, n_random: int, generations: int, log) -> Any:
+def robustness(bins: Binaries, physics: Physics, n_random: int, generations: int, log: Log) -> Any:
     """Each parameter variant, healthy six legs and six legs with leg 0 disabled: the unadapted
     gait is the healthy nominal optimum witness."""
     healthy = _witnesses(_optimum(bins, 6))[0][1]
@@ -342,6 +341,56 @@ def robustness(bins: Binaries, physics: Physics, n_random: int, generations: int
             case["legs"] = 6
             out.append(case)
     return out
+
+
+def reference_ranking(repo: Path) -> dict[str, Any]:
+    """Section 1's distinct gaits scored by tests/reference_model/model.py (which
+    tests/independent_model.rs holds equal to `gaitd evaluate`, both versions), against the
+    physics outcomes saved in docs/reality/points.json: no binary and no new physics needed."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "reference_model", repo / "tests/reference_model/model.py"
+    )
+    assert spec is not None and spec.loader is not None
+    reference = importlib.util.module_from_spec(spec)
+    sys.modules["reference_model"] = reference
+    spec.loader.exec_module(reference)
+    saved = json.loads((repo / "docs/reality/points.json").read_text())
+    result: dict[str, Any] = {}
+    for legs in (6, 8):
+        caps = reference.default_capabilities(legs)
+        seen: dict[Any, dict[str, Any]] = {}
+        for p in saved[str(legs)]:
+            gait = parse_json(json.dumps(p["gait"]))
+            if _key(gait) in seen:
+                continue
+            model_gait = reference.Gait(legs, list(gait.start), list(gait.iterative))
+            v2 = reference.evaluate(model_gait, caps, MOVES, model="v2")
+            paper = reference.evaluate(model_gait, caps, MOVES, model="paper")
+            seen[_key(gait)] = {
+                "group": p["group"],
+                "name": p["name"],
+                "model": float(v2["fitness"]),
+                "paper": float(paper["fitness"]),
+                "turn": float(v2["turn"]),
+                "mm_s": float(p["speed_m_s"]) * 1000.0,
+                "heading_deg": float(p["heading_deg"]),
+            }
+        points = list(seen.values())
+        top = _top_tenth(points)
+        top_paper = sorted(points, key=lambda q: -q["paper"])[: len(top)]
+        result[str(legs)] = {
+            "gaits": len(points),
+            "rho_all": _rho(points, "model", "mm_s"),
+            "rho_top": _rho(top, "model", "mm_s"),
+            "top": top,
+            "paper_rho_all": _rho(points, "paper", "mm_s"),
+            "paper_rho_top": _rho(top_paper, "paper", "mm_s"),
+            "rho_heading": _rho(points, "turn", "heading_deg"),
+            "points": points,
+        }
+    return result
 
 
 def _phase_rows(bins: Binaries, physics: Physics) -> list[list[float]]:
@@ -366,7 +415,9 @@ def _phase_rows(bins: Binaries, physics: Physics) -> list[list[float]]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m gaitd_physics.judge", description=__doc__)
     parser.add_argument(
-        "--part", choices=["ranking", "damages", "robustness", "phases"], required=True
+        "--part",
+        choices=["ranking", "reference-ranking", "damages", "robustness", "phases"],
+        required=True,
     )
     parser.add_argument("--repo", default=".")
     parser.add_argument("--jobs", type=int, default=2)
@@ -376,6 +427,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True)
     args = parser.parse_args(argv)
     repo = Path(args.repo).resolve()
+    if args.part == "reference-ranking":
+        Path(args.out).write_text(json.dumps(reference_ranking(repo), indent=1))
+        return 0
 
     def log(message: str) -> None:
         print(message, file=sys.stderr, flush=True)
