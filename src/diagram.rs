@@ -163,7 +163,7 @@ mod tests {
 
     #[test]
     fn tripod_chart_alternates_the_two_tripods() {
-        let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        let model = Model::paper(&Capabilities::defaults(BodyPlan::Six)).unwrap();
         let chart = to_terminal(&model, &reference::tripod(), 8, 0);
         let rows: Vec<&str> = chart.lines().collect();
         assert_eq!(rows.len(), 7);

@@ -472,8 +472,8 @@ mod tests {
 
     #[test]
     fn reference_gaits_classify() {
-        let six = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
-        let eight = Model::new(&Capabilities::defaults(BodyPlan::Eight)).unwrap();
+        let six = Model::paper(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        let eight = Model::paper(&Capabilities::defaults(BodyPlan::Eight)).unwrap();
         assert_eq!(classify(&six, &reference::tripod(), 0), GaitClass::Tripod);
         let paper_cycle = Gait::parse("-1\n100101101001\n011010010110\n").unwrap();
         assert_eq!(classify(&six, &paper_cycle, 0), GaitClass::Tripod);

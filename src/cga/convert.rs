@@ -410,7 +410,7 @@ mod tests {
 
     #[test]
     fn eight_legged_inhibitors_go_to_the_model_and_are_baked_for_the_robot() {
-        let model = Model::new(&Capabilities::defaults(BodyPlan::Eight)).unwrap();
+        let model = Model::paper(&Capabilities::defaults(BodyPlan::Eight)).unwrap();
         let expression = Expression {
             plan: BodyPlan::Eight,
             coordinators: false,

@@ -734,7 +734,7 @@ mod tests {
                 };
                 caps = caps.patched(crate::capabilities::LegSelector::All, &patch).unwrap();
             }
-            let model = Model::new(&caps).unwrap();
+            let model = Model::paper(&caps).unwrap();
             let mask = plan.activation_mask();
             // Some actuators held in every activation, so the guard has work to do.
             let start: Vec<Activation> = start.iter().map(|&w| Activation(w & mask)).collect();
@@ -778,7 +778,7 @@ mod tests {
     fn evaluator_equals_evaluate_guarded_of_the_full_gait() {
         let mut rng = Pcg64::seed_from_u64(11);
         for plan in BodyPlan::ALL {
-            let model = Model::new(&Capabilities::defaults(plan)).unwrap();
+            let model = Model::paper(&Capabilities::defaults(plan)).unwrap();
             let mut uneven = GuardLimits::uniform(4);
             uneven.0[3] = 0;
             uneven.0[6] = 9;
@@ -821,7 +821,7 @@ mod tests {
 
     #[test]
     fn tripod_never_trips_and_a_held_lift_scores_as_guarded() {
-        let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        let model = Model::paper(&Capabilities::defaults(BodyPlan::Six)).unwrap();
         let tripod = reference::tripod();
         assert_eq!(longest_hold(tripod.start(), tripod.iterative(), 100), 2);
         assert_eq!(

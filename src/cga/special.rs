@@ -370,7 +370,7 @@ mod tests {
     use rand::SeedableRng;
 
     fn six() -> (Model, Evaluator) {
-        let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        let model = Model::paper(&Capabilities::defaults(BodyPlan::Six)).unwrap();
         let expression = Expression {
             plan: BodyPlan::Six,
             coordinators: true,

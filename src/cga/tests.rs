@@ -10,7 +10,7 @@ use crate::guard::GuardLimits;
 use crate::model::Model;
 
 fn model(plan: BodyPlan) -> Model {
-    Model::new(&Capabilities::defaults(plan)).unwrap()
+    Model::paper(&Capabilities::defaults(plan)).unwrap()
 }
 
 fn settings(base: CgaConfig, population: usize, generations: u64) -> CgaSettings {
@@ -185,7 +185,7 @@ fn a_new_model_is_taken_up_by_each_policy() {
             },
         )
         .unwrap();
-    let weak = Model::new(&weak).unwrap();
+    let weak = Model::paper(&weak).unwrap();
     let s = settings(CgaConfig::improved(), 32, 200);
     for policy in [
         AdaptationPolicy::Continue,

@@ -170,7 +170,7 @@ mod tests {
 
     #[test]
     fn the_sim_walks_the_tripod_as_the_model_scores_it() {
-        let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        let model = Model::paper(&Capabilities::defaults(BodyPlan::Six)).unwrap();
         let tripod = reference::tripod();
         let expected = model.evaluate_sections(tripod.start(), tripod.iterative(), 100, 0);
         let (mut robot, handle) = SimRobot::new(model);
@@ -189,7 +189,7 @@ mod tests {
 
     #[test]
     fn lifting_every_leg_is_unstable_and_goes_nowhere() {
-        let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        let model = Model::paper(&Capabilities::defaults(BodyPlan::Six)).unwrap();
         let (mut robot, handle) = SimRobot::new(model);
         robot.write(Activation(0b0101_0101_0101)).unwrap();
         let snapshot = handle.snapshot();

@@ -386,6 +386,11 @@ impl Model {
         Model::with_weights(capabilities, Weights::defaults(capabilities.plan()))
     }
 
+    /// The paper's model (version 1) on these capabilities.
+    pub fn paper(capabilities: &Capabilities) -> Result<Model, ModelError> {
+        Model::with_weights(capabilities, Weights::paper(capabilities.plan()))
+    }
+
     pub fn with_weights(
         capabilities: &Capabilities,
         weights: Weights,

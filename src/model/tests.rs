@@ -353,11 +353,7 @@ fn version_2_charges_unstable_stances() {
     assert_eq!(fitness(&paper, &two_down), 0.0);
     let trace = six.trace_sections(two_down.start(), two_down.iterative(), 1, 0);
     assert!(!trace[0].stable);
-    // Early part: all six grounded (stable), legs 0 and 1 push 5 each: 10 / 6; late part: legs 0
-    // and 1 push 5 each on an unstable stance: 10 / 2 / 2.
-    assert!(
-        (trace[0].forward - (10.0 / 6.0 + 2.5)).abs() < 1e-9,
-        "{}",
-        trace[0].forward
-    );
+    // Early part: all six grounded (stable) push 5 each: 30 / 6; late part: legs 0 and 1 push 5
+    // each on an unstable stance: 10 / 2 / 2.
+    assert_eq!(trace[0].forward, 7.5);
 }

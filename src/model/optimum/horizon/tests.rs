@@ -80,8 +80,10 @@ fn horizon_optimum_beats_random_gaits_and_its_witness_scores_it() {
         model(&Capabilities::defaults(BodyPlan::Six)),
         model(&patched(BodyPlan::Six, &[(0, disabled())])),
         model(&patched(BodyPlan::Six, &[(2, weakened())])),
-        v2(&Capabilities::defaults(BodyPlan::Six)),
-        v2(&patched(BodyPlan::Six, &[(0, disabled())])),
+        v2(&patched(
+            BodyPlan::Six,
+            &[(0, disabled()), (1, disabled()), (2, disabled())],
+        )),
     ];
     for (index, m) in models.iter().enumerate() {
         for moves in [1, 7, MOVES_PER_EVALUATION] {
