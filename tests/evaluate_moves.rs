@@ -6,7 +6,8 @@ use std::process::Command;
 
 fn evaluate(gait: &Path, moves: &str) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_gaitd"))
-        .args(["evaluate", "--json", "--moves", moves])
+        // The paper's model, whose tripod scores exactly 9.5 on every move.
+        .args(["evaluate", "--model", "paper", "--json", "--moves", moves])
         .arg(gait)
         .output()
         .expect("gaitd runs")
@@ -26,7 +27,7 @@ fn tripod_file(dir: &Path) -> std::path::PathBuf {
 fn the_tripod_is_exact_up_to_the_limit_and_refused_beyond() {
     let dir = tempfile::tempdir().unwrap();
     let gait = tripod_file(dir.path());
-    let model = gaitd::model::Model::new(&gaitd::capabilities::Capabilities::defaults(
+    let model = gaitd::model::Model::paper(&gaitd::capabilities::Capabilities::defaults(
         gaitd::body::BodyPlan::Six,
     ))
     .unwrap();

@@ -4,9 +4,11 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+/// `gaitd` on the paper's model, whose optima docs/optimum.md quotes.
 fn gaitd(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_gaitd"))
         .args(args)
+        .args(["--model", "paper"])
         .output()
         .expect("gaitd runs")
 }
