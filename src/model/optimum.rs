@@ -18,7 +18,7 @@ use std::cmp::Ordering;
 use std::collections::HashMap;
 
 pub use bound::{Bounded, UpperBound, best_known, upper_bound};
-pub use horizon::{HorizonOptimum, MAX_HORIZON_CELLS, solve_horizon};
+pub use horizon::{HorizonOptimum, MAX_HORIZON_CELLS, solve_horizon, solve_horizon_unless};
 
 /// How much work an exact solution may take.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -143,7 +143,19 @@ pub enum OptimumError {
     NotConverged { iterations: u32 },
     #[error("the witness gait is not a valid gait: {0}")]
     Witness(#[from] GaitError),
+    /// The caller's stop hook asked to abandon the computation (a `*_unless` function).
+    #[error("abandoned at the caller's request")]
+    Stopped,
 }
+
+/// The caller's hook, asked between pieces of work of about [`MOVES_PER_CHECK`] moves (and
+/// between passes): `true` abandons the computation with [`OptimumError::Stopped`]. The core has
+/// no clock or flag of its own; the daemon backs it with its cancellation flag and paces its CPU
+/// share in it. Called from every worker thread of a pass.
+pub type StopHook<'a> = &'a (dyn Fn() -> bool + Sync);
+
+/// Moves examined between two calls of the stop hook: about a millisecond of work.
+pub const MOVES_PER_CHECK: u64 = 1 << 20;
 
 /// The exact optimum when the state graph is within `limits`, otherwise the upper bound of
 /// [`bound::upper_bound`] with the best gait [`bound::best_known`] finds.
@@ -160,6 +172,15 @@ pub fn solve_exact(
     model: &Model,
     limits: &OptimumLimits,
 ) -> Result<Result<Optimum, NotExact>, OptimumError> {
+    solve_exact_unless(model, limits, &|| false)
+}
+
+/// [`solve_exact`], abandoned with [`OptimumError::Stopped`] as soon as `stop` says so.
+pub fn solve_exact_unless(
+    model: &Model,
+    limits: &OptimumLimits,
+    stop: StopHook,
+) -> Result<Result<Optimum, NotExact>, OptimumError> {
     let graph = match Graph::build(model, limits) {
         Ok(graph) => graph,
         Err(reason) => return Ok(Err(reason)),
@@ -167,9 +188,15 @@ pub fn solve_exact(
     let mut solver = Howard::new(&graph);
     let mut iterations = 0;
     loop {
+        if stop() {
+            return Err(OptimumError::Stopped);
+        }
         solver.evaluate();
         iterations += 1;
-        if !solver.improve(limits.threads.max(1)) {
+        if !solver
+            .improve(limits.threads.max(1), stop)
+            .ok_or(OptimumError::Stopped)?
+        {
             break;
         }
         if iterations >= limits.max_iterations {
@@ -645,6 +672,11 @@ impl Graph {
         })
     }
 
+    /// States a pass examines between two calls of the stop hook.
+    fn states_per_check(&self) -> usize {
+        (MOVES_PER_CHECK >> (2 * self.legs.len())).max(1) as usize
+    }
+
     /// Calls `visit(base, inner)` for every combination of the outer legs' outcomes from `state`:
     /// each move from `state` is `base.join(e)` for one `e` of `inner`.
     #[inline(always)]
@@ -772,24 +804,47 @@ fn scan_block<R: Rewards, const SINGLE_GAIN: bool>(
 fn split_states<T: Send, F: Fn(std::ops::Range<usize>) -> Vec<T> + Sync>(
     n: usize,
     threads: usize,
+    states_per_check: usize,
+    stop: StopHook,
     pass: F,
-) -> Vec<T> {
+) -> Option<Vec<T>> {
+    let states_per_check = states_per_check.max(1);
+    // Each worker asks the hook between blocks of states, so a stop never waits for a pass.
+    let run = |range: std::ops::Range<usize>| -> Option<Vec<T>> {
+        let mut out = Vec::with_capacity(range.len());
+        let mut from = range.start;
+        while from < range.end {
+            if stop() {
+                return None;
+            }
+            let to = (from + states_per_check).min(range.end);
+            out.extend(pass(from..to));
+            from = to;
+        }
+        Some(out)
+    };
     if threads <= 1 || n < 1024 {
-        return pass(0..n);
+        return run(0..n);
     }
     let chunk = n.div_ceil(threads);
-    let pass = &pass;
+    let run = &run;
     std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)
             .map(|t| {
                 let range = (t * chunk).min(n)..((t + 1) * chunk).min(n);
-                scope.spawn(move || pass(range))
+                scope.spawn(move || run(range))
             })
             .collect();
-        handles
+        let parts: Vec<Option<Vec<T>>> = handles
             .into_iter()
-            .flat_map(|h| h.join().expect("a pass over the states panicked"))
-            .collect()
+            .map(|h| h.join().expect("a pass over the states panicked"))
+            .collect();
+        parts
+            .into_iter()
+            .try_fold(Vec::with_capacity(n), |mut all, part| {
+                all.extend(part?);
+                Some(all)
+            })
     })
 }
 
@@ -979,9 +1034,16 @@ impl<'g> Howard<'g> {
     /// One improvement pass; returns whether the policy changed. States whose best move reaches a
     /// higher gain switch first (gain improvement); only when none can, states switch to moves
     /// that raise their relative value (bias improvement).
-    fn improve(&mut self, threads: usize) -> bool {
+    /// `None` when `stop` abandoned the pass (nothing changed).
+    fn improve(&mut self, threads: usize, stop: StopHook) -> Option<bool> {
         let this = &*self;
-        let candidates = split_states(self.graph.states, threads, |range| this.best_moves(range));
+        let candidates = split_states(
+            self.graph.states,
+            threads,
+            self.graph.states_per_check(),
+            stop,
+            |range| this.best_moves(range),
+        )?;
         let gain_step = candidates
             .iter()
             .enumerate()
@@ -1001,7 +1063,7 @@ impl<'g> Howard<'g> {
                 changed = true;
             }
         }
-        changed
+        Some(changed)
     }
 
     /// The witness from the relaxed state (index 0): a shortest path into an optimal cycle of the

@@ -7,7 +7,7 @@
 
 use super::{
     Candidate, Graph, NotExact, OptimumError, OptimumLimits, RewardArithmetic, RewardTable,
-    Rewards, scan_block, split_states,
+    Rewards, StopHook, scan_block, split_states,
 };
 use crate::activation::Activation;
 use crate::gait::Gait;
@@ -52,7 +52,17 @@ pub fn solve_horizon(
     moves: u32,
     limits: &OptimumLimits,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
-    solve_horizon_with(model, moves, limits, true)
+    solve_horizon_with(model, moves, limits, true, &|| false)
+}
+
+/// [`solve_horizon`], abandoned with [`OptimumError::Stopped`] as soon as `stop` says so.
+pub fn solve_horizon_unless(
+    model: &Model,
+    moves: u32,
+    limits: &OptimumLimits,
+    stop: StopHook,
+) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
+    solve_horizon_with(model, moves, limits, true, stop)
 }
 
 /// The best move from one state at one layer: its next state and activation bits.
@@ -89,12 +99,23 @@ fn layer_with<R: Rewards>(
 }
 
 /// `value_k` and its best moves from `value_{k-1}`; ties keep the first move enumerated, so the
-/// result does not depend on the thread count.
-fn layer(graph: &Graph, previous: &[i64], threads: usize) -> Vec<(i64, Choice)> {
-    split_states(graph.states, threads, |range| match &graph.reward_table {
-        Some(table) => layer_with(graph, previous, range, RewardTable(table)),
-        None => layer_with(graph, previous, range, RewardArithmetic(&graph.scores)),
-    })
+/// result does not depend on the thread count. `None` when `stop` abandoned it.
+fn layer(
+    graph: &Graph,
+    previous: &[i64],
+    threads: usize,
+    stop: StopHook,
+) -> Option<Vec<(i64, Choice)>> {
+    split_states(
+        graph.states,
+        threads,
+        graph.states_per_check(),
+        stop,
+        |range| match &graph.reward_table {
+            Some(table) => layer_with(graph, previous, range, RewardTable(table)),
+            None => layer_with(graph, previous, range, RewardArithmetic(&graph.scores)),
+        },
+    )
 }
 
 /// The smallest `p` with `values[k] = values[k - p] + c` for one constant `c`, and `c`.
@@ -141,6 +162,7 @@ fn solve_horizon_with(
     moves: u32,
     limits: &OptimumLimits,
     shortcut: bool,
+    stop: StopHook,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
     let graph = match Graph::build(model, limits) {
         Ok(graph) => graph,
@@ -161,7 +183,10 @@ fn solve_horizon_with(
             }));
         }
         let (layer_values, layer_choices): (Vec<i64>, Vec<Choice>) =
-            layer(&graph, &values[k - 1], threads).into_iter().unzip();
+            layer(&graph, &values[k - 1], threads, stop)
+                .ok_or(OptimumError::Stopped)?
+                .into_iter()
+                .unzip();
         values.push(layer_values);
         choices.push(layer_choices);
         if shortcut && k < moves as usize {

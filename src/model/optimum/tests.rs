@@ -379,3 +379,47 @@ fn quadripod_is_the_eight_legged_optimum_at_defaults() {
     assert!(optimum.gain.reaches(10 * TICKS_PER_UNIT));
     assert_eq!(optimum.solved_states, 6561);
 }
+
+/// The stop hook: asked during the computation, from every worker; once it says stop the answer
+/// is `Stopped`, and a hook that never stops changes nothing.
+#[test]
+fn a_stop_hook_abandons_both_solvers_and_a_silent_one_changes_nothing() {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    let m = model(&Capabilities::defaults(BodyPlan::Six));
+    for threads in [1, 2] {
+        let calls = AtomicU32::new(0);
+        let after = |n: u32| {
+            let calls = &calls;
+            move || calls.fetch_add(1, Ordering::Relaxed) >= n
+        };
+        calls.store(0, Ordering::Relaxed);
+        let stopped = solve_exact_unless(&m, &limits(threads), &after(2));
+        assert!(matches!(stopped, Err(OptimumError::Stopped)));
+        calls.store(0, Ordering::Relaxed);
+        let stopped = solve_horizon_unless(&m, MOVES_PER_EVALUATION, &limits(threads), &after(3));
+        assert!(matches!(stopped, Err(OptimumError::Stopped)));
+
+        let counted = AtomicU32::new(0);
+        let silent = || {
+            counted.fetch_add(1, Ordering::Relaxed);
+            false
+        };
+        let exact = solve_exact_unless(&m, &limits(threads), &silent)
+            .unwrap()
+            .unwrap();
+        assert_eq!(exact.gain, exact_with(&m, 1).gain);
+        assert_eq!(exact.witness, exact_with(&m, 1).witness);
+        let horizon = solve_horizon_unless(&m, MOVES_PER_EVALUATION, &limits(threads), &silent)
+            .unwrap()
+            .unwrap();
+        let plain = solve_horizon(&m, MOVES_PER_EVALUATION, &limits(1))
+            .unwrap()
+            .unwrap();
+        assert_eq!(horizon.evaluation, plain.evaluation);
+        assert_eq!(horizon.witness, plain.witness);
+        assert!(
+            counted.load(Ordering::Relaxed) > 2,
+            "the hook is asked during the work"
+        );
+    }
+}

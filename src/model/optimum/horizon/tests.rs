@@ -108,10 +108,10 @@ fn horizon_optimum_beats_random_gaits_and_its_witness_scores_it() {
 fn the_repetition_shortcut_changes_nothing() {
     let m = model(&patched(BodyPlan::Six, &[(0, disabled())]));
     for moves in [0, 1, 2, 37, 100] {
-        let fast = solve_horizon_with(&m, moves, &limits(1), true)
+        let fast = solve_horizon_with(&m, moves, &limits(1), true, &|| false)
             .unwrap()
             .unwrap();
-        let plain = solve_horizon_with(&m, moves, &limits(1), false)
+        let plain = solve_horizon_with(&m, moves, &limits(1), false, &|| false)
             .unwrap()
             .unwrap();
         assert_eq!(fast.evaluation, plain.evaluation, "{moves} moves");
