@@ -84,6 +84,7 @@ fn main() -> Result<()> {
             iterative: genes,
         },
         published_unix_ns,
+        source: gaitd::published::GaitSource::Cga,
     })?;
     println!(
         "serving {}/gait (iceoryx2 prefix {:?}, root {}) for {seconds} s",

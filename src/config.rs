@@ -6,6 +6,7 @@
 //! `check-config` and `gaitd run` accept exactly the same files. Every key is documented in
 //! config/gaitd.toml.
 
+pub use crate::anytime::SolverSettings;
 use crate::body::BodyPlan;
 use crate::capabilities::Capabilities;
 use crate::cga::config::{Preset, Probability};
@@ -149,6 +150,9 @@ float_range!(
     /// At least 1 %: below it the learner's sleeps stretch past any use (and past `Duration`).
     cpu_share, 0.01, 1.0, "a share of one core");
 float_range!(
+    /// From 0.1 %: the idle learner sleeps between 20 ms slices of work, up to 20 s.
+    idle_cpu_share, 0.001, 1.0, "a share of one core");
+float_range!(
     immigrant_fraction,
     0.01,
     0.99,
@@ -179,6 +183,22 @@ pub struct LearnerSettings {
     /// The best individual replaces the active gait when it is better by more than this (u/move).
     #[serde(deserialize_with = "publish_margin")]
     pub publish_margin: f64,
+    /// Share of one core while the active gait is certified optimal (`idle = "when_certified"`);
+    /// at most `cpu_share` (checked by `Settings::check`).
+    #[serde(deserialize_with = "idle_cpu_share")]
+    pub idle_cpu_share: f64,
+    /// Whether the learner drops to `idle_cpu_share` once its gait is certified optimal.
+    pub idle: IdlePolicy,
+}
+
+/// `[learner] idle`.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IdlePolicy {
+    /// Drop to `idle_cpu_share` while the active gait is certified optimal on the current model.
+    WhenCertified,
+    /// Always the full `cpu_share`: the population keeps its diversity moving.
+    Never,
 }
 
 /// 0 (no cap), or from 0.01 to 1e6 generations per second.
@@ -199,6 +219,8 @@ impl Default for LearnerSettings {
             adaptation_kind: Adaptation::Immigrants,
             immigrant_fraction: 0.25,
             publish_margin: 0.01,
+            idle_cpu_share: 0.02,
+            idle: IdlePolicy::WhenCertified,
         }
     }
 }
@@ -231,6 +253,7 @@ pub struct ConfigFile {
     pub streamer: StreamerSettings,
     pub guard: GuardSection,
     pub metrics: MetricsSettings,
+    pub solver: SolverSettings,
 }
 
 /// Command-line flags that override the file for the common cases.
@@ -254,6 +277,7 @@ pub struct Settings {
     pub ipc: IpcSettings,
     pub link: LinkSettings,
     pub metrics: MetricsSettings,
+    pub solver: SolverSettings,
 }
 
 /// Where state lives when the config does not say: systemd's `$STATE_DIRECTORY`, else
@@ -313,7 +337,19 @@ impl Settings {
             streamer,
             guard,
             metrics,
+            solver,
         } = file;
+        if learner.idle_cpu_share > learner.cpu_share {
+            return Err(SettingError::new(
+                "learner.idle_cpu_share",
+                learner.idle_cpu_share,
+                format!(
+                    "at most learner.cpu_share ({}): idling must not use more",
+                    learner.cpu_share
+                ),
+            )
+            .into());
+        }
         let link = LinkSections {
             driver,
             streamer,
@@ -346,6 +382,7 @@ impl Settings {
             ipc,
             link,
             metrics,
+            solver,
         })
     }
 }

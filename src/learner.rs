@@ -2,10 +2,23 @@
 //! individual replaces it, and what a new model version does. Time comes in as an argument; the
 //! daemon's learner thread is a thin loop around this.
 
+use crate::anytime::Certificate;
 use crate::cga::fitness::{Play, evaluate_guarded};
 use crate::cga::{AdaptationPolicy, CgaError, Engine, EngineSnapshot, GenerationSummary};
+use crate::gait::Gait;
 use crate::model::Model;
-use crate::published::PublishedGait;
+use crate::published::{ChromosomeKind, ChromosomeRecord, GaitSource, GeneRecord, PublishedGait};
+
+/// What became of a certificate offered to the learner.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Offered {
+    /// The certificate was for an older model version and was dropped.
+    pub stale: bool,
+    /// Witness gaits that joined the population.
+    pub adopted: usize,
+    /// The witness, published because it beats the active gait.
+    pub publication: Option<PublishedGait>,
+}
 
 /// The learner: the engine, the model version it learns on, and the gait the robot walks.
 #[derive(Debug)]
@@ -18,6 +31,10 @@ pub struct Learner {
     active_fitness: f64,
     publish_margin: f64,
     policy: AdaptationPolicy,
+    /// The solver's certificate of the current model version, once it has arrived.
+    certificate: Option<Certificate>,
+    /// The active gait's total score over the evaluation on the current model, in ticks.
+    active_ticks: Option<i64>,
 }
 
 impl Learner {
@@ -35,8 +52,10 @@ impl Learner {
             active_fitness: f64::NEG_INFINITY,
             publish_margin,
             policy,
+            certificate: None,
+            active_ticks: None,
         };
-        learner.active_fitness = learner.judge_active();
+        learner.rejudge_active();
         // A restored gait judged on an older model (the journal held newer capabilities than the
         // checkpoint) is re-stamped, so everything published is of one model version.
         if learner
@@ -64,19 +83,103 @@ impl Learner {
         Some(active.clone())
     }
 
-    fn judge_active(&self) -> f64 {
-        match &self.active {
-            None => f64::NEG_INFINITY,
-            Some(active) => {
-                let settings = self.engine.settings();
-                let gait = &active.gait;
-                evaluate_guarded(
-                    self.engine.model(),
-                    Play::gait(gait, settings.moves()),
-                    self.engine.guard(),
-                )
-                .fitness()
+    /// The active gait's fitness and ticks on the current model, as the guard plays it.
+    fn rejudge_active(&mut self) {
+        let evaluation = self.active.as_ref().map(|active| self.judge(&active.gait));
+        self.active_fitness = evaluation.map_or(f64::NEG_INFINITY, |e| e.fitness());
+        self.active_ticks = evaluation.map(|e| e.total_ticks);
+    }
+
+    fn judge(&self, gait: &Gait) -> crate::model::Evaluation {
+        evaluate_guarded(
+            self.engine.model(),
+            Play::gait(gait, self.engine.settings().moves()),
+            self.engine.guard(),
+        )
+    }
+
+    /// The solver's certificate of the current model, if it has arrived.
+    pub fn certificate(&self) -> Option<&Certificate> {
+        self.certificate.as_ref()
+    }
+
+    /// The active gait scores the exact optimum over the evaluation: the CGA cannot do better on
+    /// this model.
+    pub fn certified_optimal(&self) -> bool {
+        let optimum = self
+            .certificate
+            .as_ref()
+            .and_then(Certificate::horizon_ticks);
+        matches!((optimum, self.active_ticks), (Some(best), Some(active)) if active >= best)
+    }
+
+    /// Takes the solver's certificate of model version `version`, between two generations. A
+    /// certificate of an older version is dropped. Its witness gaits join the population
+    /// (`Engine::adopt`: in place of the worst individuals, no random number drawn), and the
+    /// 100-move witness is published, marked as the solver's, if it beats the active gait (by any
+    /// amount: the margin is there against churn between near-equal CGA gaits, and nothing can
+    /// beat a certified optimum). Deterministic: the same state and certificate give the same
+    /// population and publication.
+    pub fn offer(&mut self, certificate: Certificate, version: u64, now_unix_ns: u64) -> Offered {
+        if version != self.model_version {
+            return Offered {
+                stale: true,
+                adopted: 0,
+                publication: None,
+            };
+        }
+        let before = self.engine.best().fitness;
+        let mut adopted = 0;
+        let mut unadopted_witness = None;
+        for (index, witness) in certificate.witnesses().into_iter().enumerate() {
+            if self.engine.adopt(witness) {
+                adopted += 1;
+            } else if index == 0 && certificate.exact() {
+                unadopted_witness = Some(witness.clone());
             }
+        }
+        self.certificate = Some(certificate);
+        let best = self.engine.best().fitness;
+        let mut publication = None;
+        if best > before && best > self.active_fitness {
+            publication = Some(self.publish_best(now_unix_ns, GaitSource::Solver));
+        } else if let Some(witness) = unadopted_witness {
+            // The configured chromosome sizes cannot hold it: the robot still walks it.
+            let evaluation = self.judge(&witness);
+            if evaluation.fitness() > self.active_fitness {
+                let record = |list: &[crate::activation::Activation]| {
+                    list.iter()
+                        .map(|&activation| GeneRecord {
+                            activation,
+                            repetitions: 1,
+                        })
+                        .collect()
+                };
+                let published = PublishedGait {
+                    model_version: self.model_version,
+                    generation: self.engine.generation(),
+                    fitness: evaluation.fitness(),
+                    chromosome: ChromosomeRecord {
+                        kind: ChromosomeKind::Variable,
+                        coordinators: 0,
+                        inhibitors: 0,
+                        start: record(witness.start()),
+                        iterative: record(witness.iterative()),
+                    },
+                    gait: witness,
+                    published_unix_ns: now_unix_ns,
+                    source: GaitSource::Solver,
+                };
+                self.active_fitness = published.fitness;
+                self.active_ticks = Some(evaluation.total_ticks);
+                self.active = Some(published.clone());
+                publication = Some(published);
+            }
+        }
+        Offered {
+            stale: false,
+            adopted,
+            publication,
         }
     }
 
@@ -102,7 +205,7 @@ impl Learner {
     }
 
     /// Makes the engine's best individual the active gait.
-    fn publish_best(&mut self, now_unix_ns: u64) -> PublishedGait {
+    fn publish_best(&mut self, now_unix_ns: u64, source: GaitSource) -> PublishedGait {
         let best = self.engine.best();
         let published = PublishedGait {
             model_version: self.model_version,
@@ -111,9 +214,10 @@ impl Learner {
             gait: best.gait,
             chromosome: best.record,
             published_unix_ns: now_unix_ns,
+            source,
         };
-        self.active_fitness = published.fitness;
         self.active = Some(published.clone());
+        self.rejudge_active();
         published
     }
 
@@ -121,7 +225,7 @@ impl Learner {
     pub fn publish_if_none(&mut self, now_unix_ns: u64) -> Option<PublishedGait> {
         self.active
             .is_none()
-            .then(|| self.publish_best(now_unix_ns))
+            .then(|| self.publish_best(now_unix_ns, GaitSource::Cga))
     }
 
     /// One generation; returns the gait to publish when the best beats the active gait by more
@@ -140,8 +244,8 @@ impl Learner {
     ) -> Option<(GenerationSummary, Option<PublishedGait>)> {
         let summary = self.engine.step_unless(stop)?;
         let beats_active = summary.best_fitness > self.active_fitness + self.publish_margin;
-        let publication =
-            (self.active.is_none() || beats_active).then(|| self.publish_best(now_unix_ns));
+        let publication = (self.active.is_none() || beats_active)
+            .then(|| self.publish_best(now_unix_ns, GaitSource::Cga));
         Some((summary, publication))
     }
 
@@ -159,10 +263,11 @@ impl Learner {
     ) -> Result<Option<PublishedGait>, CgaError> {
         self.engine.replace_model(model, self.policy)?;
         self.model_version = version;
-        self.active_fitness = self.judge_active();
+        self.certificate = None;
+        self.rejudge_active();
         let best = self.engine.best().fitness;
         if self.active.is_none() || best > self.active_fitness {
-            return Ok(Some(self.publish_best(now_unix_ns)));
+            return Ok(Some(self.publish_best(now_unix_ns, GaitSource::Cga)));
         }
         Ok(self.restamp_active(Some(now_unix_ns)))
     }

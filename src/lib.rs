@@ -5,6 +5,7 @@
 //! no threads, clocks, files, sockets or IPC.
 
 pub mod activation;
+pub mod anytime;
 pub mod body;
 pub mod capabilities;
 pub mod cga;

@@ -415,6 +415,8 @@ mod tests {
             uptime_ms: 61_500,
             driver: "serial:/dev/ttyUSB0".into(),
             storage: Default::default(),
+            active_gait_source: Default::default(),
+            optimum: Default::default(),
         }
     }
 

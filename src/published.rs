@@ -47,6 +47,59 @@ pub struct PublishedGait {
     pub chromosome: ChromosomeRecord,
     /// When it was published, nanoseconds since the Unix epoch (supplied by the daemon's clock).
     pub published_unix_ns: u64,
+    /// Whether the CGA found it or it is the certified solver's witness (issue 9). A checkpoint of
+    /// an earlier gaitd, which has no such field, reads as `cga`.
+    #[serde(default)]
+    pub source: GaitSource,
+}
+
+/// Where a published gait came from.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GaitSource {
+    /// The CGA's best individual.
+    #[default]
+    Cga,
+    /// The witness of the certified 100-move optimum (`model::optimum`), or the CGA's individual
+    /// made from it that still plays it.
+    Solver,
+}
+
+/// What the solver knows of the current model's optimum.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OptimumState {
+    /// The solver is off (`[solver] enabled = false`): nothing is known.
+    #[default]
+    Off,
+    /// The solver is working on the current model version.
+    Solving,
+    /// The figures are the exact optima.
+    Exact,
+    /// The model is too large for the exact method: the figures are upper bounds.
+    Bound,
+}
+
+/// How far the active gait is from the best possible one on the current model.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct OptimumStatus {
+    pub state: OptimumState,
+    /// The model version the figures belong to (0 while none is known).
+    pub model_version: u64,
+    /// The certified 100-move optimum (the CGA's fitness), or an upper bound on it; 0 while
+    /// unknown.
+    pub horizon_fitness: f64,
+    /// The long-run optimum (best cyclic gait, start transient excluded), or an upper bound; 0
+    /// while unknown.
+    pub long_run_fitness: f64,
+    /// `horizon_fitness` minus the active gait's fitness on the current model; 0 while unknown.
+    pub gap: f64,
+    /// The active gait scores the exact 100-move optimum: nothing is left to learn.
+    pub certified_optimal: bool,
+    /// The learner runs at `learner.idle_cpu_share` because the gait is certified optimal.
+    pub learner_idle: bool,
+    /// How long the solver took for this model version, ms (0 while unknown).
+    pub solve_ms: u64,
 }
 
 /// State of the robot output.
@@ -96,6 +149,9 @@ pub struct DaemonStatus {
     /// Name of the configured driver (`sim`, `serial`, ...).
     pub driver: String,
     pub storage: StorageStatus,
+    /// Where the active gait came from.
+    pub active_gait_source: GaitSource,
+    pub optimum: OptimumStatus,
 }
 
 /// Whether the daemon can make its state durable (docs/state.md).

@@ -102,6 +102,17 @@ fn status_round_trips() {
             failures: 3,
             last_checkpoint_unix_ns: 1_700_000_000_000_000_000,
         },
+        active_gait_source: gaitd::published::GaitSource::Solver,
+        optimum: gaitd::published::OptimumStatus {
+            state: gaitd::published::OptimumState::Exact,
+            model_version: 3,
+            horizon_fitness: 10.0,
+            long_run_fitness: 10.0,
+            gap: 0.25,
+            certified_optimal: false,
+            learner_idle: false,
+            solve_ms: 4_321,
+        },
     };
     server.publish_status(&status).unwrap();
     let mut client = IpcClient::connect(settings).unwrap();

@@ -92,6 +92,7 @@ fn eight_legged_gait() -> PublishedGait {
         },
         gait,
         published_unix_ns: 1_767_225_600_000_000_000,
+        source: gaitd::published::GaitSource::Solver,
     }
 }
 

@@ -179,6 +179,81 @@ fn expression(settings: &CgaSettings, plan: BodyPlan) -> Expression {
     }
 }
 
+/// Run-length genes of a list of activations (runs longer than 255 moves split).
+fn runs(list: &[Activation]) -> Vec<Gene> {
+    let mut genes: Vec<Gene> = Vec::new();
+    for &activation in list {
+        match genes.last_mut() {
+            Some(last) if last.activation == activation && last.repetitions < u8::MAX => {
+                last.repetitions += 1;
+            }
+            _ => genes.push(Gene::new(activation, 1)),
+        }
+    }
+    genes
+}
+
+/// A chromosome of `settings`' representation, with no coordinators and no inhibitors, whose
+/// primitive gait plays `gait`'s moves over the evaluation: the gait's own sections when they
+/// fit the configured sizes, else the first `moves` moves played once as the sections (so the
+/// evaluation is the same, the moves after it may differ); `None` when neither fits.
+pub fn chromosome_playing(settings: &CgaSettings, gait: &Gait) -> Option<Chromosome> {
+    let moves = settings.moves as usize;
+    let played: Vec<Activation> = gait
+        .start()
+        .iter()
+        .chain(gait.iterative().iter().cycle())
+        .take(moves)
+        .copied()
+        .collect();
+    match settings.representation {
+        Representation::Fixed => {
+            let pad = |mut genes: Vec<Gene>, len: usize| {
+                genes.resize(len, Gene::new(Activation::RELAX_ALL, 0));
+                genes
+            };
+            let (start, iterative) = (runs(gait.start()), runs(gait.iterative()));
+            let (start, iterative) = if start.len() <= settings.start_genes
+                && !iterative.is_empty()
+                && iterative.len() <= settings.iterative_genes
+            {
+                (start, iterative)
+            } else {
+                let mut all = runs(&played);
+                let split = settings.start_genes.min(all.len().saturating_sub(1));
+                let iterative = all.split_off(split);
+                if iterative.is_empty() || iterative.len() > settings.iterative_genes {
+                    return None;
+                }
+                (all, iterative)
+            };
+            Some(Chromosome::Fixed(FixedChromosome {
+                coordinators: 0,
+                inhibitors: 0,
+                start: pad(start, settings.start_genes).into_iter().collect(),
+                iterative: pad(iterative, settings.iterative_genes)
+                    .into_iter()
+                    .collect(),
+            }))
+        }
+        Representation::Variable => {
+            let v = &settings.variable;
+            let (start, iterative) =
+                if gait.start().len() <= v.max_start && gait.iterative().len() <= v.max_iterative {
+                    (gait.start().to_vec(), gait.iterative().to_vec())
+                } else if played.len() <= v.max_iterative {
+                    (Vec::new(), played)
+                } else {
+                    return None;
+                };
+            Some(Chromosome::Variable(VariableChromosome {
+                start,
+                iterative,
+            }))
+        }
+    }
+}
+
 fn random_chromosome(settings: &CgaSettings, plan: BodyPlan, rng: &mut Pcg64) -> Chromosome {
     match settings.representation {
         Representation::Fixed => Chromosome::Fixed(FixedChromosome::random(
@@ -809,6 +884,37 @@ impl Engine {
         self.improved_at = before.improved_at;
         self.generation = before.generation;
         self.temperature = before.temperature;
+    }
+
+    /// Takes a gait from outside the CGA (the certified solver's witness) into the population, in
+    /// place of the worst individual (the earliest on ties; never the elite), written as a
+    /// chromosome of the configured representation that plays the same moves over the
+    /// evaluation ([`chromosome_playing`]). The best is updated if it is better. No random number
+    /// is drawn, so the run that follows depends only on when it was adopted. `false`, changing
+    /// nothing, when the configured chromosome sizes cannot play it or the population has one
+    /// member.
+    pub fn adopt(&mut self, gait: &Gait) -> bool {
+        let Some(chromosome) = chromosome_playing(&self.settings, gait) else {
+            return false;
+        };
+        let elite = self.elite_index();
+        let worst = (0..self.population.len())
+            .filter(|&i| i != elite)
+            .min_by_key(|&i| self.population[i].fitness());
+        let Some(worst) = worst else {
+            return false;
+        };
+        self.population[worst] = Individual::new(chromosome);
+        self.evaluate_population();
+        if self.update_best() {
+            self.best_changed_pending = true;
+        }
+        let population_best = self.population_best();
+        if population_best > self.attempt_best {
+            self.attempt_best = population_best;
+            self.improved_at = self.generation;
+        }
+        true
     }
 
     /// Anytime learning: continue on a new model (new capabilities) of the same body plan.

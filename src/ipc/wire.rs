@@ -14,8 +14,8 @@ use crate::capabilities::{
 };
 use crate::gait::{Gait, GaitError, MAX_SECTION_LEN};
 use crate::published::{
-    ChromosomeKind, ChromosomeRecord, DaemonStatus, DriverState, GeneRecord, PublishedGait,
-    StorageStatus, StreamerStats,
+    ChromosomeKind, ChromosomeRecord, DaemonStatus, DriverState, GaitSource, GeneRecord,
+    OptimumState, OptimumStatus, PublishedGait, StorageStatus, StreamerStats,
 };
 use core::mem::{align_of, offset_of, size_of};
 use iceoryx2::prelude::ZeroCopySend;
@@ -70,6 +70,31 @@ pub const OP_UPDATE_LEGS: u8 = 3;
 
 /// Every bit of `CapabilityRequest::field_mask`; bit `i` is `Field::ALL[i]`.
 pub const ALL_FIELD_BITS: u8 = (1 << Field::ALL.len()) - 1;
+
+/// `GaitSample::source` and `StatusSample::active_gait_source` values.
+pub const SOURCE_CGA: u8 = 0;
+pub const SOURCE_SOLVER: u8 = 1;
+
+/// `StatusSample::optimum_state` values.
+pub const OPTIMUM_OFF: u8 = 0;
+pub const OPTIMUM_SOLVING: u8 = 1;
+pub const OPTIMUM_EXACT: u8 = 2;
+pub const OPTIMUM_BOUND: u8 = 3;
+
+const fn source_byte(source: GaitSource) -> u8 {
+    match source {
+        GaitSource::Cga => SOURCE_CGA,
+        GaitSource::Solver => SOURCE_SOLVER,
+    }
+}
+
+fn source_from_byte(byte: u8) -> Result<GaitSource, WireError> {
+    match byte {
+        SOURCE_CGA => Ok(GaitSource::Cga),
+        SOURCE_SOLVER => Ok(GaitSource::Solver),
+        other => Err(WireError::GaitSource(other)),
+    }
+}
 
 /// `StatusSample::storage_state` values.
 pub const STORAGE_OK: u8 = 0;
@@ -130,6 +155,12 @@ pub enum WireError {
     StorageState(u8),
     #[error("changed is {0}, expected 0 or 1")]
     ChangedFlag(u8),
+    #[error("gait source is {0}, expected 0 (cga) or 1 (solver)")]
+    GaitSource(u8),
+    #[error("optimum state is {0}, expected 0 (off), 1 (solving), 2 (exact) or 3 (bound)")]
+    OptimumState(u8),
+    #[error("{what} is {value}, expected 0 or 1")]
+    Flag { what: &'static str, value: u8 },
 }
 
 /// A capability request that cannot be turned into a command; answered with its rejection code.
@@ -220,7 +251,10 @@ pub struct GaitSample {
     pub legs: u8,
     /// [`CHROMOSOME_FIXED`] or [`CHROMOSOME_VARIABLE`].
     pub chromosome_kind: u8,
-    pub reserved0: [u8; 2],
+    /// [`SOURCE_CGA`] or [`SOURCE_SOLVER`]: who found the gait. This byte was reserved (0)
+    /// before, so v1 readers that ignore it are unaffected and 0 keeps its meaning.
+    pub source: u8,
+    pub reserved0: u8,
     /// Used entries of `start` and `iterative`.
     pub start_len: u32,
     pub iterative_len: u32,
@@ -249,7 +283,8 @@ impl GaitSample {
             published_unix_ns: 0,
             legs: 0,
             chromosome_kind: 0,
-            reserved0: [0; 2],
+            source: SOURCE_CGA,
+            reserved0: 0,
             start_len: 0,
             iterative_len: 0,
             coordinators: 0,
@@ -297,7 +332,8 @@ impl GaitSample {
             ChromosomeKind::Fixed => CHROMOSOME_FIXED,
             ChromosomeKind::Variable => CHROMOSOME_VARIABLE,
         };
-        self.reserved0 = [0; 2];
+        self.source = source_byte(published.source);
+        self.reserved0 = 0;
         self.start_len = start_len;
         self.iterative_len = iterative_len;
         self.coordinators = chromosome.coordinators;
@@ -457,14 +493,16 @@ impl TryFrom<&GaitSample> for PublishedGait {
                 )?,
             },
             published_unix_ns: sample.published_unix_ns,
+            source: source_from_byte(sample.source)?,
         })
     }
 }
 
-/// `<prefix>/status`: the daemon's status report. 216 bytes, alignment 8.
+/// `<prefix>/status`: the daemon's status report. 264 bytes, alignment 8. v3 appends the
+/// optimum fields (issue 9) to v2's 216 bytes, which keep their offsets.
 #[derive(Copy, Clone, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("gaitd.StatusSample.v2")]
+#[type_name("gaitd.StatusSample.v3")]
 pub struct StatusSample {
     pub generation: u64,
     pub generations_per_second: f64,
@@ -497,6 +535,43 @@ pub struct StatusSample {
     pub storage_failures: u64,
     /// When the last checkpoint was written, nanoseconds since the Unix epoch; 0 = none yet.
     pub last_checkpoint_unix_ns: u64,
+    /// The certified 100-move optimum of model `optimum_model_version`, or an upper bound on it
+    /// ([`OPTIMUM_BOUND`]); 0 while unknown.
+    pub optimum_fitness: f64,
+    /// The long-run optimum (or its upper bound); 0 while unknown.
+    pub long_run_optimum_fitness: f64,
+    /// `optimum_fitness` minus `active_gait_fitness`; 0 while unknown.
+    pub optimum_gap: f64,
+    /// The model version the optimum fields are of; 0 while none is known.
+    pub optimum_model_version: u64,
+    /// How long the solver took for that version, ms.
+    pub solve_ms: u64,
+    /// [`OPTIMUM_OFF`], [`OPTIMUM_SOLVING`], [`OPTIMUM_EXACT`] or [`OPTIMUM_BOUND`].
+    pub optimum_state: u8,
+    /// 1: the active gait scores the exact 100-move optimum of the current model.
+    pub certified_optimal: u8,
+    /// 1: the learner runs at its idle CPU share.
+    pub learner_idle: u8,
+    /// [`SOURCE_CGA`] or [`SOURCE_SOLVER`]: where the active gait came from.
+    pub active_gait_source: u8,
+    pub reserved1: u32,
+}
+
+fn optimum_state_byte(state: OptimumState) -> u8 {
+    match state {
+        OptimumState::Off => OPTIMUM_OFF,
+        OptimumState::Solving => OPTIMUM_SOLVING,
+        OptimumState::Exact => OPTIMUM_EXACT,
+        OptimumState::Bound => OPTIMUM_BOUND,
+    }
+}
+
+fn flag(byte: u8, what: &'static str) -> Result<bool, WireError> {
+    match byte {
+        0 => Ok(false),
+        1 => Ok(true),
+        value => Err(WireError::Flag { what, value }),
+    }
 }
 
 impl TryFrom<&DaemonStatus> for StatusSample {
@@ -537,6 +612,16 @@ impl TryFrom<&DaemonStatus> for StatusSample {
             driver_name,
             storage_failures: status.storage.failures,
             last_checkpoint_unix_ns: status.storage.last_checkpoint_unix_ns,
+            optimum_fitness: status.optimum.horizon_fitness,
+            long_run_optimum_fitness: status.optimum.long_run_fitness,
+            optimum_gap: status.optimum.gap,
+            optimum_model_version: status.optimum.model_version,
+            solve_ms: status.optimum.solve_ms,
+            optimum_state: optimum_state_byte(status.optimum.state),
+            certified_optimal: status.optimum.certified_optimal as u8,
+            learner_idle: status.optimum.learner_idle as u8,
+            active_gait_source: source_byte(status.active_gait_source),
+            reserved1: 0,
         })
     }
 }
@@ -587,6 +672,23 @@ impl TryFrom<&StatusSample> for DaemonStatus {
                 },
                 failures: sample.storage_failures,
                 last_checkpoint_unix_ns: sample.last_checkpoint_unix_ns,
+            },
+            active_gait_source: source_from_byte(sample.active_gait_source)?,
+            optimum: OptimumStatus {
+                state: match sample.optimum_state {
+                    OPTIMUM_OFF => OptimumState::Off,
+                    OPTIMUM_SOLVING => OptimumState::Solving,
+                    OPTIMUM_EXACT => OptimumState::Exact,
+                    OPTIMUM_BOUND => OptimumState::Bound,
+                    other => return Err(WireError::OptimumState(other)),
+                },
+                model_version: sample.optimum_model_version,
+                horizon_fitness: sample.optimum_fitness,
+                long_run_fitness: sample.long_run_optimum_fitness,
+                gap: sample.optimum_gap,
+                certified_optimal: flag(sample.certified_optimal, "certified_optimal")?,
+                learner_idle: flag(sample.learner_idle, "learner_idle")?,
+                solve_ms: sample.solve_ms,
             },
         })
     }
@@ -926,7 +1028,17 @@ const _: () = {
     assert!(offset_of!(GaitSample, start_genes) == 16_448);
     assert!(offset_of!(GaitSample, iterative_genes) == 32_832);
 
-    assert!(size_of::<StatusSample>() == 216 && align_of::<StatusSample>() == 8);
+    assert!(offset_of!(GaitSample, source) == 34);
+    assert!(size_of::<StatusSample>() == 264 && align_of::<StatusSample>() == 8);
+    assert!(offset_of!(StatusSample, optimum_fitness) == 216);
+    assert!(offset_of!(StatusSample, long_run_optimum_fitness) == 224);
+    assert!(offset_of!(StatusSample, optimum_gap) == 232);
+    assert!(offset_of!(StatusSample, optimum_model_version) == 240);
+    assert!(offset_of!(StatusSample, solve_ms) == 248);
+    assert!(offset_of!(StatusSample, optimum_state) == 256);
+    assert!(offset_of!(StatusSample, certified_optimal) == 257);
+    assert!(offset_of!(StatusSample, learner_idle) == 258);
+    assert!(offset_of!(StatusSample, active_gait_source) == 259);
     assert!(offset_of!(StatusSample, storage_state) == 134);
     assert!(offset_of!(StatusSample, storage_failures) == 200);
     assert!(offset_of!(StatusSample, last_checkpoint_unix_ns) == 208);

@@ -82,6 +82,7 @@ pub fn synthetic_gait(generation: u64) -> PublishedGait {
             ],
         },
         published_unix_ns: 1_767_225_600_123_456_789,
+        source: gaitd::published::GaitSource::Cga,
     }
 }
 

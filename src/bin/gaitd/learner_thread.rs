@@ -1,11 +1,13 @@
 //! The learner's own thread: steps the CGA under the CPU budget, applies new model versions between
 //! generations, and hands gaits and progress to the rest of the daemon. Never on tokio's workers.
 
+use crate::solver_thread::SolverThread;
+use gaitd::anytime::{Certificate, SolverSettings};
 use gaitd::cga::EngineSnapshot;
 use gaitd::learner::Learner;
 use gaitd::model::Model;
 use gaitd::pacing::Pacer;
-use gaitd::published::PublishedGait;
+use gaitd::published::{GaitSource, OptimumState, OptimumStatus, PublishedGait};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
@@ -21,7 +23,24 @@ pub enum ToLearner {
     },
     /// Send back an engine snapshot with the active gait, for a checkpoint.
     Snapshot(tokio::sync::oneshot::Sender<LearnerSnapshot>),
+    /// The solver's certificate of model version `version` (from the solver thread).
+    Certified {
+        certificate: Box<Certificate>,
+        version: u64,
+        solve_ms: u64,
+    },
+    /// A config reload: back to the full CPU budget at once.
+    Wake,
     Stop,
+}
+
+/// The learner's CPU budget: its full share, and the idle share it drops to while the active gait
+/// is certified optimal (`None`: `learner.idle = "never"`).
+#[derive(Copy, Clone, Debug)]
+pub struct Budget {
+    pub cpu_share: f64,
+    pub idle_cpu_share: Option<f64>,
+    pub max_generations_per_second: Option<f64>,
 }
 
 /// What the learner tells the rest of the daemon.
@@ -47,6 +66,9 @@ pub struct Progress {
     pub active_generation: u64,
     pub active_fitness: f64,
     pub active_model_version: u64,
+    pub active_source: GaitSource,
+    /// The solver's figures of the current model and the gap to the active gait.
+    pub optimum: OptimumStatus,
     /// Monotonic time of the last completed generation, for stall detection.
     pub last_step: Option<Instant>,
 }
@@ -73,8 +95,83 @@ pub fn unix_now_ns() -> u64 {
 /// How often progress is copied out for the status report.
 const PROGRESS_EVERY: Duration = Duration::from_millis(200);
 
+/// What the learner thread keeps besides the learner: the solver, and the idle state.
+struct Anytime {
+    solver: Option<SolverThread>,
+    /// How long the solver took for the current model version.
+    solve_ms: u64,
+    budget: Budget,
+    /// The learner runs at its idle share.
+    idle: bool,
+}
+
+impl Anytime {
+    fn optimum(&self, learner: &Learner) -> OptimumStatus {
+        let mut status = OptimumStatus {
+            learner_idle: self.idle,
+            ..OptimumStatus::default()
+        };
+        if self.solver.is_none() {
+            return status;
+        }
+        let Some(certificate) = learner.certificate() else {
+            status.state = OptimumState::Solving;
+            return status;
+        };
+        status.state = if certificate.exact() {
+            OptimumState::Exact
+        } else {
+            OptimumState::Bound
+        };
+        status.model_version = learner.model_version();
+        status.horizon_fitness = certificate.horizon_fitness();
+        status.long_run_fitness = certificate.long_run_fitness();
+        status.gap = if learner.active_fitness().is_finite() {
+            status.horizon_fitness - learner.active_fitness()
+        } else {
+            status.horizon_fitness
+        };
+        status.certified_optimal = learner.certified_optimal();
+        status.solve_ms = self.solve_ms;
+        status
+    }
+
+    /// Asks the solver for the certificate of the learner's current model.
+    fn request(&mut self, learner: &Learner) {
+        if let Some(solver) = &self.solver {
+            self.solve_ms = 0;
+            solver.solve(learner.engine().model().clone(), learner.model_version());
+        }
+    }
+
+    /// Drops to the idle share once the gait is certified optimal, back to the full one when not;
+    /// true when that changed.
+    fn settle(&mut self, learner: &Learner, pacer: &mut Pacer) -> bool {
+        let idle = self.budget.idle_cpu_share.is_some() && learner.certified_optimal();
+        if idle == self.idle {
+            return false;
+        }
+        self.idle = idle;
+        self.set_share(pacer);
+        true
+    }
+
+    fn wake(&mut self, pacer: &mut Pacer) {
+        self.idle = false;
+        self.set_share(pacer);
+    }
+
+    fn set_share(&self, pacer: &mut Pacer) {
+        let share = match (self.idle, self.budget.idle_cpu_share) {
+            (true, Some(idle)) => idle,
+            _ => self.budget.cpu_share,
+        };
+        *pacer = Pacer::new(share, self.budget.max_generations_per_second);
+    }
+}
+
 /// Progress as the learner stands now: every field from its current model version.
-fn progress_now(learner: &Learner, generations_per_second: f64) -> Progress {
+fn progress_now(learner: &Learner, anytime: &Anytime, generations_per_second: f64) -> Progress {
     let best = learner.engine().best();
     let fitnesses = learner.engine().fitnesses();
     let mean = if fitnesses.is_empty() {
@@ -91,6 +188,8 @@ fn progress_now(learner: &Learner, generations_per_second: f64) -> Progress {
         active_generation: learner.active().map_or(0, |a| a.generation),
         active_fitness: learner.active_fitness(),
         active_model_version: learner.active().map_or(0, |a| a.model_version),
+        active_source: learner.active().map_or(GaitSource::Cga, |a| a.source),
+        optimum: anytime.optimum(learner),
         last_step: Some(Instant::now()),
     }
 }
@@ -102,16 +201,36 @@ impl LearnerThread {
         mpsc::channel()
     }
 
+    /// Starts the learner, and with `solver` set its solver thread, which is asked for the
+    /// current model's certificate at once.
     pub fn spawn(
         mut learner: Learner,
-        mut pacer: Pacer,
+        budget: Budget,
+        solver: Option<&SolverSettings>,
         commands: mpsc::Sender<ToLearner>,
         inbox: mpsc::Receiver<ToLearner>,
         events: tokio::sync::mpsc::UnboundedSender<FromLearner>,
     ) -> std::io::Result<LearnerThread> {
+        let solver = solver
+            .map(|settings| {
+                SolverThread::spawn(
+                    settings,
+                    learner.engine().settings().moves(),
+                    commands.clone(),
+                )
+            })
+            .transpose()?;
+        let mut anytime = Anytime {
+            solver,
+            solve_ms: 0,
+            budget,
+            idle: false,
+        };
+        let mut pacer = Pacer::new(budget.cpu_share, budget.max_generations_per_second);
+        anytime.request(&learner);
         let progress = Arc::new(Mutex::new(Progress {
             last_step: None,
-            ..progress_now(&learner, 0.0)
+            ..progress_now(&learner, &anytime, 0.0)
         }));
         let shared = progress.clone();
         let stopping = Arc::new(AtomicBool::new(false));
@@ -129,7 +248,14 @@ impl LearnerThread {
                     loop {
                         match inbox.try_recv() {
                             Ok(command) => {
-                                if !handle(&mut learner, command, &events, &shared) {
+                                if !handle(
+                                    &mut learner,
+                                    &mut anytime,
+                                    &mut pacer,
+                                    command,
+                                    &events,
+                                    &shared,
+                                ) {
                                     break 'run;
                                 }
                             }
@@ -145,7 +271,14 @@ impl LearnerThread {
                         // Stopping: the generation was undone; answer what is still asked (the
                         // final checkpoint's snapshot) until told to stop.
                         while let Ok(command) = inbox.recv() {
-                            if !handle(&mut learner, command, &events, &shared) {
+                            if !handle(
+                                &mut learner,
+                                &mut anytime,
+                                &mut pacer,
+                                command,
+                                &events,
+                                &shared,
+                            ) {
                                 break;
                             }
                         }
@@ -153,6 +286,8 @@ impl LearnerThread {
                     };
                     let took = started.elapsed();
                     if let Some(gait) = publication {
+                        anytime.settle(&learner, &mut pacer);
+                        refresh(&shared, &learner, &anytime);
                         publish(&events, gait);
                     }
                     window_generations += 1;
@@ -172,6 +307,9 @@ impl LearnerThread {
                             progress.active_model_version = active.model_version;
                         }
                         progress.active_fitness = learner.active_fitness();
+                        progress.active_source =
+                            learner.active().map_or(GaitSource::Cga, |a| a.source);
+                        progress.optimum = anytime.optimum(&learner);
                         progress.last_step = Some(Instant::now());
                         window_start = Instant::now();
                         window_generations = 0;
@@ -180,7 +318,14 @@ impl LearnerThread {
                         // Sleep on the inbox, so a command cuts the sleep short.
                         match inbox.recv_timeout(sleep) {
                             Ok(command) => {
-                                if !handle(&mut learner, command, &events, &shared) {
+                                if !handle(
+                                    &mut learner,
+                                    &mut anytime,
+                                    &mut pacer,
+                                    command,
+                                    &events,
+                                    &shared,
+                                ) {
                                     break 'run;
                                 }
                             }
@@ -222,25 +367,60 @@ fn publish(events: &tokio::sync::mpsc::UnboundedSender<FromLearner>, gait: Publi
     let _ = events.send(FromLearner::Published(Box::new(gait)));
 }
 
+/// Copies the learner's state into the shared progress, keeping the measured rate.
+fn refresh(progress: &Mutex<Progress>, learner: &Learner, anytime: &Anytime) {
+    let mut progress = progress.lock().unwrap_or_else(|p| p.into_inner());
+    let rate = progress.generations_per_second;
+    *progress = progress_now(learner, anytime, rate);
+}
+
 /// Carries out one command; false when the thread should stop.
 fn handle(
     learner: &mut Learner,
+    anytime: &mut Anytime,
+    pacer: &mut Pacer,
     command: ToLearner,
     events: &tokio::sync::mpsc::UnboundedSender<FromLearner>,
     progress: &Mutex<Progress>,
 ) -> bool {
     match command {
         ToLearner::Stop => return false,
+        ToLearner::Wake => {
+            anytime.wake(pacer);
+            refresh(progress, learner, anytime);
+        }
+        ToLearner::Certified {
+            certificate,
+            version,
+            solve_ms,
+        } => {
+            let offered = learner.offer(*certificate, version, unix_now_ns());
+            if offered.stale {
+                return true;
+            }
+            anytime.solve_ms = solve_ms;
+            tracing::info!(
+                model_version = version,
+                generation = learner.engine().generation(),
+                adopted = offered.adopted,
+                published = offered.publication.is_some(),
+                certified_optimal = learner.certified_optimal(),
+                "certificate taken by the learner"
+            );
+            anytime.settle(learner, pacer);
+            refresh(progress, learner, anytime);
+            if let Some(gait) = offered.publication {
+                publish(events, gait);
+            }
+        }
         ToLearner::NewModel { model, version } => {
             match learner.change_model(*model, version, unix_now_ns()) {
                 Ok(publication) => {
+                    anytime.wake(pacer);
+                    anytime.request(learner);
                     // Progress first, so the status published with this gait is all of the new
                     // model version.
-                    {
-                        let mut progress = progress.lock().unwrap_or_else(|p| p.into_inner());
-                        let rate = progress.generations_per_second;
-                        *progress = progress_now(learner, rate);
-                    }
+                    refresh(progress, learner, anytime);
                     if let Some(gait) = publication {
                         publish(events, gait);
                     }

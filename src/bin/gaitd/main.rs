@@ -14,6 +14,7 @@ mod model_store;
 mod optimum;
 mod results;
 mod run;
+mod solver_thread;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;

@@ -3,12 +3,12 @@
 //! timers and hands each to one method; `shutdown` stops the parts in the order written there. The
 //! CGA, the robot link and IPC run on their own threads; tokio only waits.
 
-use crate::learner_thread::{FromLearner, LearnerThread, Progress, ToLearner, unix_now_ns};
+use crate::learner_thread::{Budget, FromLearner, LearnerThread, Progress, ToLearner, unix_now_ns};
 use crate::model_store::{Committed, ModelStore};
 use anyhow::{Context, Result, anyhow};
 use gaitd::capabilities::Capabilities;
 use gaitd::cga::Engine;
-use gaitd::config::{Overrides, Settings};
+use gaitd::config::{IdlePolicy, Overrides, Settings};
 use gaitd::gait::Gait;
 use gaitd::ipc::{IpcServer, IpcServerError, IpcServerHandle};
 use gaitd::learner::Learner;
@@ -16,7 +16,6 @@ use gaitd::link::settings::DriverSpec;
 use gaitd::link::streamer::{GaitSender, Streamer, StreamerHandle};
 use gaitd::link::{OpenedDriver, open_driver};
 use gaitd::model::Model;
-use gaitd::pacing::Pacer;
 use gaitd::published::{DaemonStatus, PublishedGait, StorageStatus};
 use gaitd::state::checkpoint::{CHECKPOINT_FILE, Checkpoint};
 use gaitd::state::journal::{JOURNAL_FILE, Journal, JournalError, ModelRecord};
@@ -321,13 +320,16 @@ impl Daemon {
             settings.learner.adaptation(),
         );
         let active = learner.active().cloned();
-        let pacer = Pacer::new(
-            settings.learner.cpu_share,
-            settings.learner.max_generations_per_second,
-        );
+        let budget = Budget {
+            cpu_share: settings.learner.cpu_share,
+            idle_cpu_share: (settings.learner.idle == IdlePolicy::WhenCertified)
+                .then_some(settings.learner.idle_cpu_share),
+            max_generations_per_second: settings.learner.max_generations_per_second,
+        };
         let learner = LearnerThread::spawn(
             learner,
-            pacer,
+            budget,
+            settings.solver.enabled.then_some(&settings.solver),
             learner_commands.clone(),
             learner_inbox,
             events_tx,
@@ -455,6 +457,7 @@ impl Daemon {
         progress.active_generation = gait.generation;
         progress.active_fitness = gait.fitness;
         progress.active_model_version = gait.model_version;
+        progress.active_source = gait.source;
         self.publish_status(&progress);
         if !self.announced_ready {
             let _ = sd_notify::notify(&[NotifyState::Ready]);
@@ -465,6 +468,8 @@ impl Daemon {
 
     fn on_reload(&mut self) {
         info!("SIGHUP: re-reading the capability file");
+        // A reload ends an idle learner's rest at once, whatever the file says.
+        let _ = self.learner_commands.send(ToLearner::Wake);
         let capabilities = match read_capabilities_file(&self.settings) {
             Ok(Some(capabilities)) => capabilities,
             Ok(None) => {
@@ -566,6 +571,8 @@ impl Daemon {
             uptime_ms: self.started.elapsed().as_millis() as u64,
             driver: self.streamer.driver_name().to_string(),
             storage: self.lock_store().storage(),
+            active_gait_source: progress.active_source,
+            optimum: progress.optimum,
         }
     }
 }

@@ -48,6 +48,7 @@ fn published_strategy() -> impl Strategy<Value = PublishedGait> {
                 genes(plan, 0..20),
                 genes(plan, 0..20),
             ),
+            any::<bool>(),
         )
             .prop_map(
                 move |(
@@ -55,6 +56,7 @@ fn published_strategy() -> impl Strategy<Value = PublishedGait> {
                     start,
                     iterative,
                     (kind, coordinators, inhibitors, start_genes, iterative_genes),
+                    solver,
                 )| PublishedGait {
                     model_version,
                     generation,
@@ -68,9 +70,52 @@ fn published_strategy() -> impl Strategy<Value = PublishedGait> {
                         iterative: iterative_genes,
                     },
                     published_unix_ns,
+                    source: if solver {
+                        GaitSource::Solver
+                    } else {
+                        GaitSource::Cga
+                    },
                 },
             )
     })
+}
+
+fn optimum_strategy() -> impl Strategy<Value = (GaitSource, OptimumStatus)> {
+    (
+        prop_oneof![Just(GaitSource::Cga), Just(GaitSource::Solver)],
+        prop_oneof![
+            Just(OptimumState::Off),
+            Just(OptimumState::Solving),
+            Just(OptimumState::Exact),
+            Just(OptimumState::Bound),
+        ],
+        any::<u64>(),
+        (-1e9..1e9f64, -1e9..1e9f64, -1e9..1e9f64),
+        (any::<bool>(), any::<bool>(), any::<u64>()),
+    )
+        .prop_map(
+            |(
+                source,
+                state,
+                model_version,
+                (horizon_fitness, long_run_fitness, gap),
+                (certified_optimal, learner_idle, solve_ms),
+            )| {
+                (
+                    source,
+                    OptimumStatus {
+                        state,
+                        model_version,
+                        horizon_fitness,
+                        long_run_fitness,
+                        gap,
+                        certified_optimal,
+                        learner_idle,
+                        solve_ms,
+                    },
+                )
+            },
+        )
 }
 
 fn driver_state_strategy() -> impl Strategy<Value = DriverState> {
@@ -99,6 +144,7 @@ fn status_strategy() -> impl Strategy<Value = DaemonStatus> {
         ),
         "[a-zé:/0-9]{0,21}",
         (any::<bool>(), any::<u64>(), any::<u64>()),
+        optimum_strategy(),
     )
         .prop_map(
             |(
@@ -107,6 +153,7 @@ fn status_strategy() -> impl Strategy<Value = DaemonStatus> {
                 (counters, lateness, driver_state),
                 driver,
                 (failing, failures, last_checkpoint_unix_ns),
+                (active_gait_source, optimum),
             )| DaemonStatus {
                 generation,
                 generations_per_second,
@@ -135,6 +182,8 @@ fn status_strategy() -> impl Strategy<Value = DaemonStatus> {
                     failures,
                     last_checkpoint_unix_ns,
                 },
+                active_gait_source,
+                optimum,
             },
         )
 }
@@ -274,6 +323,7 @@ fn tripod_gait() -> PublishedGait {
                 .collect(),
         },
         published_unix_ns: 5,
+        source: GaitSource::Cga,
     }
 }
 
@@ -286,6 +336,7 @@ fn gait_samples_refuse_what_is_not_a_gait() {
         PublishedGait::try_from(&sample).unwrap_err()
     };
     assert_eq!(decode(&|s| s.legs = 7), WireError::BodyPlan(7));
+    assert_eq!(decode(&|s| s.source = 2), WireError::GaitSource(2));
     assert_eq!(
         decode(&|s| s.chromosome_kind = 2),
         WireError::ChromosomeKind(2)

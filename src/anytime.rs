@@ -1,0 +1,228 @@
+//! The certified yardstick of anytime learning, sans IO: for one model, the exact 100-move
+//! optimum (the CGA's fitness) and the long-run optimum with their witness gaits, or upper bounds
+//! where the state graph is too large (docs/anytime.md). The caller supplies the stop hook (the
+//! daemon's solver thread backs it with its cancellation flag and CPU pacing); nothing here has a
+//! clock or a thread of its own beyond the solver's scoped workers.
+
+use crate::gait::Gait;
+use crate::model::optimum::{
+    Gain, OptimumError, OptimumLimits, StopHook, solve_exact_unless, solve_horizon_unless,
+    upper_bound,
+};
+use crate::model::{Evaluation, Model, TICKS_PER_UNIT};
+use crate::setting;
+
+crate::float_range!(
+    /// From 1 %: the solver sleeps between slices of work to keep its share.
+    solver_cpu_share, 0.01, 1.0, "a share of one core per solver thread");
+
+/// `[solver]`: the background computation of the certified optimum (docs/anytime.md).
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverSettings {
+    /// Off: nothing is certified, status shows `optimum_state` off, the CGA alone learns.
+    pub enabled: bool,
+    /// Worker threads of each pass (results do not depend on it).
+    #[serde(deserialize_with = "setting::small::<_, usize, 1, 64>")]
+    pub threads: usize,
+    /// Share of one core each worker may use.
+    #[serde(deserialize_with = "solver_cpu_share")]
+    pub cpu_share: f64,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings {
+            enabled: true,
+            threads: 1,
+            cpu_share: 1.0,
+        }
+    }
+}
+
+/// The best total over the CGA's horizon.
+#[derive(Clone, Debug, PartialEq)]
+pub enum HorizonYardstick {
+    /// The exact optimum and a gait that scores it.
+    Exact {
+        evaluation: Evaluation,
+        witness: Gait,
+    },
+    /// No exact solution: no gait scores more than `total_ticks` over `moves` moves.
+    Bound { moves: u32, total_ticks: i64 },
+}
+
+/// The best long-run average of any cyclic gait.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LongRunYardstick {
+    Exact {
+        gain: Gain,
+        witness: Gait,
+    },
+    /// No cyclic gait averages more than this many ticks per move.
+    Bound {
+        ticks_per_move: i64,
+    },
+}
+
+/// What the solver knows of one model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Certificate {
+    pub horizon: HorizonYardstick,
+    pub long_run: LongRunYardstick,
+}
+
+impl Certificate {
+    /// Both figures are exact optima (not bounds).
+    pub fn exact(&self) -> bool {
+        matches!(self.horizon, HorizonYardstick::Exact { .. })
+    }
+
+    /// The 100-move optimum (or its bound), u per move.
+    pub fn horizon_fitness(&self) -> f64 {
+        match &self.horizon {
+            HorizonYardstick::Exact { evaluation, .. } => evaluation.fitness(),
+            HorizonYardstick::Bound { moves, total_ticks } => {
+                *total_ticks as f64 / (*moves as f64 * TICKS_PER_UNIT as f64)
+            }
+        }
+    }
+
+    /// The long-run optimum (or its bound), u per move.
+    pub fn long_run_fitness(&self) -> f64 {
+        match &self.long_run {
+            LongRunYardstick::Exact { gain, .. } => gain.fitness(),
+            LongRunYardstick::Bound { ticks_per_move } => {
+                *ticks_per_move as f64 / TICKS_PER_UNIT as f64
+            }
+        }
+    }
+
+    /// The exact 100-move optimum in ticks, when known.
+    pub fn horizon_ticks(&self) -> Option<i64> {
+        match &self.horizon {
+            HorizonYardstick::Exact { evaluation, .. } => Some(evaluation.total_ticks),
+            HorizonYardstick::Bound { .. } => None,
+        }
+    }
+
+    /// The witness gaits, the 100-move one first (it is what the CGA's fitness rewards).
+    pub fn witnesses(&self) -> Vec<&Gait> {
+        let mut gaits = Vec::new();
+        if let HorizonYardstick::Exact { witness, .. } = &self.horizon {
+            gaits.push(witness);
+        }
+        if let LongRunYardstick::Exact { witness, .. } = &self.long_run {
+            gaits.push(witness);
+        }
+        gaits
+    }
+}
+
+/// The certificate of `model` over `moves` moves: the exact 100-move optimum first (what the
+/// learner can use), then the long-run optimum. Where either has no exact solution within
+/// `limits` (or does not converge), both are replaced by upper bounds: per move, the largest
+/// one-move score (valid over any horizon), and the duty-factor bound for the long run. Only
+/// `Err(OptimumError::Stopped)` (from `stop`) or an invalid witness is an error.
+pub fn certify(
+    model: &Model,
+    moves: u32,
+    limits: &OptimumLimits,
+    stop: StopHook,
+) -> Result<Certificate, OptimumError> {
+    let bounded = || {
+        let bound = upper_bound(model);
+        Certificate {
+            horizon: HorizonYardstick::Bound {
+                moves,
+                total_ticks: bound.per_move_ticks * moves as i64,
+            },
+            long_run: LongRunYardstick::Bound {
+                ticks_per_move: bound.ticks(),
+            },
+        }
+    };
+    let horizon = match solve_horizon_unless(model, moves, limits, stop) {
+        Ok(Ok(horizon)) => horizon,
+        Ok(Err(_)) | Err(OptimumError::NotConverged { .. }) => return Ok(bounded()),
+        Err(error) => return Err(error),
+    };
+    let long_run = match solve_exact_unless(model, limits, stop) {
+        Ok(Ok(optimum)) => optimum,
+        Ok(Err(_)) | Err(OptimumError::NotConverged { .. }) => return Ok(bounded()),
+        Err(error) => return Err(error),
+    };
+    Ok(Certificate {
+        horizon: HorizonYardstick::Exact {
+            evaluation: horizon.evaluation,
+            witness: horizon.witness,
+        },
+        long_run: LongRunYardstick::Exact {
+            gain: long_run.gain,
+            witness: long_run.witness,
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::BodyPlan;
+    use crate::capabilities::Capabilities;
+    use crate::model::MOVES_PER_EVALUATION;
+
+    #[test]
+    fn the_healthy_hexapod_is_certified_exactly_and_its_witness_scores_the_optimum() {
+        let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        let certificate = certify(
+            &model,
+            MOVES_PER_EVALUATION,
+            &OptimumLimits::default(),
+            &|| false,
+        )
+        .unwrap();
+        assert!(certificate.exact());
+        let witness = certificate.witnesses()[0];
+        let evaluation = model.evaluate_sections(
+            witness.start(),
+            witness.iterative(),
+            MOVES_PER_EVALUATION,
+            0,
+        );
+        assert_eq!(Some(evaluation.total_ticks), certificate.horizon_ticks());
+        assert!(certificate.horizon_fitness() >= certificate.long_run_fitness());
+    }
+
+    #[test]
+    fn beyond_the_limits_both_figures_are_bounds_above_any_gait() {
+        let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        let tiny = OptimumLimits {
+            max_pass_moves: 1,
+            ..OptimumLimits::default()
+        };
+        let certificate = certify(&model, MOVES_PER_EVALUATION, &tiny, &|| false).unwrap();
+        assert!(!certificate.exact());
+        assert!(certificate.witnesses().is_empty());
+        let exact = certify(
+            &model,
+            MOVES_PER_EVALUATION,
+            &OptimumLimits::default(),
+            &|| false,
+        )
+        .unwrap();
+        assert!(certificate.horizon_fitness() >= exact.horizon_fitness());
+        assert!(certificate.long_run_fitness() >= exact.long_run_fitness());
+    }
+
+    #[test]
+    fn a_stop_is_an_error_not_a_bound() {
+        let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        let stopped = certify(
+            &model,
+            MOVES_PER_EVALUATION,
+            &OptimumLimits::default(),
+            &|| true,
+        );
+        assert!(matches!(stopped, Err(OptimumError::Stopped)));
+    }
+}
