@@ -8,7 +8,7 @@ use super::private::{self, PrivacyError};
 use super::wire::{CapabilityRequest, CapabilityResponse, GaitSample, StatusSample, WireError};
 use super::{IpcEvent, IpcService, IpcSettings, qos};
 use crate::body::BodyPlan;
-use crate::capabilities::{CapabilitiesFile, LegPatch, LegSelector};
+use crate::capabilities::{CapabilitiesFile, LegPatch, LegPatches, LegSelector};
 use crate::published::{DaemonStatus, PublishedGait};
 use iceoryx2::node::{Node, NodeCreationFailure};
 use iceoryx2::port::client::Client;
@@ -545,6 +545,17 @@ impl IpcClient {
             }
         };
         let plan = BodyPlan::from_legs(file.legs as u64).expect("checked by patches");
+        self.update_legs(plan, patches, timeout)
+    }
+
+    /// Patches each leg with its own fields as one request (op 3): one model version, all or
+    /// nothing.
+    pub fn update_legs(
+        &mut self,
+        plan: BodyPlan,
+        patches: LegPatches,
+        timeout: Duration,
+    ) -> Result<CapabilityReply, IpcClientError> {
         let command = CapabilityCommand::UpdateLegs { plan, patches };
         let request = CapabilityRequest::try_from(&command).map_err(IpcClientError::BadRequest)?;
         self.send_request(&request, timeout)

@@ -3,7 +3,51 @@
 use crate::GaitFormat;
 use gaitd::capabilities::{Capabilities, Field};
 use gaitd::model::Model;
-use gaitd::published::{DaemonStatus, PublishedGait};
+use gaitd::published::{DaemonStatus, GaitSource, OptimumState, PublishedGait};
+
+fn source(source: GaitSource) -> &'static str {
+    match source {
+        GaitSource::Cga => "the CGA",
+        GaitSource::Solver => "the solver",
+    }
+}
+
+/// The optimum and gap lines of the status.
+fn optimum(status: &DaemonStatus) -> String {
+    let o = &status.optimum;
+    let (figure, gap) = match o.state {
+        OptimumState::Off => {
+            return "optimum             not computed (solver off)
+"
+            .into();
+        }
+        OptimumState::Solving => {
+            return format!(
+                "optimum             solving model version {}
+",
+                status.model_version
+            );
+        }
+        OptimumState::Exact => ("exact", "gap"),
+        OptimumState::Bound => ("upper bound (too large to solve exactly)", "gap to bound"),
+    };
+    let verdict = if o.certified_optimal {
+        ": certified optimal"
+    } else {
+        ""
+    };
+    let idle = if o.learner_idle {
+        "learner idle (learner.idle_cpu_share)"
+    } else {
+        "learner at its full budget"
+    };
+    format!(
+        "optimum (100 moves) {:.6} {figure}, model version {} (solved in {} ms)\n\
+         long-run optimum    {:.6}\n\
+         {gap:<20}{:.6}{verdict}; {idle}\n",
+        o.horizon_fitness, o.model_version, o.solve_ms, o.long_run_fitness, o.gap,
+    )
+}
 
 pub fn status(status: &DaemonStatus) -> String {
     let s = &status.streamer;
@@ -14,7 +58,8 @@ pub fn status(status: &DaemonStatus) -> String {
          best fitness        {:.6}\n\
          mean fitness        {:.6}\n\
          model version       {}\n\
-         active gait         generation {}, fitness {:.6} (model version {})\n\
+         active gait         generation {}, fitness {:.6} (model version {}, from {})\n\
+         {}\
          driver              {} ({:?})\n\
          ticks sent          {} (late {}, missed {})\n\
          lateness            p50 {} us, p99 {} us, max {} us\n\
@@ -31,6 +76,8 @@ pub fn status(status: &DaemonStatus) -> String {
         status.active_gait_generation,
         status.active_gait_fitness,
         status.active_gait_model_version,
+        source(status.active_gait_source),
+        optimum(status),
         status.driver,
         s.driver_state,
         s.ticks_sent,
@@ -78,6 +125,7 @@ pub fn gait_json(published: &PublishedGait) -> serde_json::Value {
         "generation": published.generation,
         "fitness": published.fitness,
         "published_unix_ns": published.published_unix_ns,
+        "source": published.source,
         "gait": published.gait,
         "chromosome": published.chromosome,
     })
@@ -106,10 +154,11 @@ pub fn gait(
                 }
             };
             format!(
-                "gait of generation {} (model version {}, fitness {:.6})\n{}",
+                "gait of generation {} (model version {}, fitness {:.6}, from {})\n{}",
                 published.generation,
                 published.model_version,
                 published.fitness,
+                source(published.source),
                 gaitd::diagram::to_terminal(
                     model,
                     &published.gait,

@@ -42,6 +42,9 @@ enum Target {
     /// Mutated config, capability, gait and checkpoint files fed to the real parsers: accepted,
     /// rejected and panicking inputs per kind.
     Inputs(crate::bench_inputs::InputsArgs),
+    /// Wall-clock recovery of a real daemon from a catalogue of damage measurements: to 95 %,
+    /// 99 %, 100 % of the new 100-move optimum and to certified; learner CPU after convergence.
+    Recovery(crate::bench_recovery::RecoveryArgs),
 }
 
 #[derive(clap::Args)]
@@ -108,6 +111,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Target::Soak(args) => crate::bench_reliability::soak(args),
         Target::Ipc(args) => crate::bench_ipc::run(args),
         Target::Inputs(args) => crate::bench_inputs::run(args),
+        Target::Recovery(args) => crate::bench_recovery::run(args),
     }
 }
 

@@ -48,6 +48,8 @@ pub enum FromLearner {
     Published(Box<PublishedGait>),
     /// A model change was refused by the engine (it should not happen: the daemon validates).
     ModelRefused(String),
+    /// The optimum or the idle state changed without a new gait: publish a status now.
+    StatusChanged,
 }
 
 pub struct LearnerSnapshot {
@@ -409,8 +411,11 @@ fn handle(
             );
             anytime.settle(learner, pacer);
             refresh(progress, learner, anytime);
-            if let Some(gait) = offered.publication {
-                publish(events, gait);
+            match offered.publication {
+                Some(gait) => publish(events, gait),
+                None => {
+                    let _ = events.send(FromLearner::StatusChanged);
+                }
             }
         }
         ToLearner::NewModel { model, version } => {

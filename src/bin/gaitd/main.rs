@@ -4,6 +4,7 @@ mod bench;
 mod bench_adapt;
 mod bench_inputs;
 mod bench_ipc;
+mod bench_recovery;
 mod bench_reliability;
 mod evaluate;
 mod evolve;

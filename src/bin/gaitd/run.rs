@@ -374,6 +374,9 @@ impl Daemon {
                 Wakeup::Learner(FromLearner::ModelRefused(reason)) => {
                     error!(reason, "the learner refused a model change");
                 }
+                Wakeup::Learner(FromLearner::StatusChanged) => {
+                    self.publish_status(&self.progress());
+                }
                 Wakeup::StatusTick => {
                     if let Some(reason) = self.on_status_tick() {
                         return reason;
