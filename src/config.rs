@@ -413,6 +413,31 @@ mod tests {
         );
         assert_eq!(settings.learner.cpu_share, 0.5);
         assert_eq!(settings.link.guard, GuardLimits::uniform(30));
+        assert_eq!(settings.learner.idle_cpu_share, 0.02);
+        assert_eq!(settings.learner.idle, IdlePolicy::WhenCertified);
+        assert_eq!(settings.solver, SolverSettings::default());
+        assert!(settings.solver.enabled);
+    }
+
+    #[test]
+    fn the_idle_and_solver_keys_are_range_checked() {
+        let refused = |text: &str| settings(text).unwrap_err().to_string();
+        assert!(
+            refused("[learner]\nidle_cpu_share = 0\n").contains("learner.idle_cpu_share = 0"),
+            "{}",
+            refused("[learner]\nidle_cpu_share = 0\n")
+        );
+        let above = refused("[learner]\ncpu_share = 0.1\nidle_cpu_share = 0.2\n");
+        assert!(
+            above.contains("learner.idle_cpu_share = 0.2: at most learner.cpu_share (0.1)"),
+            "{above}"
+        );
+        assert!(refused("[learner]\nidle = \"sometimes\"\n").contains("learner.idle"));
+        assert!(refused("[solver]\nthreads = 0\n").contains("solver.threads"));
+        assert!(refused("[solver]\ncpu_share = 2\n").contains("solver.cpu_share"));
+        let off = settings("[solver]\nenabled = false\n[learner]\nidle = \"never\"\n").unwrap();
+        assert!(!off.solver.enabled);
+        assert_eq!(off.learner.idle, IdlePolicy::Never);
     }
 
     /// config/gaitd.toml documents the defaults: it gives exactly what an empty file gives, and

@@ -140,13 +140,16 @@ impl Learner {
         }
         self.certificate = Some(certificate);
         let best = self.engine.best().fitness;
-        let mut publication = None;
-        if best > before && best > self.active_fitness {
-            publication = Some(self.publish_best(now_unix_ns, GaitSource::Solver));
-        } else if let Some(witness) = unadopted_witness {
-            // The configured chromosome sizes cannot hold it: the robot still walks it.
+        // The 100-move witness is the best over the evaluation: when it could not join the
+        // population it is published itself, unless the engine's best (which may hold an
+        // adopted long-run witness) is as good.
+        let direct = unadopted_witness.and_then(|witness| {
             let evaluation = self.judge(&witness);
-            if evaluation.fitness() > self.active_fitness {
+            (evaluation.fitness() > self.active_fitness && evaluation.fitness() > best)
+                .then_some((witness, evaluation))
+        });
+        let publication = match direct {
+            Some((witness, evaluation)) => {
                 let record = |list: &[crate::activation::Activation]| {
                     list.iter()
                         .map(|&activation| GeneRecord {
@@ -173,9 +176,13 @@ impl Learner {
                 self.active_fitness = published.fitness;
                 self.active_ticks = Some(evaluation.total_ticks);
                 self.active = Some(published.clone());
-                publication = Some(published);
+                Some(published)
             }
-        }
+            None if best > before && best > self.active_fitness => {
+                Some(self.publish_best(now_unix_ns, GaitSource::Solver))
+            }
+            None => None,
+        };
         Offered {
             stale: false,
             adopted,
@@ -270,5 +277,118 @@ impl Learner {
             return Ok(Some(self.publish_best(now_unix_ns, GaitSource::Cga)));
         }
         Ok(self.restamp_active(Some(now_unix_ns)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anytime::certify;
+    use crate::body::BodyPlan;
+    use crate::capabilities::{Capabilities, LegCapabilities, LegPatch, LegSelector};
+    use crate::cga::CgaSettings;
+    use crate::guard::GuardLimits;
+    use crate::model::MOVES_PER_EVALUATION;
+    use crate::model::optimum::OptimumLimits;
+
+    fn healthy() -> Model {
+        Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap()
+    }
+
+    fn damaged() -> Model {
+        let caps = Capabilities::defaults(BodyPlan::Six)
+            .patched(
+                LegSelector::One(0),
+                &LegPatch::from_full(&LegCapabilities::disabled()),
+            )
+            .unwrap();
+        Model::new(&caps).unwrap()
+    }
+
+    fn certificate(model: &Model) -> Certificate {
+        certify(
+            model,
+            MOVES_PER_EVALUATION,
+            &OptimumLimits::default(),
+            &|| false,
+        )
+        .unwrap()
+    }
+
+    fn learner(seed: u64) -> Learner {
+        let engine = Engine::new(
+            CgaSettings::improved(),
+            GuardLimits::default(),
+            healthy(),
+            seed,
+        );
+        Learner::new(engine, 1, None, 0.01, AdaptationPolicy::Continue)
+    }
+
+    #[test]
+    fn the_witness_is_published_as_the_solvers_and_nothing_beats_it() {
+        let mut learner = learner(3);
+        learner.publish_if_none(0);
+        for _ in 0..20 {
+            learner.step(0);
+        }
+        assert!(!learner.certified_optimal(), "no certificate yet");
+        let certificate = certificate(&healthy());
+        let optimum = certificate.horizon_fitness();
+        let offered = learner.offer(certificate, 1, 7);
+        assert!(!offered.stale);
+        let published = offered
+            .publication
+            .expect("the 9.515 witness beats the CGA");
+        assert_eq!(published.source, GaitSource::Solver);
+        assert_eq!(published.fitness, optimum);
+        assert!(learner.certified_optimal());
+        for _ in 0..200 {
+            assert_eq!(learner.step(0).1, None, "nothing beats a certified optimum");
+        }
+        // A new model version forgets the certificate.
+        learner.change_model(damaged(), 2, 8).unwrap();
+        assert!(!learner.certified_optimal());
+        assert!(learner.certificate().is_none());
+    }
+
+    #[test]
+    fn a_certificate_of_another_version_changes_nothing() {
+        let mut learner = learner(4);
+        learner.publish_if_none(0);
+        learner.change_model(damaged(), 2, 1).unwrap();
+        let before = learner.snapshot();
+        let offered = learner.offer(certificate(&healthy()), 1, 2);
+        assert!(offered.stale);
+        assert_eq!(offered.publication, None);
+        assert_eq!(learner.snapshot(), before);
+        assert!(learner.certificate().is_none());
+    }
+
+    /// Determinism: the same seed and the same inputs (model changes and certificates) taken at
+    /// the same generations give the same publications, bit for bit.
+    #[test]
+    fn the_same_inputs_at_the_same_generations_give_the_same_publications() {
+        let run = || {
+            let mut learner = learner(11);
+            let mut published = Vec::new();
+            published.extend(learner.publish_if_none(0));
+            for generation in 0..120u64 {
+                if generation == 30 {
+                    published.extend(learner.change_model(damaged(), 2, 0).unwrap());
+                }
+                if generation == 45 {
+                    let offered = learner.offer(certificate(&damaged()), 2, 0);
+                    published.extend(offered.publication);
+                }
+                published.extend(learner.step(0).1);
+            }
+            (published, learner.snapshot())
+        };
+        let (first, first_snapshot) = run();
+        let (second, second_snapshot) = run();
+        assert!(first.iter().any(|g| g.source == GaitSource::Solver));
+        assert_eq!(first, second);
+        assert_eq!(first_snapshot, second_snapshot);
     }
 }

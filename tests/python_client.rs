@@ -10,7 +10,10 @@ use gaitd::activation::Activation;
 use gaitd::body::BodyPlan;
 use gaitd::gait::{Gait, reference};
 use gaitd::ipc::{IpcServer, IpcSettings};
-use gaitd::published::{ChromosomeKind, ChromosomeRecord, GeneRecord, PublishedGait};
+use gaitd::published::{
+    ChromosomeKind, ChromosomeRecord, DaemonStatus, GaitSource, GeneRecord, OptimumState,
+    OptimumStatus, PublishedGait,
+};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -92,7 +95,7 @@ fn eight_legged_gait() -> PublishedGait {
         },
         gait,
         published_unix_ns: 1_767_225_600_000_000_000,
-        source: gaitd::published::GaitSource::Solver,
+        source: GaitSource::Solver,
     }
 }
 
@@ -117,7 +120,10 @@ fn python_client_prints_the_published_gait() {
     );
     assert_eq!(stdout, published.gait.to_text(), "stderr: {stderr}");
     assert!(
-        stderr.contains("8 legs, model version 12, generation 3456, fitness 10.0, variable"),
+        stderr.contains(
+            "8 legs, model version 12, generation 3456, fitness 10.0, variable chromosome, found \
+             by the solver"
+        ),
         "{stderr}"
     );
     // What it printed is a gait gaitd itself reads back.
@@ -151,4 +157,60 @@ fn python_client_reports_a_missing_daemon() {
         "{stderr}"
     );
     assert!(output.stdout.is_empty());
+}
+
+#[test]
+fn python_client_prints_the_optimum_and_gap_of_the_status() {
+    let Some(python) = venv_python() else {
+        return;
+    };
+    let domain = isolated("pystat");
+    let (_, handler) = daemon_handler(BodyPlan::Six);
+    let server = IpcServer::spawn(domain.settings.clone(), handler).unwrap();
+    server.publish_gait(&eight_legged_gait()).unwrap();
+    let status = DaemonStatus {
+        model_version: 4,
+        active_gait_fitness: 9.5,
+        active_gait_model_version: 4,
+        active_gait_source: GaitSource::Cga,
+        optimum: OptimumStatus {
+            state: OptimumState::Exact,
+            model_version: 4,
+            horizon_fitness: 9.515,
+            long_run_fitness: 9.5,
+            gap: 0.015,
+            certified_optimal: false,
+            learner_idle: false,
+            solve_ms: 37,
+        },
+        driver: "sim".to_string(),
+        ..DaemonStatus::default()
+    };
+    server.publish_status(&status).unwrap();
+    let mut args = settings_args(&domain.settings);
+    args.push("--status".to_string());
+    let output = run_client(&python, &args);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        output.status.success(),
+        "{}\nstderr: {stderr}",
+        output.status
+    );
+    assert_eq!(
+        stdout,
+        "model_version 4\n\
+         active_gait_fitness 9.5\n\
+         active_gait_source cga\n\
+         optimum_state exact\n\
+         optimum_model_version 4\n\
+         optimum_fitness 9.515\n\
+         long_run_optimum_fitness 9.5\n\
+         optimum_gap 0.015\n\
+         certified_optimal False\n\
+         learner_idle False\n\
+         solve_ms 37\n",
+        "stderr: {stderr}"
+    );
+    server.shutdown().unwrap();
 }

@@ -4,6 +4,8 @@
 Uses only the official iceoryx2 Python package (the same version as the daemon's crate) and the
 GaitSample layout documented in docs/ipc.md. Run it as the daemon's user: iceoryx2 resources are
 owner-only. The Figure 4 text goes to stdout; a line about the gait's provenance to stderr.
+With --status it prints the daemon's status instead (StatusSample.v3): the certified optimum of
+the current model, the active gait's fitness and the gap between them, one `key value` per line.
 
 Exit codes: 0 printed, 2 daemon not running, 3 no gait within the timeout, 4 permission denied,
 1 anything else.
@@ -22,6 +24,9 @@ import iceoryx2 as iox2
 MAX_SECTION_LEN = 4096
 MAX_GENES = 4096
 CHROMOSOME_KINDS = {0: "fixed", 1: "variable"}
+SOURCES = {0: "cga", 1: "solver"}
+OPTIMUM_STATES = {0: "off", 1: "solving", 2: "exact", 3: "bound"}
+DRIVER_NAME_CAPACITY = 64
 
 EXIT_NOT_RUNNING = 2
 EXIT_TIMEOUT = 3
@@ -48,7 +53,8 @@ class GaitSample(ctypes.Structure):
         ("published_unix_ns", ctypes.c_uint64),
         ("legs", ctypes.c_uint8),
         ("chromosome_kind", ctypes.c_uint8),
-        ("reserved0", ctypes.c_uint8 * 2),
+        ("source", ctypes.c_uint8),
+        ("reserved0", ctypes.c_uint8),
         ("start_len", ctypes.c_uint32),
         ("iterative_len", ctypes.c_uint32),
         ("coordinators", ctypes.c_uint32),
@@ -71,6 +77,82 @@ class GaitSample(ctypes.Structure):
 assert ctypes.sizeof(GaitSample) == 49216, ctypes.sizeof(GaitSample)
 assert ctypes.alignment(GaitSample) == 8
 assert GaitSample.start.offset == 64 and GaitSample.iterative_genes.offset == 32832
+
+
+class StatusSample(ctypes.Structure):
+    """Mirror of gaitd's `#[repr(C)]` StatusSample.v3 (264 bytes, alignment 8)."""
+
+    _fields_ = [
+        ("generation", ctypes.c_uint64),
+        ("generations_per_second", ctypes.c_double),
+        ("best_fitness", ctypes.c_double),
+        ("mean_fitness", ctypes.c_double),
+        ("model_version", ctypes.c_uint64),
+        ("active_gait_generation", ctypes.c_uint64),
+        ("active_gait_fitness", ctypes.c_double),
+        ("active_gait_model_version", ctypes.c_uint64),
+        ("uptime_ms", ctypes.c_uint64),
+        ("ticks_sent", ctypes.c_uint64),
+        ("late_ticks", ctypes.c_uint64),
+        ("missed_ticks", ctypes.c_uint64),
+        ("write_errors", ctypes.c_uint64),
+        ("guard_trips", ctypes.c_uint64),
+        ("gait_switches", ctypes.c_uint64),
+        ("lateness_p50_us", ctypes.c_uint32),
+        ("lateness_p99_us", ctypes.c_uint32),
+        ("lateness_max_us", ctypes.c_uint32),
+        ("driver_state", ctypes.c_uint8),
+        ("driver_name_len", ctypes.c_uint8),
+        ("storage_state", ctypes.c_uint8),
+        ("reserved0", ctypes.c_uint8),
+        ("driver_name", ctypes.c_uint8 * DRIVER_NAME_CAPACITY),
+        ("storage_failures", ctypes.c_uint64),
+        ("last_checkpoint_unix_ns", ctypes.c_uint64),
+        ("optimum_fitness", ctypes.c_double),
+        ("long_run_optimum_fitness", ctypes.c_double),
+        ("optimum_gap", ctypes.c_double),
+        ("optimum_model_version", ctypes.c_uint64),
+        ("solve_ms", ctypes.c_uint64),
+        ("optimum_state", ctypes.c_uint8),
+        ("certified_optimal", ctypes.c_uint8),
+        ("learner_idle", ctypes.c_uint8),
+        ("active_gait_source", ctypes.c_uint8),
+        ("reserved1", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "gaitd.StatusSample.v3"
+
+
+assert ctypes.sizeof(StatusSample) == 264, ctypes.sizeof(StatusSample)
+assert ctypes.alignment(StatusSample) == 8
+assert StatusSample.optimum_fitness.offset == 216 and StatusSample.optimum_state.offset == 256
+
+
+def status_lines(status: StatusSample) -> str:
+    """The optimum and gap of a status sample, `key value` per line, validated as docs/ipc.md says."""
+    if status.optimum_state not in OPTIMUM_STATES:
+        raise ValueError(f"optimum_state is {status.optimum_state}, expected 0 to 3")
+    for flag in ("certified_optimal", "learner_idle"):
+        if getattr(status, flag) not in (0, 1):
+            raise ValueError(f"{flag} is {getattr(status, flag)}, expected 0 or 1")
+    if status.active_gait_source not in SOURCES:
+        raise ValueError(f"active_gait_source is {status.active_gait_source}, expected 0 or 1")
+    rows = [
+        ("model_version", status.model_version),
+        ("active_gait_fitness", status.active_gait_fitness),
+        ("active_gait_source", SOURCES[status.active_gait_source]),
+        ("optimum_state", OPTIMUM_STATES[status.optimum_state]),
+        ("optimum_model_version", status.optimum_model_version),
+        ("optimum_fitness", status.optimum_fitness),
+        ("long_run_optimum_fitness", status.long_run_optimum_fitness),
+        ("optimum_gap", status.optimum_gap),
+        ("certified_optimal", bool(status.certified_optimal)),
+        ("learner_idle", bool(status.learner_idle)),
+        ("solve_ms", status.solve_ms),
+    ]
+    return "".join(f"{key} {value}\n" for key, value in rows)
 
 
 def figure4_line(word: int, legs: int) -> str:
@@ -124,6 +206,11 @@ def parse_args() -> argparse.Namespace:
         help="iceoryx2 root path (default: gaitd's, a private directory of this user)",
     )
     parser.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the gait")
+    parser.add_argument(
+        "--status",
+        action="store_true",
+        help="print the status (optimum, gap, certified) instead of the gait",
+    )
     args = parser.parse_args()
     if args.ipc_prefix:
         args.prefix = args.ipc_prefix + "_"
@@ -149,11 +236,12 @@ def main() -> int:
         print(f"cannot create the iceoryx2 node: {error}", file=sys.stderr)
         return 1
 
-    service_name = f"{args.service_prefix}/gait"
+    payload = StatusSample if args.status else GaitSample
+    service_name = f"{args.service_prefix}/{'status' if args.status else 'gait'}"
     try:
         service = (
             node.service_builder(iox2.ServiceName.new(service_name))
-            .publish_subscribe(GaitSample)
+            .publish_subscribe(payload)
             .open()
         )
     except iox2.PublishSubscribeOpenError as error:
@@ -175,19 +263,24 @@ def main() -> int:
     while True:
         sample = subscriber.receive()
         while sample is not None:
-            latest = GaitSample.from_buffer_copy(sample.payload().contents)
+            latest = payload.from_buffer_copy(sample.payload().contents)
             sample = subscriber.receive()
         if latest is not None:
             break
         if time.monotonic() >= deadline:
-            print(f"no gait from gaitd within {args.timeout} s", file=sys.stderr)
+            what = "status" if args.status else "gait"
+            print(f"no {what} from gaitd within {args.timeout} s", file=sys.stderr)
             return EXIT_TIMEOUT
         node.wait(iox2.Duration.from_millis(10))
 
+    if args.status:
+        sys.stdout.write(status_lines(latest))
+        return 0
     kind = CHROMOSOME_KINDS.get(latest.chromosome_kind, str(latest.chromosome_kind))
+    source = SOURCES.get(latest.source, str(latest.source))
     print(
         f"# {latest.legs} legs, model version {latest.model_version}, generation "
-        f"{latest.generation}, fitness {latest.fitness}, {kind} chromosome",
+        f"{latest.generation}, fitness {latest.fitness}, {kind} chromosome, found by the {source}",
         file=sys.stderr,
     )
     sys.stdout.write(figure4_text(latest))

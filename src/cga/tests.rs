@@ -415,3 +415,55 @@ fn a_huge_dfs_is_stopped_within_a_slice() {
     // 200 looks at most 64 evaluations apart: far fewer than the 16 * 65536 flips asked for.
     assert!(engine.evaluations() < 200 * 64 + 16 * 2);
 }
+
+/// A witness gait taken into the population plays its moves over the evaluation, draws no
+/// random number, and replaces the worst individual.
+#[test]
+fn an_adopted_gait_scores_as_itself_and_draws_no_random_number() {
+    use crate::cga::engine::chromosome_playing;
+    use crate::gait::Gait;
+    use crate::model::optimum::{OptimumLimits, solve_exact, solve_horizon};
+    let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+    let limits = OptimumLimits::default();
+    let long_run = solve_exact(&model, &limits).unwrap().unwrap().witness;
+    let horizon = solve_horizon(&model, 100, &limits)
+        .unwrap()
+        .unwrap()
+        .witness;
+    for representation in [Representation::Fixed, Representation::Variable] {
+        let mut config = CgaConfig::improved();
+        config.representation = representation;
+        let settings = config.check().unwrap();
+        for gait in [&long_run, &horizon] {
+            let Some(chromosome) = chromosome_playing(&settings, gait) else {
+                // Only the 100-move witness may not fit (it alternates for 96 moves).
+                assert_eq!(gait, &horizon);
+                continue;
+            };
+            let guard = GuardLimits::default();
+            let expression = Expression {
+                plan: BodyPlan::Six,
+                coordinators: settings.coordinators,
+                inhibitors: settings.inhibitors,
+            };
+            let played = expression
+                .primitive_gait(&model, &chromosome, &guard)
+                .unwrap();
+            let moves = |g: &Gait| model.evaluate_sections(g.start(), g.iterative(), 100, 0);
+            assert_eq!(moves(&played), moves(gait), "{representation:?}");
+        }
+        let mut engine = Engine::new(settings, GuardLimits::default(), model.clone(), 5);
+        let before = engine.snapshot();
+        assert!(engine.adopt(&long_run));
+        let after = engine.snapshot();
+        assert_eq!(after.rng, before.rng);
+        assert_eq!(engine.best().fitness, 9.5);
+        let changed = before
+            .population
+            .iter()
+            .zip(&after.population)
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(changed, 1);
+    }
+}

@@ -64,6 +64,12 @@ pub struct Args {
     /// `standard` or `spread` (0.25 u per extreme leg off the ground, eight legs).
     #[arg(long, default_value = "standard")]
     pub stability: StabilityReading,
+    /// Seed the initial population with the certified optimum's witness gaits (the 100-move and
+    /// the long-run one, as the daemon's learner takes them from its solver: in place of the worst
+    /// individuals, where the chromosome sizes can play them). Without it the CGA runs alone, as
+    /// in the paper.
+    #[arg(long)]
+    pub seed_optimum: bool,
     #[command(flatten)]
     pub ablation: Ablation,
 }
@@ -173,6 +179,8 @@ pub struct RunResult {
     pub reached_99_at: Option<u64>,
     pub seconds: f64,
     pub evaluations: u64,
+    /// Witness gaits of the certified optimum that joined the initial population.
+    pub seeded: usize,
     #[serde(skip)]
     pub best: BestGait,
 }
@@ -187,6 +195,8 @@ pub struct Batch {
     pub runs: usize,
     pub jobs: usize,
     pub reference: Reference,
+    /// Gaits adopted into every run's initial population (`--seed-optimum`); empty: the CGA alone.
+    pub seed_gaits: Vec<gaitd::gait::Gait>,
 }
 
 /// What the fractions are taken of.
@@ -249,6 +259,11 @@ fn run_one(batch: &Batch, run: usize, progress: Option<&ProgressBar>) -> RunResu
         batch.model.clone(),
         seed,
     );
+    let seeded = batch
+        .seed_gaits
+        .iter()
+        .filter(|gait| engine.adopt(gait))
+        .count();
     let mut curve = Vec::with_capacity(batch.generations as usize + 1);
     curve.push(engine.best().fitness);
     for _ in 0..batch.generations {
@@ -281,6 +296,7 @@ fn run_one(batch: &Batch, run: usize, progress: Option<&ProgressBar>) -> RunResu
         curve,
         seconds,
         evaluations: engine.evaluations(),
+        seeded,
         best,
     }
 }
@@ -528,6 +544,23 @@ pub fn batch_from_args(args: &Args) -> Result<Batch> {
         }
         None => default_reference(&model),
     };
+    let seed_gaits = if args.seed_optimum {
+        let limits = gaitd::model::optimum::OptimumLimits {
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            ..Default::default()
+        };
+        let certificate = gaitd::anytime::certify(&model, settings.moves(), &limits, &|| false)
+            .context("computing the certified optimum for --seed-optimum")?;
+        anyhow::ensure!(
+            certificate.exact(),
+            "--seed-optimum: the model is too large for an exact optimum (upper bound {:.6}), so \
+             there is no witness gait to seed",
+            certificate.horizon_fitness()
+        );
+        certificate.witnesses().into_iter().cloned().collect()
+    } else {
+        Vec::new()
+    };
     Ok(Batch {
         plan: args.legs,
         generations: settings.generations(),
@@ -537,6 +570,7 @@ pub fn batch_from_args(args: &Args) -> Result<Batch> {
         runs: args.runs,
         jobs: args.jobs.max(1),
         reference,
+        seed_gaits,
     })
 }
 
@@ -565,6 +599,13 @@ pub fn run(args: Args) -> Result<ExitCode> {
         });
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(ExitCode::SUCCESS);
+    }
+    if !batch.seed_gaits.is_empty() {
+        println!(
+            "seeded with the certified optimum's witnesses: {} of {} joined the population",
+            results[0].seeded,
+            batch.seed_gaits.len()
+        );
     }
     for r in &results {
         println!(

@@ -105,6 +105,8 @@ struct Anytime {
     budget: Budget,
     /// The learner runs at its idle share.
     idle: bool,
+    /// After a reload the learner keeps its full budget at least until then.
+    busy_until: Option<Instant>,
 }
 
 impl Anytime {
@@ -149,6 +151,9 @@ impl Anytime {
     /// Drops to the idle share once the gait is certified optimal, back to the full one when not;
     /// true when that changed.
     fn settle(&mut self, learner: &Learner, pacer: &mut Pacer) -> bool {
+        if self.busy_until.is_some_and(|until| Instant::now() < until) {
+            return false;
+        }
         let idle = self.budget.idle_cpu_share.is_some() && learner.certified_optimal();
         if idle == self.idle {
             return false;
@@ -158,8 +163,10 @@ impl Anytime {
         true
     }
 
+    /// Back to the full budget at once, for at least one pacing slice.
     fn wake(&mut self, pacer: &mut Pacer) {
         self.idle = false;
+        self.busy_until = Some(Instant::now() + gaitd::pacing::SLICE);
         self.set_share(pacer);
     }
 
@@ -227,6 +234,7 @@ impl LearnerThread {
             solve_ms: 0,
             budget,
             idle: false,
+            busy_until: None,
         };
         let mut pacer = Pacer::new(budget.cpu_share, budget.max_generations_per_second);
         anytime.request(&learner);
@@ -287,10 +295,13 @@ impl LearnerThread {
                         break 'run;
                     };
                     let took = started.elapsed();
+                    let settled = anytime.settle(&learner, &mut pacer);
                     if let Some(gait) = publication {
-                        anytime.settle(&learner, &mut pacer);
                         refresh(&shared, &learner, &anytime);
                         publish(&events, gait);
+                    } else if settled {
+                        refresh(&shared, &learner, &anytime);
+                        let _ = events.send(FromLearner::StatusChanged);
                     }
                     window_generations += 1;
                     let window = window_start.elapsed();

@@ -463,6 +463,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 runs: args.runs,
                 jobs: args.jobs,
                 reference: reference.clone(),
+                seed_gaits: Vec::new(),
             };
             Ok(Outcome {
                 results: run_batch(&batch, show),
@@ -754,6 +755,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 runs: args.timed_runs.max(1),
                 jobs: 1,
                 reference: reference.clone(),
+                seed_gaits: Vec::new(),
             };
             let times: Vec<f64> = run_batch(&batch, false).iter().map(|r| r.seconds).collect();
             writeln!(

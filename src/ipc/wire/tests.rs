@@ -438,6 +438,33 @@ fn status_samples_refuse_bad_names_and_states() {
         DaemonStatus::try_from(&bad).unwrap_err(),
         WireError::TooLong { .. }
     ));
+    let refused = |edit: &dyn Fn(&mut StatusSample)| {
+        let mut bad = good;
+        edit(&mut bad);
+        DaemonStatus::try_from(&bad).unwrap_err()
+    };
+    assert_eq!(
+        refused(&|s| s.optimum_state = 4),
+        WireError::OptimumState(4)
+    );
+    assert_eq!(
+        refused(&|s| s.active_gait_source = 2),
+        WireError::GaitSource(2)
+    );
+    assert_eq!(
+        refused(&|s| s.certified_optimal = 2),
+        WireError::Flag {
+            what: "certified_optimal",
+            value: 2
+        }
+    );
+    assert_eq!(
+        refused(&|s| s.learner_idle = 7),
+        WireError::Flag {
+            what: "learner_idle",
+            value: 7
+        }
+    );
 }
 
 #[test]
@@ -596,7 +623,7 @@ fn type_names_are_stable() {
         names,
         [
             "gaitd.GaitSample.v1",
-            "gaitd.StatusSample.v2",
+            "gaitd.StatusSample.v3",
             "gaitd.CapabilityRequest.v2",
             "gaitd.CapabilityResponse.v2"
         ]
