@@ -23,7 +23,7 @@ pub struct SolverSettings {
     /// Off: nothing is certified, status shows `optimum_state` off, the CGA alone learns.
     pub enabled: bool,
     /// Worker threads of each pass (results do not depend on it).
-    #[serde(deserialize_with = "setting::small::<_, usize, 1, 64>")]
+    #[serde(deserialize_with = "setting::int::<_, usize, 1, 64>")]
     pub threads: usize,
     /// Share of one core each worker may use.
     #[serde(deserialize_with = "solver_cpu_share")]
