@@ -417,3 +417,85 @@ fn a_corrupt_checkpoint_is_moved_aside_and_the_daemon_starts_fresh() {
     let log = std::fs::read_to_string(daemon.log_path()).unwrap();
     assert!(log.contains("checkpoint unusable"), "{log}");
 }
+
+/// Polls `gaitctl status --json` until `ready` says so.
+fn wait_status(daemon: &Daemon, within: Duration, ready: impl Fn(&Value) -> bool) -> Value {
+    let deadline = Instant::now() + within;
+    loop {
+        let status = daemon.wait_json(&["status"], within);
+        if ready(&status) {
+            return status;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "status never got there: {status}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn the_solver_certifies_the_gait_the_learner_idles_and_a_damage_is_certified_again() {
+    let daemon = Daemon::start("certify", "");
+    let certified = |version: u64| {
+        move |s: &Value| {
+            s["model_version"] == version
+                && s["optimum"]["model_version"] == version
+                && s["optimum"]["certified_optimal"] == true
+        }
+    };
+    let status = wait_status(&daemon, Duration::from_secs(90), certified(1));
+    let optimum = &status["optimum"];
+    assert_eq!(optimum["state"], "exact", "{status}");
+    assert_eq!(optimum["horizon_fitness"], 9.515, "{status}");
+    assert_eq!(optimum["long_run_fitness"], 9.5, "{status}");
+    assert_eq!(optimum["gap"], 0.0, "{status}");
+    assert_eq!(status["active_gait_fitness"], 9.515, "{status}");
+    // The CGA's representation cannot hold the 100-move witness: the solver's gait is active.
+    assert_eq!(status["active_gait_source"], "solver", "{status}");
+    assert_eq!(daemon.gaitctl_json(&["gait"])["source"], "solver");
+    let idle = wait_status(&daemon, Duration::from_secs(10), |s| {
+        s["optimum"]["learner_idle"] == true
+    });
+    assert_eq!(idle["optimum"]["certified_optimal"], true);
+    let text = String::from_utf8_lossy(&daemon.gaitctl(&["status"]).stdout).to_string();
+    assert!(text.contains("9.515000 exact"), "{text}");
+    assert!(text.contains("certified optimal; learner idle"), "{text}");
+
+    let reply = daemon.gaitctl_json(&["measure", "--leg", "0", "--disable"]);
+    assert_eq!(reply["model_version"], 2, "{reply}");
+    let status = wait_status(&daemon, Duration::from_secs(90), certified(2));
+    assert_eq!(status["optimum"]["horizon_fitness"], 5.1, "{status}");
+    assert_eq!(status["active_gait_fitness"], 5.1, "{status}");
+    let log = std::fs::read_to_string(daemon.log_path()).unwrap();
+    assert!(
+        log.contains("certificate taken by the learner model_version=2"),
+        "{log}"
+    );
+}
+
+#[test]
+fn without_the_solver_the_status_says_off_and_the_learner_never_idles() {
+    let daemon = Daemon::start("nosolver", "[solver]\nenabled = false\n");
+    daemon.wait_json(&["gait"], Duration::from_secs(20));
+    std::thread::sleep(Duration::from_secs(2));
+    let status = daemon.wait_json(&["status"], Duration::from_secs(5));
+    assert_eq!(status["optimum"]["state"], "off", "{status}");
+    assert_eq!(status["optimum"]["certified_optimal"], false, "{status}");
+    assert_eq!(status["optimum"]["learner_idle"], false, "{status}");
+    assert_eq!(status["active_gait_source"], "cga", "{status}");
+    let text = String::from_utf8_lossy(&daemon.gaitctl(&["status"]).stdout).to_string();
+    assert!(text.contains("not computed (solver off)"), "{text}");
+}
+
+#[test]
+fn with_idle_never_a_certified_learner_keeps_its_full_budget() {
+    let daemon = Daemon::start("busy", "idle = \"never\"\n");
+    let status = wait_status(&daemon, Duration::from_secs(90), |s| {
+        s["optimum"]["certified_optimal"] == true
+    });
+    assert_eq!(status["optimum"]["learner_idle"], false, "{status}");
+    std::thread::sleep(Duration::from_secs(1));
+    let later = daemon.wait_json(&["status"], Duration::from_secs(5));
+    assert_eq!(later["optimum"]["learner_idle"], false, "{later}");
+}
