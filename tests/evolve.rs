@@ -97,3 +97,33 @@ fn bad_flags_are_refused_with_the_value() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("population = 1"), "{stderr}");
 }
+
+#[test]
+fn seed_optimum_puts_the_certified_witness_in_the_initial_population() {
+    let common = [
+        "--legs",
+        "6",
+        "--runs",
+        "2",
+        "--generations",
+        "5",
+        "--population",
+        "24",
+        "--seed",
+        "3",
+        "--json",
+    ];
+    let alone = evolve(&common);
+    let seeded = evolve(&[&common[..], &["--seed-optimum"]].concat());
+    for run in alone["runs"].as_array().unwrap() {
+        assert_eq!(run["seeded"], 0);
+    }
+    for run in seeded["runs"].as_array().unwrap() {
+        // The long-run witness (the tripod) fits the chromosome; the 100-move one does not.
+        assert_eq!(run["seeded"], 1, "{run}");
+        assert_eq!(run["reached_reference_at"], 0, "{run}");
+        assert!(run["final_fitness"].as_f64().unwrap() >= 9.5, "{run}");
+    }
+    // Deterministic like any run.
+    assert_eq!(seeded, evolve(&[&common[..], &["--seed-optimum"]].concat()));
+}
