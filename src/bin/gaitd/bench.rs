@@ -55,6 +55,10 @@ struct StreamerArgs {
     /// Saturate every core with model evaluations of random gaits while streaming.
     #[arg(long)]
     load: bool,
+    /// Also run the daemon's certified solver on the eight-legged model over and over (its thread
+    /// at the daemon solver's priority and `[solver]` defaults), as after a stream of measurements.
+    #[arg(long)]
+    solver: bool,
     /// Tick period.
     #[arg(long, default_value_t = 100)]
     period_ms: u64,
@@ -116,6 +120,21 @@ pub fn run(args: Args) -> Result<ExitCode> {
 }
 
 /// One learner-like worker: evaluates random six-legged gaits until told to stop.
+/// The daemon's solver thread without the daemon: certificates of the eight-legged model, one
+/// after another, until `stop`.
+fn solver_worker(stop: Arc<AtomicBool>, solves: Arc<AtomicU64>) {
+    crate::solver_thread::lower_priority();
+    let model = Model::new(&Capabilities::defaults(BodyPlan::Eight)).expect("the default model");
+    let limits = gaitd::model::optimum::OptimumLimits::default();
+    let moves = gaitd::model::MOVES_PER_EVALUATION;
+    while !stop.load(Ordering::Relaxed) {
+        let stopped = || stop.load(Ordering::Relaxed);
+        if gaitd::anytime::certify(&model, moves, &limits, &stopped).is_ok() {
+            solves.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
 fn load_worker(model: Model, seed: u64, stop: Arc<AtomicBool>, done: Arc<AtomicU64>) {
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
     let mask = BodyPlan::Six.activation_mask();
@@ -171,6 +190,17 @@ fn streamer(args: StreamerArgs) -> Result<ExitCode> {
                 .context("starting a load thread")
         })
         .collect::<Result<_>>()?;
+    let solves = Arc::new(AtomicU64::new(0));
+    let solver = args
+        .solver
+        .then(|| {
+            let (stop, solves) = (stop_load.clone(), solves.clone());
+            std::thread::Builder::new()
+                .name("gaitd-solver".into())
+                .spawn(move || solver_worker(stop, solves))
+                .context("starting the solver thread")
+        })
+        .transpose()?;
 
     let settings = StreamerSettings {
         period,
@@ -196,6 +226,10 @@ fn streamer(args: StreamerArgs) -> Result<ExitCode> {
     for worker in workers {
         let _ = worker.join();
     }
+    if let Some(solver) = solver {
+        let _ = solver.join();
+    }
+    let solves = solves.load(Ordering::Relaxed);
 
     // Drift: each write's offset from the grid (first write + k * period); compare the start of
     // the run with its end. Absolute deadlines make this zero up to wake-up jitter.
@@ -232,6 +266,8 @@ fn streamer(args: StreamerArgs) -> Result<ExitCode> {
             "period_ms": args.period_ms,
             "load_threads": load_threads,
             "load_evaluations_per_second": evaluations_per_s,
+            "solver": args.solver,
+            "eight_legged_certificates": solves,
             "rt_priority": args.rt_priority,
             "spin_us": args.spin_us,
             "stats": stats,
@@ -244,13 +280,18 @@ fn streamer(args: StreamerArgs) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     println!(
-        "streamer: {} s at {} ms, load: {}, SCHED_FIFO: {}, spin {} us",
+        "streamer: {} s at {} ms, load: {}{}, SCHED_FIFO: {}, spin {} us",
         args.seconds,
         args.period_ms,
         if load_threads > 0 {
             format!("{load_threads} threads, {evaluations_per_s:.0} gait evaluations/s")
         } else {
             "none".into()
+        },
+        if args.solver {
+            format!(", solver: {solves} eight-legged certificates")
+        } else {
+            String::new()
         },
         if args.rt_priority > 0 {
             args.rt_priority.to_string()

@@ -69,7 +69,7 @@ fn keep_share(share: f64, cancelled: &dyn Fn() -> bool) {
 }
 
 /// Lowers the calling thread's scheduling priority (Linux: niceness is per thread).
-fn lower_priority() {
+pub fn lower_priority() {
     // SAFETY: gettid and setpriority take plain integers and touch only this thread's priority.
     let result = unsafe {
         let tid = libc::gettid();
