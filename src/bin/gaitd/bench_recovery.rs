@@ -245,6 +245,11 @@ struct Recovery {
     certified_ms: Option<f64>,
     /// Where the gait reaching 100 % came from.
     source_at_100: Option<String>,
+    /// What the daemon's solver reported for the new version: `exact` or `bound`, its figure
+    /// and how long it took (its own clock, at its CPU share and priority).
+    solver_state: Option<String>,
+    solver_figure: Option<f64>,
+    solve_ms: Option<u64>,
     /// The best fraction of the optimum a published gait reached within the case's time.
     best_fraction: f64,
 }
@@ -315,6 +320,11 @@ fn measure(
             Err(error) => return Err(error.into()),
         }
         let status = client.status(Duration::from_millis(5))?;
+        if result.solver_state.is_none() && status.optimum.model_version >= version {
+            result.solver_state = Some(format!("{:?}", status.optimum.state).to_lowercase());
+            result.solver_figure = Some(status.optimum.horizon_fitness);
+            result.solve_ms = Some(status.optimum.solve_ms);
+        }
         if result.certified_ms.is_none()
             && status.model_version >= version
             && status.optimum.model_version >= version
@@ -323,7 +333,8 @@ fn measure(
             result.certified_ms = Some(sent.elapsed().as_secs_f64() * 1e3);
         }
         let done = if solver {
-            result.certified_ms.is_some() && (optimum.is_none() || result.to_100_ms.is_some())
+            (result.certified_ms.is_some() && (optimum.is_none() || result.to_100_ms.is_some()))
+                || (optimum.is_none() && result.solver_state.is_some())
         } else {
             result.to_100_ms.is_some()
         };
@@ -460,12 +471,16 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
         )),
     );
     println!(
-        "| damage | 100-move optimum | to 95 % (ms) | to 99 % | to 100 % | certified | 100 % from |"
+        "| damage | 100-move optimum | to 95 % (ms) | to 99 % | to 100 % | certified | 100 % from | solver |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---|");
+    println!("|---|---:|---:|---:|---:|---:|---|---|");
     for r in &results {
+        let reported = match (&r.solver_state, r.solver_figure, r.solve_ms) {
+            (Some(state), Some(figure), Some(ms)) => format!("{state} {figure:.6} in {ms} ms"),
+            _ => "-".to_string(),
+        };
         println!(
-            "| {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {reported} |",
             r.name,
             r.optimum
                 .map_or("bound only".to_string(), |o| format!("{o:.6}")),
