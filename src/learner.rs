@@ -93,7 +93,7 @@ impl Learner {
     fn judge(&self, gait: &Gait) -> crate::model::Evaluation {
         evaluate_guarded(
             self.engine.model(),
-            Play::gait(gait, self.engine.settings().moves()),
+            Play::gait(gait, self.engine.settings().moves),
             self.engine.guard(),
         )
     }

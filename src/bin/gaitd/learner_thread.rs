@@ -224,7 +224,7 @@ impl LearnerThread {
             .map(|settings| {
                 SolverThread::spawn(
                     settings,
-                    learner.engine().settings().moves(),
+                    learner.engine().settings().moves,
                     commands.clone(),
                 )
             })
