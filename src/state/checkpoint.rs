@@ -148,4 +148,35 @@ mod tests {
             );
         }
     }
+
+    /// A checkpoint of a gaitd before issue 9 has no `source` in its active gait: it reads as the
+    /// CGA's, and a solver gait round-trips.
+    #[test]
+    fn an_active_gait_without_a_source_reads_as_the_cgas() {
+        use crate::published::{ChromosomeKind, ChromosomeRecord, GaitSource, PublishedGait};
+        let mut with_gait = checkpoint();
+        with_gait.active_gait = Some(PublishedGait {
+            model_version: 4,
+            generation: 7,
+            fitness: 9.5,
+            gait: crate::gait::reference::tripod(),
+            chromosome: ChromosomeRecord {
+                kind: ChromosomeKind::Variable,
+                coordinators: 0,
+                inhibitors: 0,
+                start: vec![],
+                iterative: vec![],
+            },
+            published_unix_ns: 1,
+            source: GaitSource::Solver,
+        });
+        let decoded = Checkpoint::decode(&with_gait.encode(), BodyPlan::Six).unwrap();
+        assert_eq!(decoded, with_gait);
+        let json = serde_json::to_string(&with_gait).unwrap();
+        let old = json.replacen(r#","source":"solver""#, "", 1);
+        assert_ne!(old, json);
+        let bytes = envelope::encode_payload(old.as_bytes());
+        let decoded = Checkpoint::decode(&bytes, BodyPlan::Six).unwrap();
+        assert_eq!(decoded.active_gait.unwrap().source, GaitSource::Cga);
+    }
 }
