@@ -105,6 +105,10 @@ pub enum NotExact {
     /// A finite-horizon solution would keep more values (solved states times computed moves)
     /// than allowed ([`horizon::MAX_HORIZON_CELLS`]).
     TooManyValues { values: u64, limit: u64 },
+    /// The moves' score keys (stance and summed foot displacements) would not fit 32 bits: the
+    /// displacements are too fine (found by the daemon's solver on capabilities to the
+    /// thousandth, where the keys overflowed).
+    ScoreKeys { keys: u64 },
 }
 
 impl std::fmt::Display for NotExact {
@@ -119,6 +123,11 @@ impl std::fmt::Display for NotExact {
                 f,
                 "{states} states with scores up to {max_score} (in the model's score unit) could \
                  overflow exact 64-bit relative values"
+            ),
+            NotExact::ScoreKeys { keys } => write!(
+                f,
+                "the moves' score keys would take {keys} values, more than 32 bits hold (the \
+                 capabilities' displacements are too fine for an exact solution)"
             ),
             NotExact::TooManyValues { values, limit } => write!(
                 f,
@@ -534,6 +543,12 @@ impl Graph {
         let (right_span, left_span) = (2 * reach[0] + 1, 2 * reach[1] + 1);
         let stance_span = right_span * left_span;
         let key_offset = reach[0] * left_span + reach[1];
+        // Every move's score key (stance, right sum, left sum) is an i32: displacements too fine
+        // for that (capabilities to the thousandth, say) have no exact solution here.
+        let keys = (scores.len() as i64).saturating_mul(stance_span);
+        if keys > i32::MAX as i64 {
+            return Err(NotExact::ScoreKeys { keys: keys as u64 });
+        }
 
         // Per solved leg: its quotient automaton, and the distinct outcomes from each class.
         let quotients: Vec<LegQuotient> = legs

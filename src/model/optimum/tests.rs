@@ -423,3 +423,44 @@ fn a_stop_hook_abandons_both_solvers_and_a_silent_one_changes_nothing() {
         );
     }
 }
+
+/// Regression (found by the daemon's solver under `gaitd bench soak`): capabilities to the
+/// thousandth make the moves' score keys overflow 32 bits (a panic in debug builds, wrapped keys
+/// in release); such a model has no exact solution, both solvers say so and nothing overflows.
+#[test]
+fn displacements_too_fine_for_the_score_keys_are_not_exact() {
+    let caps = patched(
+        BodyPlan::Six,
+        &[
+            (
+                0,
+                LegPatch {
+                    max_back: Some(11.296),
+                    horizontal_rate: Some(11.726),
+                    ..LegPatch::default()
+                },
+            ),
+            (
+                5,
+                LegPatch {
+                    max_back: Some(3.203),
+                    horizontal_rate: Some(8.401),
+                    ..LegPatch::default()
+                },
+            ),
+        ],
+    );
+    let m = model(&caps);
+    assert!(matches!(
+        solve_exact(&m, &limits(1)).unwrap(),
+        Err(NotExact::ScoreKeys { .. })
+    ));
+    assert!(matches!(
+        solve_horizon(&m, MOVES_PER_EVALUATION, &limits(1)).unwrap(),
+        Err(NotExact::ScoreKeys { .. })
+    ));
+    assert!(matches!(
+        solve(&m, &limits(1)).unwrap(),
+        Solution::Bounded(_)
+    ));
+}
