@@ -4,6 +4,7 @@ mod bench;
 mod bench_adapt;
 mod bench_inputs;
 mod bench_ipc;
+mod bench_recovery;
 mod bench_reliability;
 mod evaluate;
 mod evolve;
@@ -14,6 +15,7 @@ mod model_store;
 mod optimum;
 mod results;
 mod run;
+mod solver_thread;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
