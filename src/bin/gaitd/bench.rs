@@ -123,7 +123,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
 /// The daemon's solver thread without the daemon: certificates of the eight-legged model, one
 /// after another, until `stop`.
 fn solver_worker(stop: Arc<AtomicBool>, solves: Arc<AtomicU64>) {
-    crate::solver_thread::lower_priority();
+    crate::solver_thread::lower_priority("bench solver");
     let model = Model::new(&Capabilities::defaults(BodyPlan::Eight)).expect("the default model");
     let limits = gaitd::model::optimum::OptimumLimits::default();
     let moves = gaitd::model::MOVES_PER_EVALUATION;

@@ -248,7 +248,7 @@ impl LearnerThread {
         let thread = std::thread::Builder::new()
             .name("gaitd-learner".into())
             .spawn(move || {
-                lower_own_priority();
+                crate::solver_thread::lower_priority("learner");
                 let mut window_start = Instant::now();
                 let mut window_generations = 0u64;
                 if let Some(first) = learner.publish_if_none(unix_now_ns()) {
@@ -374,33 +374,6 @@ impl LearnerThread {
     /// thread still answers commands, such as the final checkpoint's snapshot, until `stop`.
     pub fn begin_stop(&self) {
         self.stopping.store(true, Ordering::Relaxed);
-    }
-}
-
-/// How much lower than the rest of the daemon the learner runs (in nice steps).
-const LEARNER_NICE_STEPS: libc::c_int = 10;
-
-/// Makes the calling thread (the learner) yield to the daemon's other threads: the CGA is
-/// background work that uses whatever CPU is left, while the IPC thread answering a client and
-/// the tokio loop handing a new gait to the robot are latency-bound. Without this, a learner at
-/// `cpu_share = 1` competes as an equal with them, and replies wait for its time slice
-/// (docs/performance.md, "IPC latency"). Linux applies `setpriority(PRIO_PROCESS, tid)` to the
-/// one thread. Raising nice needs no privilege; a failure only costs latency, so it is logged.
-fn lower_own_priority() {
-    // SAFETY: gettid has no preconditions.
-    let thread_id = unsafe { libc::gettid() } as libc::id_t;
-    // SAFETY: plain syscalls on this thread's own id. getpriority's -1 is a valid nice value as
-    // well as its error return; either way the target stays within the kernel's range.
-    let result = unsafe {
-        let current = libc::getpriority(libc::PRIO_PROCESS, thread_id);
-        let target = (current + LEARNER_NICE_STEPS).min(19);
-        libc::setpriority(libc::PRIO_PROCESS, thread_id, target)
-    };
-    if result != 0 {
-        tracing::warn!(
-            error = %std::io::Error::last_os_error(),
-            "could not lower the learner thread's priority; replies may wait behind it"
-        );
     }
 }
 

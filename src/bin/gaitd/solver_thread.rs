@@ -68,8 +68,11 @@ fn keep_share(share: f64, cancelled: &dyn Fn() -> bool) {
     });
 }
 
-/// Lowers the calling thread's scheduling priority (Linux: niceness is per thread).
-pub fn lower_priority() {
+/// Lowers the calling thread's scheduling priority by 10 nice steps (Linux: niceness is per
+/// thread). The learner and the solver both call it: they are background work, while a client's
+/// reply and the robot's tick are latency-bound (docs/performance.md, "IPC latency"). Raising
+/// nice needs no privilege; a failure only costs latency, so it is logged.
+pub fn lower_priority(thread: &str) {
     // SAFETY: gettid and setpriority take plain integers and touch only this thread's priority.
     let result = unsafe {
         let tid = libc::gettid();
@@ -79,7 +82,8 @@ pub fn lower_priority() {
     if result != 0 {
         warn!(
             error = %std::io::Error::last_os_error(),
-            "could not lower the solver thread's priority"
+            thread,
+            "could not lower the thread's priority"
         );
     }
 }
@@ -103,7 +107,7 @@ impl SolverThread {
         let thread = std::thread::Builder::new()
             .name("gaitd-solver".into())
             .spawn(move || {
-                lower_priority();
+                lower_priority("solver");
                 while let Ok(mut request) = inbox.recv() {
                     // Only the newest request matters.
                     while let Ok(newer) = inbox.try_recv() {
