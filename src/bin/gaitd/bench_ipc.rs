@@ -31,17 +31,18 @@ pub struct IpcArgs {
 /// Longest wait for a reply or a new-model gait; an update that brings none is counted, not timed.
 const WAIT: Duration = Duration::from_secs(1);
 
-/// The daemon under test and its private directory; both go away on drop.
-struct BenchDaemon {
-    child: Child,
-    dir: PathBuf,
+/// A daemon started for a benchmark (sim driver, its own state directory, iceoryx2 root path and
+/// prefix) and its private directory; both go away on drop. `bench ipc` and `bench recovery` use it.
+pub struct BenchDaemon {
+    pub child: Child,
+    pub dir: PathBuf,
 }
 
 impl Drop for BenchDaemon {
     fn drop(&mut self) {
         let pid = nix::unistd::Pid::from_raw(self.child.id() as i32);
         let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
-        let deadline = Instant::now() + Duration::from_secs(5);
+        let deadline = Instant::now() + Duration::from_secs(10);
         while Instant::now() < deadline {
             if let Ok(Some(_)) = self.child.try_wait() {
                 break;
@@ -54,67 +55,72 @@ impl Drop for BenchDaemon {
     }
 }
 
-fn start_daemon(args: &IpcArgs) -> Result<(BenchDaemon, IpcSettings)> {
-    let name = format!("benchipc{}", std::process::id());
-    let dir = std::env::temp_dir().join(format!("gaitd-{name}"));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let root = dir.join("iceoryx2");
-    let config = dir.join("gaitd.toml");
-    std::fs::write(
-        &config,
-        format!(
-            "[learner]\ncpu_share = {}\n[ipc]\nroot_path = {:?}\n[driver]\nkind = \"sim\"\n",
-            args.cpu_share,
-            root.display().to_string()
-        ),
-    )
-    .with_context(|| format!("writing {}", config.display()))?;
-    let log = std::fs::File::create(dir.join("gaitd.log")).context("creating the daemon log")?;
-    let program = match &args.daemon {
-        Some(path) => path.clone(),
-        None => std::env::current_exe().context("locating gaitd")?,
-    };
-    let child = Command::new(program)
-        .args(["run", "--config"])
-        .arg(&config)
-        .arg("--state-dir")
-        .arg(dir.join("state"))
-        .args(["--ipc-prefix", &name])
-        .stdout(Stdio::null())
-        .stderr(log)
-        .spawn()
-        .context("starting the daemon")?;
-    let daemon = BenchDaemon { child, dir };
-    let settings = IpcSettings::default()
-        .with_root_path(root)?
-        .with_instance_name(&name)?;
-    Ok((daemon, settings))
-}
+impl BenchDaemon {
+    /// Starts `program` (default: this binary) as `gaitd run` on `config` (TOML without `[ipc]`
+    /// and `[driver]`, which are added here) under the prefix `<stem><pid>`.
+    pub fn start(
+        stem: &str,
+        config: &str,
+        program: Option<&Path>,
+    ) -> Result<(BenchDaemon, IpcSettings)> {
+        let name = format!("{stem}{}", std::process::id());
+        let dir = std::env::temp_dir().join(format!("gaitd-{name}"));
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let root = dir.join("iceoryx2");
+        let config_path = dir.join("gaitd.toml");
+        std::fs::write(
+            &config_path,
+            format!(
+                "{config}[ipc]\nroot_path = {:?}\n[driver]\nkind = \"sim\"\n",
+                root.display().to_string()
+            ),
+        )
+        .with_context(|| format!("writing {}", config_path.display()))?;
+        let log =
+            std::fs::File::create(dir.join("gaitd.log")).context("creating the daemon log")?;
+        let program = match program {
+            Some(path) => path.to_owned(),
+            None => std::env::current_exe().context("locating gaitd")?,
+        };
+        let child = Command::new(program)
+            .args(["run", "--config"])
+            .arg(&config_path)
+            .arg("--state-dir")
+            .arg(dir.join("state"))
+            .args(["--ipc-prefix", &name])
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .context("starting the daemon")?;
+        let daemon = BenchDaemon { child, dir };
+        let settings = IpcSettings::default()
+            .with_root_path(root)?
+            .with_instance_name(&name)?;
+        Ok((daemon, settings))
+    }
 
-fn connect(settings: &IpcSettings, daemon: &mut BenchDaemon) -> Result<IpcClient> {
-    let deadline = Instant::now() + Duration::from_secs(30);
-    loop {
-        if let Some(status) = daemon.child.try_wait()? {
-            bail!(
-                "the daemon exited ({status}) before serving; see {}",
-                log_of(&daemon.dir).display()
-            );
-        }
-        match IpcClient::connect(settings) {
-            Ok(mut client) => {
-                client.current_gait(WAIT)?;
-                return Ok(client);
+    /// A client, once the daemon serves and has published its first gait (within `first_gait`).
+    pub fn connect(&mut self, settings: &IpcSettings, first_gait: Duration) -> Result<IpcClient> {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            if let Some(status) = self.child.try_wait()? {
+                bail!(
+                    "the daemon exited ({status}) before serving; see {}",
+                    self.dir.join("gaitd.log").display()
+                );
             }
-            Err(error) if Instant::now() > deadline => {
-                return Err(error).context("connecting to the benchmark daemon");
+            match IpcClient::connect(settings) {
+                Ok(mut client) => {
+                    client.current_gait(first_gait)?;
+                    return Ok(client);
+                }
+                Err(error) if Instant::now() > deadline => {
+                    return Err(error).context("connecting to the benchmark daemon");
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(50)),
             }
-            Err(_) => std::thread::sleep(Duration::from_millis(50)),
         }
     }
-}
-
-fn log_of(dir: &Path) -> PathBuf {
-    dir.join("gaitd.log")
 }
 
 /// p50, p99 and max in microseconds.
@@ -131,8 +137,12 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
     if args.requests == 0 || args.updates == 0 {
         bail!("--requests and --updates must be at least 1");
     }
-    let (mut daemon, settings) = start_daemon(&args)?;
-    let mut client = connect(&settings, &mut daemon)?;
+    let (mut daemon, settings) = BenchDaemon::start(
+        "benchipc",
+        &format!("[learner]\ncpu_share = {}\n", args.cpu_share),
+        args.daemon.as_deref(),
+    )?;
+    let mut client = daemon.connect(&settings, WAIT)?;
 
     let mut replies = Vec::with_capacity(args.requests as usize);
     for _ in 0..args.requests {

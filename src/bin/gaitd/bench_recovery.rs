@@ -7,15 +7,16 @@
 //! gait is certified optimal. `--solver off` runs the CGA-only daemon for comparison
 //! (docs/anytime.md).
 
-use anyhow::{Context, Result, bail};
+use crate::bench_ipc::BenchDaemon;
+use anyhow::{Result, bail};
 use gaitd::body::BodyPlan;
 use gaitd::capabilities::{Capabilities, LegCapabilities, LegPatch, LegPatches};
-use gaitd::ipc::{IpcClient, IpcClientError, IpcSettings};
+use gaitd::ipc::{IpcClient, IpcClientError};
 use gaitd::model::optimum::{OptimumLimits, solve_horizon};
 use gaitd::model::{MOVES_PER_EVALUATION, Model};
 use rand::{RngExt, SeedableRng};
 use std::path::PathBuf;
-use std::process::{Child, Command, ExitCode, Stdio};
+use std::process::ExitCode;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 #[derive(clap::Args)]
@@ -43,29 +44,6 @@ pub struct RecoveryArgs {
     daemon: Option<PathBuf>,
     #[arg(long)]
     json: bool,
-}
-
-/// The daemon under test and its private directory; both go away on drop.
-struct BenchDaemon {
-    child: Child,
-    dir: PathBuf,
-}
-
-impl Drop for BenchDaemon {
-    fn drop(&mut self) {
-        let pid = nix::unistd::Pid::from_raw(self.child.id() as i32);
-        let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
-        let deadline = Instant::now() + Duration::from_secs(10);
-        while Instant::now() < deadline {
-            if let Ok(Some(_)) = self.child.try_wait() {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        let _ = std::fs::remove_dir_all(&self.dir);
-    }
 }
 
 /// One damage of the catalogue: its name and the per-leg patches it sends.
@@ -168,67 +146,6 @@ fn peak_rss_kib(pid: u32) -> Option<u64> {
         .lines()
         .find_map(|line| line.strip_prefix("VmHWM:"))
         .and_then(|value| value.trim().trim_end_matches("kB").trim().parse().ok())
-}
-
-fn start_daemon(args: &RecoveryArgs, solver: bool) -> Result<(BenchDaemon, IpcSettings)> {
-    let name = format!("benchrec{}", std::process::id());
-    let dir = std::env::temp_dir().join(format!("gaitd-{name}"));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let root = dir.join("iceoryx2");
-    let config = dir.join("gaitd.toml");
-    std::fs::write(
-        &config,
-        format!(
-            "[robot]\nlegs = {}\n[learner]\nseed = {}\n[solver]\nenabled = {solver}\n\
-             [ipc]\nroot_path = {:?}\n[driver]\nkind = \"sim\"\n",
-            args.legs,
-            args.seed,
-            root.display().to_string()
-        ),
-    )
-    .with_context(|| format!("writing {}", config.display()))?;
-    let log = std::fs::File::create(dir.join("gaitd.log")).context("creating the daemon log")?;
-    let program = match &args.daemon {
-        Some(path) => path.clone(),
-        None => std::env::current_exe().context("locating gaitd")?,
-    };
-    let child = Command::new(program)
-        .args(["run", "--config"])
-        .arg(&config)
-        .arg("--state-dir")
-        .arg(dir.join("state"))
-        .args(["--ipc-prefix", &name])
-        .stdout(Stdio::null())
-        .stderr(log)
-        .spawn()
-        .context("starting the daemon")?;
-    let daemon = BenchDaemon { child, dir };
-    let settings = IpcSettings::default()
-        .with_root_path(root)?
-        .with_instance_name(&name)?;
-    Ok((daemon, settings))
-}
-
-fn connect(settings: &IpcSettings, daemon: &mut BenchDaemon) -> Result<IpcClient> {
-    let deadline = Instant::now() + Duration::from_secs(30);
-    loop {
-        if let Some(status) = daemon.child.try_wait()? {
-            bail!(
-                "the daemon exited ({status}) before serving; see {}",
-                daemon.dir.join("gaitd.log").display()
-            );
-        }
-        match IpcClient::connect(settings) {
-            Ok(mut client) => {
-                client.current_gait(Duration::from_secs(5))?;
-                return Ok(client);
-            }
-            Err(error) if Instant::now() > deadline => {
-                return Err(error).context("connecting to the benchmark daemon");
-            }
-            Err(_) => std::thread::sleep(Duration::from_millis(50)),
-        }
-    }
 }
 
 /// What one damage (or the healthy start) took.
@@ -365,9 +282,16 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
         }
         patches
     };
-    let (mut daemon, settings) = start_daemon(&args, solver)?;
+    let (mut daemon, settings) = BenchDaemon::start(
+        "benchrec",
+        &format!(
+            "[robot]\nlegs = {}\n[learner]\nseed = {}\n[solver]\nenabled = {solver}\n",
+            args.legs, args.seed
+        ),
+        args.daemon.as_deref(),
+    )?;
     let started = Instant::now();
-    let mut client = connect(&settings, &mut daemon)?;
+    let mut client = daemon.connect(&settings, Duration::from_secs(5))?;
     let pid = daemon.child.id();
 
     // Convergence on the healthy robot: certified (solver) or the 100-move optimum reached.
