@@ -56,6 +56,11 @@ pub enum GaitError {
     EmptyIterative,
     #[error("the {section} section has {len} activations, at most {MAX_SECTION_LEN} are allowed")]
     TooLong { section: &'static str, len: usize },
+    #[error(
+        "the baked gait did not repeat within {searched} activations, so its start or its cycle \
+         would exceed {MAX_SECTION_LEN}"
+    )]
+    NoRepeat { searched: usize },
     #[error("gait is for {found} legs, expected {expected}")]
     WrongBodyPlan { found: usize, expected: usize },
     #[error("gait JSON: {0}")]

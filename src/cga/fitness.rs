@@ -200,8 +200,9 @@ impl SlicedGuard {
 /// applied (inhibited, then guarded) activations are recorded until the robot state and the
 /// guard's counts at a pass boundary repeat; what came before is the start section, the rest the
 /// cycle. The result never holds an actuator past its limit, so the streamer's guard passes it
-/// unchanged (from a fresh guard, as at a gait's start). Fails if no repetition comes within
-/// `MAX_SECTION_LEN` activations.
+/// unchanged (from a fresh guard, as at a gait's start). Fails (`GaitError::NoRepeat`) if no
+/// repetition comes within `2 * MAX_SECTION_LEN` activations: the guard's counters and the robot
+/// state can have a joint cycle longer than a controller's list, even under uniform limits.
 pub fn bake_guarded(
     model: &Model,
     start: &[Activation],
@@ -240,9 +241,9 @@ pub fn bake_guarded(
             return Ok((applied, cycle));
         }
         if applied.len() + iterative.len() > 2 * MAX_SECTION_LEN {
-            return Err(GaitError::TooLong {
-                section: "baked",
-                len: applied.len() + iterative.len(),
+            // Past two sections' worth, whatever split a later repeat gives overflows one of them.
+            return Err(GaitError::NoRepeat {
+                searched: applied.len(),
             });
         }
         boundaries.push((state, guard, applied.len()));
@@ -751,14 +752,15 @@ mod tests {
                 guarded_ticks(&model, play, &limits),
                 expected
             );
-            // The baked form plays the same through the guard alone, and never trips it. (Uneven
-            // limits can make the joint cycle of the guard's counters too long to bake; the
-            // engine's limits are uniform.)
-            if uniform.is_none() {
-                return Ok(());
-            }
+            // The baked form plays the same through the guard alone, and never trips it, unless the
+            // joint cycle of the guard's counters and the robot is too long to bake: then the
+            // engine treats the chromosome as unplayable (`baked_cycle_too_long_is_refused`).
             let (baked_start, baked_cycle) =
-                bake_guarded(&model, &start, &iterative, inhibitors, &limits).unwrap();
+                match bake_guarded(&model, &start, &iterative, inhibitors, &limits) {
+                    Ok(baked) => baked,
+                    Err(GaitError::NoRepeat { .. }) => return Ok(()),
+                    Err(other) => return Err(TestCaseError::fail(other.to_string())),
+                };
             prop_assert_eq!(
                 evaluate_guarded(
                     &model,
@@ -772,6 +774,28 @@ mod tests {
                 prop_assert_eq!(guard.apply(*a).1, 0);
             }
         }
+    }
+
+    /// Found by `pass_skipping_guard_equals_evaluate_guarded` in CI: under the uniform limit the
+    /// engine uses, an eight-legged gait whose guard counters and robot state do not repeat within
+    /// two controller lists. Baking refuses it (so the engine skips it as unplayable) and says so.
+    #[test]
+    fn baked_cycle_too_long_is_refused() {
+        let model = Model::new(&Capabilities::defaults(BodyPlan::Eight)).unwrap();
+        let start = [Activation(42721)];
+        let iterative = [Activation(46782), Activation(47071), Activation(63223)];
+        let limits = GuardLimits::uniform(39);
+        let refused = bake_guarded(&model, &start, &iterative, 45, &limits).unwrap_err();
+        assert!(
+            matches!(refused, GaitError::NoRepeat { searched } if searched > MAX_SECTION_LEN),
+            "{refused:?}"
+        );
+        assert!(
+            refused.to_string().contains("did not repeat within"),
+            "{refused}"
+        );
+        // The same lists with the neighbour inhibitors left out bake at once.
+        assert!(bake_guarded(&model, &start, &iterative, 0, &limits).is_ok());
     }
 
     #[test]
