@@ -130,24 +130,7 @@ impl Kernel {
         // A dense table of scores in units of their common divisor, where it is small enough.
         let score_len = 1usize << (stance_shift as usize + legs);
         let scores = if score_len <= MAX_SCORE_ENTRIES {
-            let ticks: Vec<i64> = (0..score_len as i64)
-                .map(|key| {
-                    let right = (key >> right_shift) & ((1 << (stance_shift - right_shift)) - 1);
-                    let left = key & ((1 << right_shift) - 1);
-                    // Keys outside the fields' ranges never occur; give them 0.
-                    if right > 2 * reach[0] || left > 2 * reach[1] {
-                        0
-                    } else {
-                        fields.score(&model.stance_scores, key)
-                    }
-                })
-                .collect();
-            let score_unit = ticks.iter().copied().fold(0, gcd).max(1);
-            ticks
-                .iter()
-                .map(|&t| i32::try_from(t / score_unit).ok())
-                .collect::<Option<Vec<i32>>>()
-                .map(|scores| (scores, score_unit))
+            dense_scores(&model.stance_scores, &fields, reach, legs, score_len)
         } else {
             None
         };
@@ -169,6 +152,17 @@ impl Kernel {
             let v = local / model.horizontal[leg].len();
             (model.vertical[leg].positions[v] <= 0) as u8
         };
+        // Per leg and (state, action): the next state's index within the leg, whether it is
+        // grounded, and the move's part of the key.
+        let leg_moves = |leg: usize| -> Vec<(usize, u32, i64)> {
+            leg_rows(leg)
+                .iter()
+                .map(|t| {
+                    let next = (t.next_row_grounded & !GROUNDED_BIT) - model.leg_base_row[leg];
+                    (next as usize, t.next_row_grounded >> 31, key_of(leg, t))
+                })
+                .collect()
+        };
         let mut initial = [0u32; MAX_PAIRS];
         for (pair, slot) in initial.iter_mut().enumerate().take(pairs) {
             let (right, left) = (2 * pair, 2 * pair + 1);
@@ -178,24 +172,18 @@ impl Kernel {
             }
             let base = entries.len() as u32;
             *slot = base;
+            let (right_moves, left_moves) = (leg_moves(right), leg_moves(left));
+            entries.reserve(right_states * left_states * 16);
             for r in 0..right_states {
                 for l in 0..left_states {
                     row_stance.push(grounded_at(right, r) | grounded_at(left, l) << 1);
                     for action in 0..16 {
-                        let tr = leg_rows(right)[r * 4 + (action & 3)];
-                        let tl = leg_rows(left)[l * 4 + (action >> 2)];
-                        let next_r = ((tr.next_row_grounded & !GROUNDED_BIT)
-                            - model.leg_base_row[right])
-                            as usize;
-                        let next_l = ((tl.next_row_grounded & !GROUNDED_BIT)
-                            - model.leg_base_row[left])
-                            as usize;
+                        let (next_r, grounded_r, key_r) = right_moves[r * 4 + (action & 3)];
+                        let (next_l, grounded_l, key_l) = left_moves[l * 4 + (action >> 2)];
                         let next_row = base + ((next_r * left_states + next_l) * 16) as u32;
                         entries.push(PairEntry {
-                            next_row: next_row
-                                | (tr.next_row_grounded >> 31) << 30
-                                | (tl.next_row_grounded >> 31) << 31,
-                            key: key_of(right, &tr) + key_of(left, &tl),
+                            next_row: next_row | grounded_r << 30 | grounded_l << 31,
+                            key: key_r + key_l,
                         });
                     }
                 }
@@ -315,6 +303,56 @@ impl Kernel {
             stance | (self.row_stance[row as usize >> 4] as u16) << (2 * pair)
         })
     }
+}
+
+/// The dense score table, in units of a divisor of every score, or `None` if a score does not fit
+/// 32 bits in those units. The divisor is the greatest common divisor of the formula's terms
+/// (`score_ticks`: the three multipliers times the displacement unit, and the balance), which
+/// divides every score since a score is an integer combination of them; each entry is then the
+/// formula on the divided terms, with no division per entry (the table is rebuilt on every
+/// model change and has up to 2^18 entries). Keys outside the fields' ranges never occur and
+/// keep 0.
+fn dense_scores(
+    stance_scores: &[StanceScore],
+    fields: &KeyFields,
+    reach: [i64; 2],
+    legs: usize,
+    score_len: usize,
+) -> Option<(Vec<i32>, i64)> {
+    let score_unit = stance_scores
+        .iter()
+        .flat_map(|s| {
+            [
+                s.forward_multiplier * fields.unit,
+                s.right_multiplier * fields.unit,
+                s.left_multiplier * fields.unit,
+                s.balance_ticks,
+            ]
+        })
+        .fold(0, gcd)
+        .max(1);
+    let mut scores = vec![0i32; score_len];
+    for (stance, score) in stance_scores.iter().enumerate().take(1 << legs) {
+        let in_units = StanceScore {
+            forward_multiplier: score.forward_multiplier * fields.unit / score_unit,
+            right_multiplier: score.right_multiplier * fields.unit / score_unit,
+            left_multiplier: score.left_multiplier * fields.unit / score_unit,
+            balance_ticks: score.balance_ticks / score_unit,
+            blocked_lift_bits: 0,
+        };
+        for right in 0..=2 * reach[0] {
+            let row = ((stance as i64) << fields.stance_shift) | (right << fields.right_shift);
+            for left in 0..=2 * reach[1] {
+                let entry = score_ticks(
+                    &in_units,
+                    right - fields.right_offset,
+                    left - fields.left_offset,
+                );
+                scores[(row | left) as usize] = i32::try_from(entry).ok()?;
+            }
+        }
+    }
+    Some((scores, score_unit))
 }
 
 /// The reference score of a move (step 5), in ticks.

@@ -258,13 +258,18 @@ impl Model {
         Model::with_weights(capabilities, Weights::defaults(capabilities.plan()))
     }
 
-    pub fn with_weights(
-        capabilities: &Capabilities,
-        weights: Weights,
-    ) -> Result<Model, ModelError> {
-        let plan = capabilities.plan();
-        let mut vertical = Vec::with_capacity(plan.legs());
-        let mut horizontal = Vec::with_capacity(plan.legs());
+    /// Whether `capabilities` make a model, without building its tables: `Model::new` fails
+    /// exactly when this does. (The daemon checks an update with it before the acknowledgment,
+    /// which must not wait for the evaluation kernel.)
+    pub fn check(capabilities: &Capabilities) -> Result<(), ModelError> {
+        Model::axes(capabilities).map(|_| ())
+    }
+
+    /// Per leg, the vertical and horizontal automata: the only step that can refuse capabilities.
+    fn axes(capabilities: &Capabilities) -> Result<(Vec<Axis>, Vec<Axis>), ModelError> {
+        let legs = capabilities.plan().legs();
+        let mut vertical = Vec::with_capacity(legs);
+        let mut horizontal = Vec::with_capacity(legs);
         for (leg, caps) in capabilities.legs().iter().enumerate() {
             let v = Axis::build(
                 to_quanta(caps.max_down),
@@ -283,6 +288,15 @@ impl Model {
             vertical.push(v);
             horizontal.push(h);
         }
+        Ok((vertical, horizontal))
+    }
+
+    pub fn with_weights(
+        capabilities: &Capabilities,
+        weights: Weights,
+    ) -> Result<Model, ModelError> {
+        let plan = capabilities.plan();
+        let (vertical, horizontal) = Model::axes(capabilities)?;
 
         let mut leg_base_row = [0u32; MAX_LEGS];
         let mut transitions = Vec::new();

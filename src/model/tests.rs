@@ -212,6 +212,13 @@ mod fast_equals_naive {
     }
 
     proptest! {
+        /// The daemon acknowledges an update on `Model::check` and builds the model later: the
+        /// two must agree on every capability set.
+        #[test]
+        fn check_accepts_exactly_what_new_builds((caps, _, _, _, _) in case()) {
+            prop_assert_eq!(Model::check(&caps), Model::new(&caps).map(|_| ()));
+        }
+
         #[test]
         fn fast_equals_naive((caps, start, iterative, inhibitors, moves) in case()) {
             // Extents too fine for their rates are refused by the model; nothing to compare.

@@ -20,12 +20,28 @@ pub struct IpcArgs {
     /// The learner's `[learner] cpu_share` while measuring (1 = a core kept busy).
     #[arg(long, default_value_t = 1.0)]
     cpu_share: f64,
+    /// Whether the daemon's certified solver runs (it starts on every new model version).
+    #[arg(long, value_enum, default_value_t = Switch::On)]
+    solver: Switch,
     /// The gaitd binary to run as the daemon (default: this one), to compare builds.
     #[arg(long)]
     daemon: Option<PathBuf>,
     /// Machine-readable output.
     #[arg(long)]
     json: bool,
+}
+
+/// A bench's on/off choice of a daemon feature (`--solver on|off`).
+#[derive(Clone, Copy, PartialEq, Eq, Debug, clap::ValueEnum)]
+pub enum Switch {
+    On,
+    Off,
+}
+
+impl Switch {
+    pub fn is_on(self) -> bool {
+        self == Switch::On
+    }
 }
 
 /// Longest wait for a reply or a new-model gait; an update that brings none is counted, not timed.
@@ -139,7 +155,11 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
     }
     let (mut daemon, settings) = BenchDaemon::start(
         "benchipc",
-        &format!("[learner]\ncpu_share = {}\n", args.cpu_share),
+        &format!(
+            "[learner]\ncpu_share = {}\n[solver]\nenabled = {}\n",
+            args.cpu_share,
+            args.solver.is_on()
+        ),
         args.daemon.as_deref(),
     )?;
     let mut client = daemon.connect(&settings, WAIT)?;
@@ -201,6 +221,7 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
             "requests": args.requests,
             "updates": args.updates,
             "cpu_share": args.cpu_share,
+            "solver": args.solver.is_on(),
             "reply": {"p50_us": reply_p50, "p99_us": reply_p99, "max_us": reply_max},
             "update_acknowledged": {"p50_us": ack_p50, "p99_us": ack_p99, "max_us": ack_max},
             "new_model_gait": gait_json,

@@ -7,7 +7,7 @@
 //! gait is certified optimal. `--solver off` runs the CGA-only daemon for comparison
 //! (docs/anytime.md).
 
-use crate::bench_ipc::BenchDaemon;
+use crate::bench_ipc::{BenchDaemon, Switch};
 use anyhow::{Result, bail};
 use gaitd::body::BodyPlan;
 use gaitd::capabilities::{Capabilities, LegCapabilities, LegPatch, LegPatches};
@@ -25,8 +25,8 @@ pub struct RecoveryArgs {
     #[arg(long, default_value_t = 6)]
     legs: u64,
     /// `on`: the daemon's certified solver runs (the default); `off`: the CGA alone.
-    #[arg(long, default_value = "on")]
-    solver: String,
+    #[arg(long, value_enum, default_value_t = Switch::On)]
+    solver: Switch,
     /// Seconds after convergence over which the learner's CPU use is measured.
     #[arg(long, default_value_t = 60.0)]
     idle_seconds: f64,
@@ -268,11 +268,7 @@ fn cell(ms: Option<f64>) -> String {
 
 pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
     let plan = BodyPlan::from_legs(args.legs)?;
-    let solver = match args.solver.as_str() {
-        "on" => true,
-        "off" => false,
-        other => bail!("--solver {other}: expected on or off"),
-    };
+    let solver = args.solver.is_on();
     let limit = Duration::from_secs_f64(args.case_seconds);
     let healthy = Capabilities::defaults(plan);
     let restore = {
@@ -383,7 +379,7 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
         "{} legs, solver {}: converged {} ms after start; learner CPU {:.2} % of a core over the \
          next {:.0} s (idle {}); solver CPU {:.1} s in all; daemon peak RSS {}",
         args.legs,
-        args.solver,
+        if solver { "on" } else { "off" },
         cell(converged_ms),
         idle_share * 100.0,
         args.idle_seconds,

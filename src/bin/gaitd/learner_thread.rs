@@ -3,6 +3,7 @@
 
 use crate::solver_thread::SolverThread;
 use gaitd::anytime::{Certificate, SolverSettings};
+use gaitd::capabilities::Capabilities;
 use gaitd::cga::EngineSnapshot;
 use gaitd::learner::Learner;
 use gaitd::model::Model;
@@ -16,9 +17,11 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// What the rest of the daemon asks of the learner.
 pub enum ToLearner {
-    /// Learn on a new model version from the next generation on.
+    /// Learn on a new model version from the next generation on. The capabilities passed
+    /// `Model::check`; the learner builds the model, so that its tables (milliseconds for fine
+    /// capabilities) are built after the acknowledgment, not before it.
     NewModel {
-        model: Box<Model>,
+        capabilities: Box<Capabilities>,
         version: u64,
     },
     /// Send back an engine snapshot with the active gait, for a checkpoint.
@@ -430,20 +433,32 @@ fn handle(
                 }
             }
         }
-        ToLearner::NewModel { model, version } => {
-            match learner.change_model(*model, version, unix_now_ns()) {
+        ToLearner::NewModel {
+            capabilities,
+            version,
+        } => {
+            let changed = Model::new(&capabilities)
+                .map_err(|e| e.to_string())
+                .and_then(|model| {
+                    learner
+                        .change_model(model, version, unix_now_ns())
+                        .map_err(|e| e.to_string())
+                });
+            match changed {
                 Ok(publication) => {
                     anytime.wake(pacer);
-                    anytime.request(learner);
                     // Progress first, so the status published with this gait is all of the new
-                    // model version.
+                    // model version (its optimum: solving).
                     refresh(progress, learner, anytime);
                     if let Some(gait) = publication {
                         publish(events, gait);
                     }
+                    // After the gait: handing the solver its copy of the model (tables of up to a
+                    // few MiB) is no part of the update's latency.
+                    anytime.request(learner);
                 }
                 Err(error) => {
-                    let _ = events.send(FromLearner::ModelRefused(error.to_string()));
+                    let _ = events.send(FromLearner::ModelRefused(error));
                 }
             }
         }

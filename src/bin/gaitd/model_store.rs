@@ -94,7 +94,8 @@ impl ModelStore {
         if new == self.capabilities {
             return Ok(Committed::Unchanged);
         }
-        let model = Model::new(&new)
+        // The check only: the learner builds the model's tables after the acknowledgment.
+        Model::check(&new)
             .map_err(|e| Rejection::new(RejectionCode::InvalidValue, e.to_string()))?;
         let Some(version) = self.next_version else {
             return Err(Rejection::new(
@@ -120,12 +121,12 @@ impl ModelStore {
             ));
         }
         self.storage_succeeded("journal record");
-        self.capabilities = new;
+        self.capabilities = new.clone();
         self.version = version;
         // A stopped learner means the daemon is stopping; the update is durable regardless and
         // the next start learns on it.
         let _ = self.learner.send(ToLearner::NewModel {
-            model: Box::new(model),
+            capabilities: Box::new(new),
             version,
         });
         Ok(Committed::NewVersion(version))
