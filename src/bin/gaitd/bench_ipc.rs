@@ -175,6 +175,10 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
     let plan = current.capabilities.plan();
     let base = current.capabilities.leg(0).max_back;
     let mut new_gait = Vec::with_capacity(args.updates as usize);
+    // The gait's own stamp (`published_unix_ns`, taken by the learner as it judges the new model)
+    // splits the wait: before it, the acknowledgment and the learner building the model; after
+    // it, re-judging the population and the hops to the client.
+    let mut to_stamp = Vec::with_capacity(args.updates as usize);
     let mut acknowledged = Vec::with_capacity(args.updates as usize);
     let mut missing = 0u32;
     for i in 0..args.updates {
@@ -185,6 +189,7 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
             ..LegPatch::default()
         };
         let start = Instant::now();
+        let start_unix_ns = unix_ns_now();
         let reply = client.update_capabilities(plan, LegSelector::One(0), &patch, WAIT)?;
         if let Err(rejection) = &reply.outcome {
             return Err(anyhow!("the daemon rejected update {i}: {rejection}"));
@@ -196,6 +201,9 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
             match client.wait_for_gait(left) {
                 Ok(gait) if gait.model_version >= reply.model_version => {
                     new_gait.push(start.elapsed());
+                    to_stamp.push(Duration::from_nanos(
+                        gait.published_unix_ns.saturating_sub(start_unix_ns),
+                    ));
                     break;
                 }
                 Ok(_) => continue,
@@ -213,6 +221,7 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
     let (reply_p50, reply_p99, reply_max) = percentiles(&mut replies);
     let gait_figures = (!new_gait.is_empty()).then(|| percentiles(&mut new_gait));
     let (ack_p50, ack_p99, ack_max) = percentiles(&mut acknowledged);
+    let stamp_figures = (!to_stamp.is_empty()).then(|| percentiles(&mut to_stamp));
     if args.json {
         let gait_json = gait_figures.map(
             |(p50, p99, max)| serde_json::json!({"p50_us": p50, "p99_us": p99, "max_us": max}),
@@ -225,6 +234,9 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
             "reply": {"p50_us": reply_p50, "p99_us": reply_p99, "max_us": reply_max},
             "update_acknowledged": {"p50_us": ack_p50, "p99_us": ack_p99, "max_us": ack_max},
             "new_model_gait": gait_json,
+            "update_to_gait_stamp": stamp_figures.map(
+                |(p50, p99, max)| serde_json::json!({"p50_us": p50, "p99_us": p99, "max_us": max}),
+            ),
             "updates_without_gait": missing,
         });
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -247,6 +259,11 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
             ),
             None => println!("update to new-model gait: no gait with the new model version"),
         }
+        if let Some((p50, p99, max)) = stamp_figures {
+            println!(
+                "  of which, to the gait's stamp:          p50 {p50:8.1} us  p99 {p99:8.1} us  max {max:8.1} us"
+            );
+        }
         if missing > 0 {
             println!(
                 "{missing} of {} updates brought no gait stamped with the new model version within {WAIT:?}",
@@ -255,4 +272,10 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn unix_ns_now() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |since| since.as_nanos() as u64)
 }
