@@ -31,8 +31,11 @@ struct Daemon {
 impl Daemon {
     fn config(dir: &Path, extra: &str) -> PathBuf {
         let path = dir.join("gaitd.toml");
+        // Its own iceoryx2 root path (first, so `extra` continues `[learner]`): nodes a killed
+        // daemon leaves behind never slow another test's node creation or shutdown.
+        let root = dir.join("iox");
         let text = format!(
-            "[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n[learner]\ncpu_share = 0.5\n{extra}"
+            "[ipc]\nroot_path = {root:?}\n[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n[learner]\ncpu_share = 0.5\n{extra}"
         );
         std::fs::write(&path, text).unwrap();
         path
@@ -88,6 +91,8 @@ impl Daemon {
 
     fn gaitctl(&self, args: &[&str]) -> Output {
         Command::new(GAITCTL)
+            .arg("--config")
+            .arg(self.dir.path().join("gaitd.toml"))
             .args(["--ipc-prefix", &self.prefix])
             .args(args)
             .output()
@@ -329,15 +334,20 @@ fn the_python_example_prints_the_daemons_gait() {
         );
         return;
     }
-    // A slow learner keeps the gait still while the two clients read it.
-    let daemon = Daemon::start("python", "max_generations_per_second = 0.2\n");
+    // A slow learner and no solver (whose witness would be published whenever it is certified)
+    // keep the gait still while the two clients read it.
+    let daemon = Daemon::start(
+        "python",
+        "max_generations_per_second = 0.2\n[solver]\nenabled = false\n",
+    );
     daemon.wait_json(&["gait"], Duration::from_secs(20));
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/python/print_gait.py");
     let mut last = String::new();
     for _ in 0..3 {
         let output = Command::new(&python)
             .arg(&script)
-            .args(["--ipc-prefix", &daemon.prefix])
+            .args(["--ipc-prefix", &daemon.prefix, "--root-path"])
+            .arg(daemon.dir.path().join("iox"))
             .output()
             .unwrap();
         assert!(

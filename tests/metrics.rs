@@ -79,8 +79,10 @@ fn the_metrics_file_parses_as_openmetrics_and_follows_the_daemon() {
         &config,
         format!(
             "[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n\
-             [metrics]\ntextfile = \"{}\"\ninterval_s = 1.0\nrobot = \"left \\\"front\\\"\"\n",
-            textfile.display()
+             [metrics]\ntextfile = \"{}\"\ninterval_s = 1.0\nrobot = \"left \\\"front\\\"\"\n\
+             [ipc]\nroot_path = {:?}\n",
+            textfile.display(),
+            dir.path().join("iox")
         ),
     )
     .unwrap();
@@ -161,6 +163,8 @@ fn the_metrics_file_parses_as_openmetrics_and_follows_the_daemon() {
 
     // A measurement shows up as a new model version at the next rewrite.
     let output = Command::new(GAITCTL)
+        .arg("--config")
+        .arg(&config)
         .args([
             "--ipc-prefix",
             &prefix,

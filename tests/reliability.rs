@@ -40,17 +40,28 @@ struct Daemon {
 impl Daemon {
     fn new(test: &str) -> Daemon {
         let dir = tempfile::tempdir().unwrap();
-        std::fs::write(
-            dir.path().join("gaitd.toml"),
-            "[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n[learner]\ncpu_share = 0.5\n",
-        )
-        .unwrap();
-        Daemon {
+        let daemon = Daemon {
             child: None,
             log_copier: None,
             dir,
             prefix: unique_prefix(test),
-        }
+        };
+        daemon.write_config(&daemon.dir.path().join("iox"));
+        daemon
+    }
+
+    /// The config, with `root` as the iceoryx2 root path: each daemon has its own, so nodes a
+    /// killed daemon leaves behind never slow another test's node creation or shutdown (iceoryx2
+    /// lists every node under the root path).
+    fn write_config(&self, root: &Path) {
+        std::fs::write(
+            self.dir.path().join("gaitd.toml"),
+            format!(
+                "[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n[learner]\n\
+                 cpu_share = 0.5\n[ipc]\nroot_path = {root:?}\n"
+            ),
+        )
+        .unwrap();
     }
 
     fn state_dir(&self) -> PathBuf {
@@ -107,6 +118,8 @@ impl Daemon {
 
     fn gaitctl(&self, args: &[&str]) -> Output {
         Command::new(GAITCTL)
+            .arg("--config")
+            .arg(self.dir.path().join("gaitd.toml"))
             .args(["--ipc-prefix", &self.prefix, "--json"])
             .args(args)
             .output()
@@ -414,6 +427,7 @@ fn a_taken_ipc_prefix_is_refused_before_the_robot_is_opened() {
     first.start();
     let mut second = Daemon::new("taken");
     second.prefix = first.prefix.clone();
+    second.write_config(&first.dir.path().join("iox"));
     let command = second.command_with_driver("serial:/nonexistent/gaitd-test-tty");
     second.spawn_with(command);
     assert_eq!(second.wait_exit(), 5, "{}", second.log());

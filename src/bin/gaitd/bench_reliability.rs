@@ -65,13 +65,22 @@ impl Harness {
         let dir = std::env::temp_dir().join(format!("gaitd-bench-{what}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        // Short checkpoint interval, so kills also land in the middle of checkpoints.
+        // Short checkpoint interval, so kills also land in the middle of checkpoints. Its own
+        // iceoryx2 root path: the nodes a thousand kill -9s leave behind stay in this directory
+        // (iceoryx2 lists every node under the root path when one is created or dropped).
+        let root = dir.join("iceoryx2");
         std::fs::write(
             dir.join("gaitd.toml"),
-            "[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n[learner]\ncpu_share = 0.5\n",
+            format!(
+                "[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n[learner]\n\
+                 cpu_share = 0.5\n[ipc]\nroot_path = {:?}\n",
+                root.display().to_string()
+            ),
         )?;
         let prefix = format!("bench{what}{}", std::process::id());
-        let settings = IpcSettings::new(None, "iox2_", "gaitd")?.with_instance_name(&prefix)?;
+        let settings = IpcSettings::default()
+            .with_root_path(root)?
+            .with_instance_name(&prefix)?;
         Ok(Harness {
             dir,
             prefix,
