@@ -1,6 +1,8 @@
 //! Integration tests of the daemon and gaitctl, driving the real binaries: each test runs its own
 //! daemon with a temporary state directory and its own iceoryx2 prefix, so tests run in parallel.
 
+mod common;
+
 use gaitd::body::BodyPlan;
 use gaitd::state::checkpoint::{CHECKPOINT_FILE, Checkpoint};
 use serde_json::Value;
@@ -157,6 +159,7 @@ impl Drop for Daemon {
             let _ = child.kill();
             let _ = child.wait();
         }
+        common::forget_prefix(&self.dir.path().join("iox"), &self.prefix);
     }
 }
 

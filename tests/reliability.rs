@@ -3,6 +3,8 @@
 //! lists which fault class each test covers. Short runs of `gaitd bench crash` and `bench soak`
 //! are here too, so CI runs them.
 
+mod common;
+
 use gaitd::body::BodyPlan;
 use gaitd::capabilities::Capabilities;
 use gaitd::state::journal::{
@@ -35,25 +37,30 @@ struct Daemon {
     log_copier: Option<std::thread::JoinHandle<()>>,
     dir: tempfile::TempDir,
     prefix: String,
+    /// The iceoryx2 root path of its config (its own, unless it shares another daemon's).
+    root: PathBuf,
 }
 
 impl Daemon {
     fn new(test: &str) -> Daemon {
         let dir = tempfile::tempdir().unwrap();
-        let daemon = Daemon {
+        let root = dir.path().join("iox");
+        let mut daemon = Daemon {
             child: None,
             log_copier: None,
             dir,
             prefix: unique_prefix(test),
+            root: root.clone(),
         };
-        daemon.write_config(&daemon.dir.path().join("iox"));
+        daemon.write_config(&root);
         daemon
     }
 
     /// The config, with `root` as the iceoryx2 root path: each daemon has its own, so nodes a
     /// killed daemon leaves behind never slow another test's node creation or shutdown (iceoryx2
     /// lists every node under the root path).
-    fn write_config(&self, root: &Path) {
+    fn write_config(&mut self, root: &Path) {
+        self.root = root.to_path_buf();
         std::fs::write(
             self.dir.path().join("gaitd.toml"),
             format!(
@@ -186,6 +193,10 @@ impl Daemon {
 impl Drop for Daemon {
     fn drop(&mut self) {
         self.kill9();
+        // Only a daemon of its own root path and prefix takes the prefix's segment with it.
+        if self.root.starts_with(self.dir.path()) {
+            common::forget_prefix(&self.root, &self.prefix);
+        }
     }
 }
 

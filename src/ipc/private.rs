@@ -180,6 +180,29 @@ pub fn secure_management_segments(settings: &IpcSettings) -> Result<Vec<PathBuf>
     Ok(kept)
 }
 
+/// Removes this prefix's management segments (ours only; another user's are left alone), for a
+/// prefix that no process uses any more and none will again: a test's or a bench's own, once its
+/// daemon has exited. iceoryx2 otherwise leaves one per prefix in /dev/shm for good, so runs with
+/// unique prefixes would pile them up. Never for a prefix a daemon may still serve.
+pub fn remove_management_segments(settings: &IpcSettings) -> Result<usize, PrivacyError> {
+    let me = geteuid().as_raw();
+    let mut removed = 0;
+    for path in management_segments(settings)? {
+        match fs::symlink_metadata(&path) {
+            Ok(metadata) if metadata.uid() == me && metadata.file_type().is_file() => {}
+            Ok(_) => continue,
+            Err(error) if error.kind() == io::ErrorKind::NotFound => continue,
+            Err(error) => return Err(io_error("inspect", &path)(error)),
+        }
+        match fs::remove_file(&path) {
+            Ok(()) => removed += 1,
+            Err(error) if error.kind() == io::ErrorKind::NotFound => {}
+            Err(error) => return Err(io_error("remove", &path)(error)),
+        }
+    }
+    Ok(removed)
+}
+
 /// Everything before node creation: the root directory and the management segments.
 pub fn prepare(settings: &IpcSettings) -> Result<(), PrivacyError> {
     prepare_root(settings)?;

@@ -52,6 +52,7 @@ const WAIT: Duration = Duration::from_secs(1);
 pub struct BenchDaemon {
     pub child: Child,
     pub dir: PathBuf,
+    settings: IpcSettings,
 }
 
 impl Drop for BenchDaemon {
@@ -67,6 +68,8 @@ impl Drop for BenchDaemon {
         }
         let _ = self.child.kill();
         let _ = self.child.wait();
+        // The prefix was this bench's alone: what iceoryx2 keeps of it in /dev/shm goes too.
+        let _ = gaitd::ipc::private::remove_management_segments(&self.settings);
         let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
@@ -108,10 +111,14 @@ impl BenchDaemon {
             .stderr(log)
             .spawn()
             .context("starting the daemon")?;
-        let daemon = BenchDaemon { child, dir };
         let settings = IpcSettings::default()
             .with_root_path(root)?
             .with_instance_name(&name)?;
+        let daemon = BenchDaemon {
+            child,
+            dir,
+            settings: settings.clone(),
+        };
         Ok((daemon, settings))
     }
 
