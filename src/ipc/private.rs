@@ -180,11 +180,21 @@ pub fn secure_management_segments(settings: &IpcSettings) -> Result<Vec<PathBuf>
     Ok(kept)
 }
 
-/// Removes this prefix's management segments (ours only; another user's are left alone), for a
-/// prefix that no process uses any more and none will again: a test's or a bench's own, once its
-/// daemon has exited. iceoryx2 otherwise leaves one per prefix in /dev/shm for good, so runs with
-/// unique prefixes would pile them up. Never for a prefix a daemon may still serve.
-pub fn remove_management_segments(settings: &IpcSettings) -> Result<usize, PrivacyError> {
+/// Removes what iceoryx2 keeps of a prefix once no process uses it and none will again (a test's
+/// or a bench's own prefix, after its daemon has exited, killed or not): the stale resources of
+/// its dead nodes (a kill -9 leaves its services' segments in /dev/shm, and a unique prefix is
+/// never started again to clean them up), then the prefix's management segments (ours only).
+/// Otherwise runs with unique prefixes pile files up in /dev/shm. Never for a prefix a daemon may
+/// still serve. Returns the management segments removed.
+pub fn forget_prefix(settings: &IpcSettings) -> Result<usize, PrivacyError> {
+    use iceoryx2::prelude::{NodeBuilder, SignalHandlingMode, ipc};
+    if let Ok(node) = NodeBuilder::new()
+        .config(&settings.iceoryx_config())
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+    {
+        node.try_cleanup_dead_nodes();
+    }
     let me = geteuid().as_raw();
     let mut removed = 0;
     for path in management_segments(settings)? {

@@ -126,21 +126,11 @@ pub fn daemon_handler(
 }
 
 /// After a test's daemon under `--ipc-prefix prefix` and root path `root` has exited (killed or
-/// not): removes the stale iceoryx2 resources of its dead nodes (a kill -9 leaves its services'
-/// segments in /dev/shm, and a unique prefix is never started again to clean them up), then what
-/// iceoryx2 keeps of the prefix itself, so test runs do not pile up files in /dev/shm.
+/// not): `gaitd::ipc::private::forget_prefix`, so test runs do not pile up files in /dev/shm.
 pub fn forget_prefix(root: &std::path::Path, prefix: &str) {
-    use iceoryx2::prelude::*;
     let settings = IpcSettings::default()
         .with_root_path(root.to_path_buf())
         .and_then(|settings| settings.with_instance_name(prefix))
         .expect("a test's IPC settings");
-    if let Ok(node) = NodeBuilder::new()
-        .config(&settings.iceoryx_config())
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-    {
-        node.try_cleanup_dead_nodes();
-    }
-    let _ = gaitd::ipc::private::remove_management_segments(&settings);
+    let _ = gaitd::ipc::private::forget_prefix(&settings);
 }

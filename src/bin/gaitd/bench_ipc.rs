@@ -69,7 +69,7 @@ impl Drop for BenchDaemon {
         let _ = self.child.kill();
         let _ = self.child.wait();
         // The prefix was this bench's alone: what iceoryx2 keeps of it in /dev/shm goes too.
-        let _ = gaitd::ipc::private::remove_management_segments(&self.settings);
+        let _ = gaitd::ipc::private::forget_prefix(&self.settings);
         let _ = std::fs::remove_dir_all(&self.dir);
     }
 }

@@ -159,7 +159,7 @@ impl Drop for Harness {
     fn drop(&mut self) {
         let _ = self.kill9();
         // The prefix was this bench's alone: what iceoryx2 keeps of it in /dev/shm goes too.
-        let _ = gaitd::ipc::private::remove_management_segments(&self.settings);
+        let _ = gaitd::ipc::private::forget_prefix(&self.settings);
         if self.keep {
             eprintln!(
                 "kept {} (state directory and daemon log)",
