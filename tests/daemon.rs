@@ -236,10 +236,16 @@ fn bad_measurements_are_rejected_with_codes_and_change_nothing() {
 
 #[test]
 fn gaitctl_says_when_the_daemon_is_not_running() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = Daemon::config(dir.path(), "");
+    let prefix = unique_prefix("absent");
     let output = Command::new(GAITCTL)
-        .args(["--ipc-prefix", &unique_prefix("absent"), "status"])
+        .arg("--config")
+        .arg(&config)
+        .args(["--ipc-prefix", &prefix, "status"])
         .output()
         .unwrap();
+    common::forget_prefix(&dir.path().join("iox"), &prefix);
     assert_eq!(output.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&output.stderr).contains("not running"));
 }

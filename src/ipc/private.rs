@@ -193,7 +193,8 @@ pub fn forget_prefix(settings: &IpcSettings) -> Result<usize, PrivacyError> {
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
     {
-        node.try_cleanup_dead_nodes();
+        // Waits a little for a node another process is cleaning up at the same moment.
+        node.blocking_cleanup_dead_nodes(std::time::Duration::from_millis(500));
     }
     let me = geteuid().as_raw();
     let mut removed = 0;
