@@ -6,6 +6,7 @@
 //! `check-config` and `gaitd run` accept exactly the same files. Every key is documented in
 //! config/gaitd.toml.
 
+pub use crate::anytime::SolverSettings;
 use crate::body::BodyPlan;
 use crate::capabilities::Capabilities;
 use crate::cga::config::{Preset, Probability};
@@ -148,6 +149,9 @@ float_range!(
     /// At least 1 %: below it the learner's sleeps stretch past any use (and past `Duration`).
     cpu_share, 0.01, 1.0, "a share of one core");
 float_range!(
+    /// From 0.1 %: the idle learner sleeps between 20 ms slices of work, up to 20 s.
+    idle_cpu_share, 0.001, 1.0, "a share of one core");
+float_range!(
     publish_margin,
     0.0,
     1.0,
@@ -179,6 +183,22 @@ pub struct LearnerSettings {
     /// The best individual replaces the active gait when it is better by more than this (u/move).
     #[serde(deserialize_with = "publish_margin")]
     pub publish_margin: f64,
+    /// Share of one core while the active gait is certified optimal (`idle = "when_certified"`);
+    /// at most `cpu_share` (checked by `Settings::check`).
+    #[serde(deserialize_with = "idle_cpu_share")]
+    pub idle_cpu_share: f64,
+    /// Whether the learner drops to `idle_cpu_share` once its gait is certified optimal.
+    pub idle: IdlePolicy,
+}
+
+/// `[learner] idle`.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IdlePolicy {
+    /// Drop to `idle_cpu_share` while the active gait is certified optimal on the current model.
+    WhenCertified,
+    /// Always the full `cpu_share`: the population keeps its diversity moving.
+    Never,
 }
 
 /// 0 (no cap), or from 0.01 to 1e6 generations per second.
@@ -199,6 +219,8 @@ impl Default for LearnerSettings {
             adaptation_kind: Adaptation::Immigrants,
             immigrant_fraction: Probability::try_from(0.25).expect("a probability"),
             publish_margin: 0.01,
+            idle_cpu_share: 0.02,
+            idle: IdlePolicy::WhenCertified,
         }
     }
 }
@@ -238,6 +260,8 @@ pub struct ConfigFile {
     pub guard: GuardSection,
     #[serde(default)]
     pub metrics: MetricsSettings,
+    #[serde(default)]
+    pub solver: SolverSettings,
 }
 
 /// Command-line flags that override the file for the common cases.
@@ -261,6 +285,7 @@ pub struct Settings {
     pub ipc: IpcSettings,
     pub link: LinkSettings,
     pub metrics: MetricsSettings,
+    pub solver: SolverSettings,
 }
 
 /// Where state lives when the config does not say: systemd's `$STATE_DIRECTORY`, else
@@ -320,6 +345,18 @@ impl Settings {
             ipc,
             ..
         } = file;
+        let learner = &file.learner;
+        if learner.idle_cpu_share > learner.cpu_share {
+            return Err(SettingError::new(
+                "learner.idle_cpu_share",
+                learner.idle_cpu_share,
+                format!(
+                    "at most learner.cpu_share ({}): idling must not use more",
+                    learner.cpu_share
+                ),
+            )
+            .into());
+        }
         if let Some(legs) = overrides.legs {
             robot.plan = BodyPlan::from_legs(legs)
                 .map_err(|_| SettingError::new("--legs", legs, "expected 6 or 8"))?;
@@ -350,6 +387,7 @@ impl Settings {
             ipc,
             link,
             metrics: file.metrics,
+            solver: file.solver,
         })
     }
 }
@@ -380,6 +418,31 @@ mod tests {
         );
         assert_eq!(settings.learner.cpu_share, 0.5);
         assert_eq!(settings.link.guard, GuardLimits::uniform(30));
+        assert_eq!(settings.learner.idle_cpu_share, 0.02);
+        assert_eq!(settings.learner.idle, IdlePolicy::WhenCertified);
+        assert_eq!(settings.solver, SolverSettings::default());
+        assert!(settings.solver.enabled);
+    }
+
+    #[test]
+    fn the_idle_and_solver_keys_are_range_checked() {
+        let refused = |text: &str| settings(text).unwrap_err().to_string();
+        assert!(
+            refused("[learner]\nidle_cpu_share = 0\n").contains("learner.idle_cpu_share = 0"),
+            "{}",
+            refused("[learner]\nidle_cpu_share = 0\n")
+        );
+        let above = refused("[learner]\ncpu_share = 0.1\nidle_cpu_share = 0.2\n");
+        assert!(
+            above.contains("learner.idle_cpu_share = 0.2: at most learner.cpu_share (0.1)"),
+            "{above}"
+        );
+        assert!(refused("[learner]\nidle = \"sometimes\"\n").contains("learner.idle"));
+        assert!(refused("[solver]\nthreads = 0\n").contains("solver.threads"));
+        assert!(refused("[solver]\ncpu_share = 2\n").contains("solver.cpu_share"));
+        let off = settings("[solver]\nenabled = false\n[learner]\nidle = \"never\"\n").unwrap();
+        assert!(!off.solver.enabled);
+        assert_eq!(off.learner.idle, IdlePolicy::Never);
     }
 
     /// config/gaitd.toml documents the defaults: it gives exactly what an empty file gives, and

@@ -1,6 +1,8 @@
 //! Integration tests of the daemon and gaitctl, driving the real binaries: each test runs its own
 //! daemon with a temporary state directory and its own iceoryx2 prefix, so tests run in parallel.
 
+mod common;
+
 use gaitd::body::BodyPlan;
 use gaitd::state::checkpoint::{CHECKPOINT_FILE, Checkpoint};
 use serde_json::Value;
@@ -31,8 +33,11 @@ struct Daemon {
 impl Daemon {
     fn config(dir: &Path, extra: &str) -> PathBuf {
         let path = dir.join("gaitd.toml");
+        // Its own iceoryx2 root path (first, so `extra` continues `[learner]`): nodes a killed
+        // daemon leaves behind never slow another test's node creation or shutdown.
+        let root = dir.join("iox");
         let text = format!(
-            "[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n[learner]\ncpu_share = 0.5\n{extra}"
+            "[ipc]\nroot_path = {root:?}\n[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n[learner]\ncpu_share = 0.5\n{extra}"
         );
         std::fs::write(&path, text).unwrap();
         path
@@ -88,6 +93,8 @@ impl Daemon {
 
     fn gaitctl(&self, args: &[&str]) -> Output {
         Command::new(GAITCTL)
+            .arg("--config")
+            .arg(self.dir.path().join("gaitd.toml"))
             .args(["--ipc-prefix", &self.prefix])
             .args(args)
             .output()
@@ -152,6 +159,7 @@ impl Drop for Daemon {
             let _ = child.kill();
             let _ = child.wait();
         }
+        common::forget_prefix(&self.dir.path().join("iox"), &self.prefix);
     }
 }
 
@@ -228,10 +236,16 @@ fn bad_measurements_are_rejected_with_codes_and_change_nothing() {
 
 #[test]
 fn gaitctl_says_when_the_daemon_is_not_running() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = Daemon::config(dir.path(), "");
+    let prefix = unique_prefix("absent");
     let output = Command::new(GAITCTL)
-        .args(["--ipc-prefix", &unique_prefix("absent"), "status"])
+        .arg("--config")
+        .arg(&config)
+        .args(["--ipc-prefix", &prefix, "status"])
         .output()
         .unwrap();
+    common::forget_prefix(&dir.path().join("iox"), &prefix);
     assert_eq!(output.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&output.stderr).contains("not running"));
 }
@@ -329,15 +343,20 @@ fn the_python_example_prints_the_daemons_gait() {
         );
         return;
     }
-    // A slow learner keeps the gait still while the two clients read it.
-    let daemon = Daemon::start("python", "max_generations_per_second = 0.2\n");
+    // A slow learner and no solver (whose witness would be published whenever it is certified)
+    // keep the gait still while the two clients read it.
+    let daemon = Daemon::start(
+        "python",
+        "max_generations_per_second = 0.2\n[solver]\nenabled = false\n",
+    );
     daemon.wait_json(&["gait"], Duration::from_secs(20));
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/python/print_gait.py");
     let mut last = String::new();
     for _ in 0..3 {
         let output = Command::new(&python)
             .arg(&script)
-            .args(["--ipc-prefix", &daemon.prefix])
+            .args(["--ipc-prefix", &daemon.prefix, "--root-path"])
+            .arg(daemon.dir.path().join("iox"))
             .output()
             .unwrap();
         assert!(
@@ -416,4 +435,86 @@ fn a_corrupt_checkpoint_is_moved_aside_and_the_daemon_starts_fresh() {
     assert_eq!(moved.len(), 1, "{moved:?}");
     let log = std::fs::read_to_string(daemon.log_path()).unwrap();
     assert!(log.contains("checkpoint unusable"), "{log}");
+}
+
+/// Polls `gaitctl status --json` until `ready` says so.
+fn wait_status(daemon: &Daemon, within: Duration, ready: impl Fn(&Value) -> bool) -> Value {
+    let deadline = Instant::now() + within;
+    loop {
+        let status = daemon.wait_json(&["status"], within);
+        if ready(&status) {
+            return status;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "status never got there: {status}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn the_solver_certifies_the_gait_the_learner_idles_and_a_damage_is_certified_again() {
+    let daemon = Daemon::start("certify", "");
+    let certified = |version: u64| {
+        move |s: &Value| {
+            s["model_version"] == version
+                && s["optimum"]["model_version"] == version
+                && s["optimum"]["certified_optimal"] == true
+        }
+    };
+    let status = wait_status(&daemon, Duration::from_secs(90), certified(1));
+    let optimum = &status["optimum"];
+    assert_eq!(optimum["state"], "exact", "{status}");
+    assert_eq!(optimum["horizon_fitness"], 9.515, "{status}");
+    assert_eq!(optimum["long_run_fitness"], 9.5, "{status}");
+    assert_eq!(optimum["gap"], 0.0, "{status}");
+    assert_eq!(status["active_gait_fitness"], 9.515, "{status}");
+    // The CGA's representation cannot hold the 100-move witness: the solver's gait is active.
+    assert_eq!(status["active_gait_source"], "solver", "{status}");
+    assert_eq!(daemon.gaitctl_json(&["gait"])["source"], "solver");
+    let idle = wait_status(&daemon, Duration::from_secs(10), |s| {
+        s["optimum"]["learner_idle"] == true
+    });
+    assert_eq!(idle["optimum"]["certified_optimal"], true);
+    let text = String::from_utf8_lossy(&daemon.gaitctl(&["status"]).stdout).to_string();
+    assert!(text.contains("9.515000 exact"), "{text}");
+    assert!(text.contains("certified optimal; learner idle"), "{text}");
+
+    let reply = daemon.gaitctl_json(&["measure", "--leg", "0", "--disable"]);
+    assert_eq!(reply["model_version"], 2, "{reply}");
+    let status = wait_status(&daemon, Duration::from_secs(90), certified(2));
+    assert_eq!(status["optimum"]["horizon_fitness"], 5.1, "{status}");
+    assert_eq!(status["active_gait_fitness"], 5.1, "{status}");
+    let log = std::fs::read_to_string(daemon.log_path()).unwrap();
+    assert!(
+        log.contains("certificate taken by the learner model_version=2"),
+        "{log}"
+    );
+}
+
+#[test]
+fn without_the_solver_the_status_says_off_and_the_learner_never_idles() {
+    let daemon = Daemon::start("nosolver", "[solver]\nenabled = false\n");
+    daemon.wait_json(&["gait"], Duration::from_secs(20));
+    std::thread::sleep(Duration::from_secs(2));
+    let status = daemon.wait_json(&["status"], Duration::from_secs(5));
+    assert_eq!(status["optimum"]["state"], "off", "{status}");
+    assert_eq!(status["optimum"]["certified_optimal"], false, "{status}");
+    assert_eq!(status["optimum"]["learner_idle"], false, "{status}");
+    assert_eq!(status["active_gait_source"], "cga", "{status}");
+    let text = String::from_utf8_lossy(&daemon.gaitctl(&["status"]).stdout).to_string();
+    assert!(text.contains("not computed (solver off)"), "{text}");
+}
+
+#[test]
+fn with_idle_never_a_certified_learner_keeps_its_full_budget() {
+    let daemon = Daemon::start("busy", "idle = \"never\"\n");
+    let status = wait_status(&daemon, Duration::from_secs(90), |s| {
+        s["optimum"]["certified_optimal"] == true
+    });
+    assert_eq!(status["optimum"]["learner_idle"], false, "{status}");
+    std::thread::sleep(Duration::from_secs(1));
+    let later = daemon.wait_json(&["status"], Duration::from_secs(5));
+    assert_eq!(later["optimum"]["learner_idle"], false, "{later}");
 }

@@ -3,6 +3,8 @@
 //! lists which fault class each test covers. Short runs of `gaitd bench crash` and `bench soak`
 //! are here too, so CI runs them.
 
+mod common;
+
 use gaitd::body::BodyPlan;
 use gaitd::capabilities::Capabilities;
 use gaitd::state::journal::{
@@ -35,22 +37,38 @@ struct Daemon {
     log_copier: Option<std::thread::JoinHandle<()>>,
     dir: tempfile::TempDir,
     prefix: String,
+    /// The iceoryx2 root path of its config (its own, unless it shares another daemon's).
+    root: PathBuf,
 }
 
 impl Daemon {
     fn new(test: &str) -> Daemon {
         let dir = tempfile::tempdir().unwrap();
-        std::fs::write(
-            dir.path().join("gaitd.toml"),
-            "[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n[learner]\ncpu_share = 0.5\n",
-        )
-        .unwrap();
-        Daemon {
+        let root = dir.path().join("iox");
+        let mut daemon = Daemon {
             child: None,
             log_copier: None,
             dir,
             prefix: unique_prefix(test),
-        }
+            root: root.clone(),
+        };
+        daemon.write_config(&root);
+        daemon
+    }
+
+    /// The config, with `root` as the iceoryx2 root path: each daemon has its own, so nodes a
+    /// killed daemon leaves behind never slow another test's node creation or shutdown (iceoryx2
+    /// lists every node under the root path).
+    fn write_config(&mut self, root: &Path) {
+        self.root = root.to_path_buf();
+        std::fs::write(
+            self.dir.path().join("gaitd.toml"),
+            format!(
+                "[daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n[learner]\n\
+                 cpu_share = 0.5\n[ipc]\nroot_path = {root:?}\n"
+            ),
+        )
+        .unwrap();
     }
 
     fn state_dir(&self) -> PathBuf {
@@ -107,6 +125,8 @@ impl Daemon {
 
     fn gaitctl(&self, args: &[&str]) -> Output {
         Command::new(GAITCTL)
+            .arg("--config")
+            .arg(self.dir.path().join("gaitd.toml"))
             .args(["--ipc-prefix", &self.prefix, "--json"])
             .args(args)
             .output()
@@ -173,6 +193,10 @@ impl Daemon {
 impl Drop for Daemon {
     fn drop(&mut self) {
         self.kill9();
+        // Only a daemon of its own root path and prefix takes the prefix's segment with it.
+        if self.root.starts_with(self.dir.path()) {
+            common::forget_prefix(&self.root, &self.prefix);
+        }
     }
 }
 
@@ -414,6 +438,7 @@ fn a_taken_ipc_prefix_is_refused_before_the_robot_is_opened() {
     first.start();
     let mut second = Daemon::new("taken");
     second.prefix = first.prefix.clone();
+    second.write_config(&first.dir.path().join("iox"));
     let command = second.command_with_driver("serial:/nonexistent/gaitd-test-tty");
     second.spawn_with(command);
     assert_eq!(second.wait_exit(), 5, "{}", second.log());

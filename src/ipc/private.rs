@@ -180,6 +180,40 @@ pub fn secure_management_segments(settings: &IpcSettings) -> Result<Vec<PathBuf>
     Ok(kept)
 }
 
+/// Removes what iceoryx2 keeps of a prefix once no process uses it and none will again (a test's
+/// or a bench's own prefix, after its daemon has exited, killed or not): the stale resources of
+/// its dead nodes (a kill -9 leaves its services' segments in /dev/shm, and a unique prefix is
+/// never started again to clean them up), then the prefix's management segments (ours only).
+/// Otherwise runs with unique prefixes pile files up in /dev/shm. Never for a prefix a daemon may
+/// still serve. Returns the management segments removed.
+pub fn forget_prefix(settings: &IpcSettings) -> Result<usize, PrivacyError> {
+    use iceoryx2::prelude::{NodeBuilder, SignalHandlingMode, ipc};
+    if let Ok(node) = NodeBuilder::new()
+        .config(&settings.iceoryx_config())
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+    {
+        // Waits a little for a node another process is cleaning up at the same moment.
+        node.blocking_cleanup_dead_nodes(std::time::Duration::from_millis(500));
+    }
+    let me = geteuid().as_raw();
+    let mut removed = 0;
+    for path in management_segments(settings)? {
+        match fs::symlink_metadata(&path) {
+            Ok(metadata) if metadata.uid() == me && metadata.file_type().is_file() => {}
+            Ok(_) => continue,
+            Err(error) if error.kind() == io::ErrorKind::NotFound => continue,
+            Err(error) => return Err(io_error("inspect", &path)(error)),
+        }
+        match fs::remove_file(&path) {
+            Ok(()) => removed += 1,
+            Err(error) if error.kind() == io::ErrorKind::NotFound => {}
+            Err(error) => return Err(io_error("remove", &path)(error)),
+        }
+    }
+    Ok(removed)
+}
+
 /// Everything before node creation: the root directory and the management segments.
 pub fn prepare(settings: &IpcSettings) -> Result<(), PrivacyError> {
     prepare_root(settings)?;

@@ -146,39 +146,19 @@ impl Kernel {
 
         // Dense tables of scores in units of their common divisor, where they are small enough.
         let score_len = 1usize << (stance_shift as usize + legs);
-        let has_early = model.has_early;
-        let tick_table = |stance_scores: &[StanceScore]| -> Vec<i64> {
-            (0..score_len as i64)
-                .map(|key| {
-                    let right = (key >> right_shift) & ((1 << (stance_shift - right_shift)) - 1);
-                    let left = key & ((1 << right_shift) - 1);
-                    // Keys outside the fields' ranges never occur; give them 0.
-                    if right > 2 * reach[0] || left > 2 * reach[1] {
-                        0
-                    } else {
-                        fields.score(stance_scores, key)
-                    }
-                })
-                .collect()
-        };
         let scores = if score_len <= MAX_SCORE_ENTRIES {
-            let late = tick_table(&model.stance_scores);
-            let early = if has_early {
-                tick_table(&model.early_scores)
-            } else {
-                Vec::new()
-            };
-            let score_unit = late.iter().chain(&early).copied().fold(0, gcd).max(1);
-            let shrink = |ticks: &[i64]| {
-                ticks
-                    .iter()
-                    .map(|&t| i32::try_from(t / score_unit).ok())
-                    .collect::<Option<Vec<i32>>>()
-            };
-            match (shrink(&late), shrink(&early)) {
-                (Some(late), Some(early)) => Some((late, early, score_unit)),
-                _ => None,
+            let mut tables = vec![&model.stance_scores[..]];
+            if model.has_early {
+                tables.push(&model.early_scores[..]);
             }
+            dense_scores(&tables, &fields, reach, legs, score_len).map(|(mut tables, unit)| {
+                let early = if model.has_early {
+                    tables.pop().unwrap_or_default()
+                } else {
+                    Vec::new()
+                };
+                (tables.pop().unwrap_or_default(), early, unit)
+            })
         } else {
             None
         };
@@ -209,6 +189,24 @@ impl Kernel {
             let v = local / model.horizontal[leg].len();
             (model.vertical[leg].positions[v] <= 0) as u8
         };
+        // Per leg and (state, action): the next state's index within the leg, whether it is
+        // grounded, and the move's parts of the key and of the early key.
+        let leg_moves = |leg: usize| -> Vec<(usize, u32, i64, i64)> {
+            leg_rows(leg)
+                .iter()
+                .enumerate()
+                .map(|(index, t)| {
+                    let next = (t.next_row_grounded & !GROUNDED_BIT) - model.leg_base_row[leg];
+                    let early = early_key_of(leg, grounded_at(leg, index / 4), t);
+                    (
+                        next as usize,
+                        t.next_row_grounded >> 31,
+                        key_of(leg, t),
+                        early,
+                    )
+                })
+                .collect()
+        };
         let mut initial = [0u32; MAX_PAIRS];
         for (pair, slot) in initial.iter_mut().enumerate().take(pairs) {
             let (right, left) = (2 * pair, 2 * pair + 1);
@@ -218,26 +216,21 @@ impl Kernel {
             }
             let base = entries.len() as u32;
             *slot = base;
+            let (right_moves, left_moves) = (leg_moves(right), leg_moves(left));
+            entries.reserve(right_states * left_states * 16);
             for r in 0..right_states {
                 for l in 0..left_states {
                     row_stance.push(grounded_at(right, r) | grounded_at(left, l) << 1);
                     for action in 0..16 {
-                        let tr = leg_rows(right)[r * 4 + (action & 3)];
-                        let tl = leg_rows(left)[l * 4 + (action >> 2)];
-                        let next_r = ((tr.next_row_grounded & !GROUNDED_BIT)
-                            - model.leg_base_row[right])
-                            as usize;
-                        let next_l = ((tl.next_row_grounded & !GROUNDED_BIT)
-                            - model.leg_base_row[left])
-                            as usize;
+                        let (next_r, grounded_r, key_r, early_r) =
+                            right_moves[r * 4 + (action & 3)];
+                        let (next_l, grounded_l, key_l, early_l) =
+                            left_moves[l * 4 + (action >> 2)];
                         let next_row = base + ((next_r * left_states + next_l) * 16) as u32;
                         entries.push(PairEntry {
-                            next_row: next_row
-                                | (tr.next_row_grounded >> 31) << 30
-                                | (tl.next_row_grounded >> 31) << 31,
-                            key: key_of(right, &tr) + key_of(left, &tl),
-                            early_key: early_key_of(right, grounded_at(right, r), &tr)
-                                + early_key_of(left, grounded_at(left, l), &tl),
+                            next_row: next_row | grounded_r << 30 | grounded_l << 31,
+                            key: key_r + key_l,
+                            early_key: early_r + early_l,
                         });
                     }
                 }
@@ -254,7 +247,7 @@ impl Kernel {
             entry_mask,
             scores,
             early_scores,
-            has_early,
+            has_early: model.has_early,
             score_unit,
             stance_scores: model.stance_scores.clone(),
             early_stance_scores: model.early_scores.clone(),
@@ -391,6 +384,81 @@ impl Kernel {
             stance | (self.row_stance[row as usize >> 4] as u16) << (2 * pair)
         })
     }
+}
+
+/// The dense score tables (one per table of stance scores: the late and, in version 2, the early
+/// part of a move), in units of one divisor of every score, or `None` if a score does not fit 32
+/// bits in those units. The divisor is the greatest common divisor of the formula's terms
+/// (`score_ticks`: the three multipliers times the displacement unit, and the balance), which
+/// divides every score since a score is an integer combination of them; each entry is then the
+/// formula on the divided terms, with no division per entry (the tables are rebuilt on every
+/// model change and have up to 2^18 entries). Keys outside the fields' ranges never occur and
+/// keep 0.
+fn dense_scores(
+    tables: &[&[StanceScore]],
+    fields: &KeyFields,
+    reach: [i64; 2],
+    legs: usize,
+    score_len: usize,
+) -> Option<(Vec<Vec<i32>>, i64)> {
+    let score_unit = tables
+        .iter()
+        .flat_map(|table| table.iter())
+        .flat_map(|s| {
+            [
+                s.forward_multiplier * fields.unit,
+                s.right_multiplier * fields.unit,
+                s.left_multiplier * fields.unit,
+                s.balance_ticks,
+            ]
+        })
+        .fold(0, gcd)
+        .max(1);
+    let mut dense = Vec::with_capacity(tables.len());
+    for stance_scores in tables {
+        dense.push(dense_table(
+            stance_scores,
+            fields,
+            reach,
+            legs,
+            score_len,
+            score_unit,
+        )?);
+    }
+    Some((dense, score_unit))
+}
+
+/// One table of `dense_scores`, in `score_unit` ticks.
+fn dense_table(
+    stance_scores: &[StanceScore],
+    fields: &KeyFields,
+    reach: [i64; 2],
+    legs: usize,
+    score_len: usize,
+    score_unit: i64,
+) -> Option<Vec<i32>> {
+    let mut scores = vec![0i32; score_len];
+    for (stance, score) in stance_scores.iter().enumerate().take(1 << legs) {
+        let in_units = StanceScore {
+            forward_multiplier: score.forward_multiplier * fields.unit / score_unit,
+            right_multiplier: score.right_multiplier * fields.unit / score_unit,
+            left_multiplier: score.left_multiplier * fields.unit / score_unit,
+            balance_ticks: score.balance_ticks / score_unit,
+            blocked_lift_bits: 0,
+        };
+        for right in 0..=2 * reach[0] {
+            let row = ((stance as i64) << fields.stance_shift) | (right << fields.right_shift);
+            for left in 0..=2 * reach[1] {
+                let entry = score_ticks(
+                    &in_units,
+                    right - fields.right_offset,
+                    left - fields.left_offset,
+                );
+                scores[(row | left) as usize] = i32::try_from(entry).ok()?;
+            }
+        }
+    }
+    Some(scores)
 }
 
 /// The reference score of one part of a move (step 5), in ticks.

@@ -18,7 +18,7 @@ use std::cmp::Ordering;
 use std::collections::HashMap;
 
 pub use bound::{Bounded, UpperBound, best_known, upper_bound};
-pub use horizon::{HorizonOptimum, MAX_HORIZON_CELLS, solve_horizon};
+pub use horizon::{HorizonOptimum, MAX_HORIZON_CELLS, solve_horizon, solve_horizon_unless};
 
 /// How much work an exact solution may take.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -105,6 +105,10 @@ pub enum NotExact {
     /// A finite-horizon solution would keep more values (solved states times computed moves)
     /// than allowed ([`horizon::MAX_HORIZON_CELLS`]).
     TooManyValues { values: u64, limit: u64 },
+    /// The moves' score keys (stance and summed foot displacements) would not fit 32 bits: the
+    /// displacements are too fine (found by the daemon's solver on capabilities to the
+    /// thousandth, where the keys overflowed).
+    ScoreKeys { keys: u64 },
 }
 
 impl std::fmt::Display for NotExact {
@@ -119,6 +123,11 @@ impl std::fmt::Display for NotExact {
                 f,
                 "{states} states with scores up to {max_score} (in the model's score unit) could \
                  overflow exact 64-bit relative values"
+            ),
+            NotExact::ScoreKeys { keys } => write!(
+                f,
+                "the moves' score keys would take {keys} values, more than 32 bits hold (the \
+                 capabilities' displacements are too fine for an exact solution)"
             ),
             NotExact::TooManyValues { values, limit } => write!(
                 f,
@@ -143,7 +152,19 @@ pub enum OptimumError {
     NotConverged { iterations: u32 },
     #[error("the witness gait is not a valid gait: {0}")]
     Witness(#[from] GaitError),
+    /// The caller's stop hook asked to abandon the computation (a `*_unless` function).
+    #[error("abandoned at the caller's request")]
+    Stopped,
 }
+
+/// The caller's hook, asked between pieces of work of about [`MOVES_PER_CHECK`] moves (and
+/// between passes): `true` abandons the computation with [`OptimumError::Stopped`]. The core has
+/// no clock or flag of its own; the daemon backs it with its cancellation flag and paces its CPU
+/// share in it. Called from every worker thread of a pass.
+pub type StopHook<'a> = &'a (dyn Fn() -> bool + Sync);
+
+/// Moves examined between two calls of the stop hook: about a millisecond of work.
+pub const MOVES_PER_CHECK: u64 = 1 << 20;
 
 /// The exact optimum when the state graph is within `limits`, otherwise the upper bound of
 /// [`bound::upper_bound`] with the best gait [`bound::best_known`] finds.
@@ -160,6 +181,15 @@ pub fn solve_exact(
     model: &Model,
     limits: &OptimumLimits,
 ) -> Result<Result<Optimum, NotExact>, OptimumError> {
+    solve_exact_unless(model, limits, &|| false)
+}
+
+/// [`solve_exact`], abandoned with [`OptimumError::Stopped`] as soon as `stop` says so.
+pub fn solve_exact_unless(
+    model: &Model,
+    limits: &OptimumLimits,
+    stop: StopHook,
+) -> Result<Result<Optimum, NotExact>, OptimumError> {
     let graph = match Graph::build(model, limits) {
         Ok(graph) => graph,
         Err(reason) => return Ok(Err(reason)),
@@ -167,9 +197,15 @@ pub fn solve_exact(
     let mut solver = Howard::new(&graph);
     let mut iterations = 0;
     loop {
+        if stop() {
+            return Err(OptimumError::Stopped);
+        }
         solver.evaluate();
         iterations += 1;
-        if !solver.improve(limits.threads.max(1)) {
+        if !solver
+            .improve(limits.threads.max(1), stop)
+            .ok_or(OptimumError::Stopped)?
+        {
             break;
         }
         if iterations >= limits.max_iterations {
@@ -547,6 +583,12 @@ impl Graph {
         let (right_span, left_span) = (2 * reach[0] + 1, 2 * reach[1] + 1);
         let stance_span = right_span * left_span;
         let key_offset = reach[0] * left_span + reach[1];
+        // Every move's score key (stance, right sum, left sum) is an i32: displacements too fine
+        // for that (capabilities to the thousandth, say) have no exact solution here.
+        let keys = (scores.len() as i64).saturating_mul(stance_span);
+        if keys > i32::MAX as i64 {
+            return Err(NotExact::ScoreKeys { keys: keys as u64 });
+        }
 
         // Per solved leg: its quotient automaton, and the distinct outcomes from each class.
         let quotients: Vec<LegQuotient> = legs
@@ -711,6 +753,11 @@ impl Graph {
         })
     }
 
+    /// States a pass examines between two calls of the stop hook.
+    fn states_per_check(&self) -> usize {
+        (MOVES_PER_CHECK >> (2 * self.legs.len())).max(1) as usize
+    }
+
     /// Calls `visit(base, inner)` for every combination of the outer legs' outcomes from `state`:
     /// each move from `state` is `base.join(e)` for one `e` of `inner`.
     #[inline(always)]
@@ -838,24 +885,47 @@ fn scan_block<R: Rewards, const SINGLE_GAIN: bool>(
 fn split_states<T: Send, F: Fn(std::ops::Range<usize>) -> Vec<T> + Sync>(
     n: usize,
     threads: usize,
+    states_per_check: usize,
+    stop: StopHook,
     pass: F,
-) -> Vec<T> {
+) -> Option<Vec<T>> {
+    let states_per_check = states_per_check.max(1);
+    // Each worker asks the hook between blocks of states, so a stop never waits for a pass.
+    let run = |range: std::ops::Range<usize>| -> Option<Vec<T>> {
+        let mut out = Vec::with_capacity(range.len());
+        let mut from = range.start;
+        while from < range.end {
+            if stop() {
+                return None;
+            }
+            let to = (from + states_per_check).min(range.end);
+            out.extend(pass(from..to));
+            from = to;
+        }
+        Some(out)
+    };
     if threads <= 1 || n < 1024 {
-        return pass(0..n);
+        return run(0..n);
     }
     let chunk = n.div_ceil(threads);
-    let pass = &pass;
+    let run = &run;
     std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)
             .map(|t| {
                 let range = (t * chunk).min(n)..((t + 1) * chunk).min(n);
-                scope.spawn(move || pass(range))
+                scope.spawn(move || run(range))
             })
             .collect();
-        handles
+        let parts: Vec<Option<Vec<T>>> = handles
             .into_iter()
-            .flat_map(|h| h.join().expect("a pass over the states panicked"))
-            .collect()
+            .map(|h| h.join().expect("a pass over the states panicked"))
+            .collect();
+        parts
+            .into_iter()
+            .try_fold(Vec::with_capacity(n), |mut all, part| {
+                all.extend(part?);
+                Some(all)
+            })
     })
 }
 
@@ -1047,9 +1117,16 @@ impl<'g> Howard<'g> {
     /// One improvement pass; returns whether the policy changed. States whose best move reaches a
     /// higher gain switch first (gain improvement); only when none can, states switch to moves
     /// that raise their relative value (bias improvement).
-    fn improve(&mut self, threads: usize) -> bool {
+    /// `None` when `stop` abandoned the pass (nothing changed).
+    fn improve(&mut self, threads: usize, stop: StopHook) -> Option<bool> {
         let this = &*self;
-        let candidates = split_states(self.graph.states, threads, |range| this.best_moves(range));
+        let candidates = split_states(
+            self.graph.states,
+            threads,
+            self.graph.states_per_check(),
+            stop,
+            |range| this.best_moves(range),
+        )?;
         let gain_step = candidates
             .iter()
             .enumerate()
@@ -1069,7 +1146,7 @@ impl<'g> Howard<'g> {
                 changed = true;
             }
         }
-        changed
+        Some(changed)
     }
 
     /// The witness from the relaxed state (index 0): a shortest path into an optimal cycle of the

@@ -82,6 +82,7 @@ pub fn synthetic_gait(generation: u64) -> PublishedGait {
             ],
         },
         published_unix_ns: 1_767_225_600_123_456_789,
+        source: gaitd::published::GaitSource::Cga,
     }
 }
 
@@ -122,4 +123,14 @@ pub fn daemon_handler(
         }
     };
     (state, handler)
+}
+
+/// After a test's daemon under `--ipc-prefix prefix` and root path `root` has exited (killed or
+/// not): `gaitd::ipc::private::forget_prefix`, so test runs do not pile up files in /dev/shm.
+pub fn forget_prefix(root: &std::path::Path, prefix: &str) {
+    let settings = IpcSettings::default()
+        .with_root_path(root.to_path_buf())
+        .and_then(|settings| settings.with_instance_name(prefix))
+        .expect("a test's IPC settings");
+    let _ = gaitd::ipc::private::forget_prefix(&settings);
 }
