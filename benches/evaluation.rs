@@ -1,6 +1,6 @@
 //! One 100-move fitness evaluation, six and eight legs: the reference gaits and random gaits shaped
 //! like expanded 13-gene chromosomes. Throughput is in moves, so criterion's time per element is
-//! the time per move. docs/performance.md reports the numbers.
+//! the time per move. Also the time to build a model. docs/performance.md reports the numbers.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use gaitd::activation::Activation;
@@ -134,5 +134,34 @@ fn evaluation(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, evaluation);
+/// Building a model, which the learner does on every model change before it can publish the gait
+/// re-judged on it (docs/performance.md, "IPC latency"): the defaults; leg 0 `max_back` 19, whose
+/// dense score table has the largest size the kernel builds (2^18 entries for six legs); and the
+/// measured capabilities above, whose scores come from the formula.
+fn model_build(c: &mut Criterion) {
+    let mut group = c.benchmark_group("model_new");
+    for plan in BodyPlan::ALL {
+        let largest_table = Capabilities::defaults(plan)
+            .patched(
+                LegSelector::One(0),
+                &LegPatch {
+                    max_back: Some(19.0),
+                    ..LegPatch::default()
+                },
+            )
+            .unwrap();
+        for (name, capabilities) in [
+            ("defaults", Capabilities::defaults(plan)),
+            ("max_back_19", largest_table),
+            ("measured", measured(plan)),
+        ] {
+            group.bench_function(format!("{}_legs_{name}", plan.legs()), |b| {
+                b.iter(|| Model::new(black_box(&capabilities)).unwrap())
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, evaluation, model_build);
 criterion_main!(benches);
