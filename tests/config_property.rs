@@ -6,6 +6,8 @@
 //! `gaitd run` refuse too, with the config exit status. Seeded, so every run tries the same
 //! configs.
 
+mod common;
+
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 use std::path::Path;
@@ -217,12 +219,14 @@ fn unique(tag: &str) -> String {
 }
 
 /// A daemon that is killed and reaped however the test ends.
-struct Running(std::process::Child);
+/// A daemon, killed on drop, and then its prefix's iceoryx2 leftovers removed.
+struct Running(std::process::Child, std::path::PathBuf, String);
 
 impl Drop for Running {
     fn drop(&mut self) {
         let _ = self.0.kill();
         let _ = self.0.wait();
+        common::forget_prefix(&self.1, &self.2);
     }
 }
 
@@ -264,6 +268,8 @@ fn try_config(text: &str) -> Result<(), TestCaseError> {
             .stderr(log)
             .spawn()
             .unwrap(),
+        dir.path().join("iox"),
+        name.clone(),
     );
     let log = || std::fs::read_to_string(dir.path().join("gaitd.log")).unwrap_or_default();
     if !check.status.success() {

@@ -4,6 +4,8 @@
 //! terminal, take its own measurements, and keep its own metrics file; `gaitctl --robot NAME`
 //! must find each. `TTYPort::pair()` is not thread-safe, so terminals are opened under a lock.
 
+mod common;
+
 use gaitd::link::frame::FrameDecoder;
 use serde_json::Value;
 use serialport::{SerialPort, TTYPort};
@@ -236,6 +238,10 @@ impl Drop for Instance {
     fn drop(&mut self) {
         let _ = self.child.kill();
         let _ = self.child.wait();
+        common::forget_prefix(
+            &self.root.path().join("iceoryx2"),
+            &format!("gaitd-{}", self.name),
+        );
     }
 }
 

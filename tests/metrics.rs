@@ -3,6 +3,8 @@
 //! file with both its OpenMetrics and its Prometheus-text parser, and the values must be the
 //! daemon's. Without the venv the test says how to enable it and passes, except under CI.
 
+mod common;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -33,12 +35,14 @@ fn venv_python() -> Option<PathBuf> {
     None
 }
 
-struct Running(Child);
+/// A daemon, killed on drop, and then its prefix's iceoryx2 leftovers removed.
+struct Running(Child, PathBuf, String);
 
 impl Drop for Running {
     fn drop(&mut self) {
         let _ = self.0.kill();
         let _ = self.0.wait();
+        common::forget_prefix(&self.1, &self.2);
     }
 }
 
@@ -99,6 +103,8 @@ fn the_metrics_file_parses_as_openmetrics_and_follows_the_daemon() {
             .stderr(log)
             .spawn()
             .expect("gaitd starts"),
+        dir.path().join("iox"),
+        prefix.clone(),
     );
     let robot = [("robot", "left \"front\"")];
 

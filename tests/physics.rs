@@ -3,6 +3,8 @@
 //! file accepted by `gaitd evaluate --capabilities` and `gaitctl measure --file`. Skips, saying
 //! why, when the repository's .venv (made by .ci/python-venv.sh) is missing.
 
+mod common;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -38,6 +40,15 @@ impl Drop for Reaped {
     fn drop(&mut self) {
         let _ = self.0.kill();
         let _ = self.0.wait();
+    }
+}
+
+/// On drop, after the daemon of this root path and prefix is gone: `common::forget_prefix`.
+struct Forget(PathBuf, String);
+
+impl Drop for Forget {
+    fn drop(&mut self) {
+        common::forget_prefix(&self.0, &self.1);
     }
 }
 
@@ -94,6 +105,8 @@ fn serve_on_a_pty_fed_by_gaitd_run_decodes_every_frame_and_walks() {
     )
     .unwrap();
     let prefix = format!("tphys{}", std::process::id());
+    // Declared before the daemon, so dropped after it: the prefix's iceoryx2 leftovers.
+    let _forget = Forget(root.clone(), prefix.clone());
     let log = std::fs::File::create(dir.path().join("gaitd.log")).unwrap();
     let gaitd = Command::new(GAITD)
         .args(["run", "--config"])
