@@ -320,13 +320,9 @@ fn the_daemon_relaxes_the_robot_at_once_on_sigterm_not_at_the_next_tick() {
         "relax-all {relaxed_after:?} after SIGTERM"
     );
     assert!(status.success(), "{status:?}");
-    // What iceoryx2 leaves behind for a prefix (its management segment in /dev/shm).
+    // What iceoryx2 leaves behind for the prefix in /dev/shm.
     let settings =
         gaitd::ipc::IpcSettings::new(Some(root.clone()), &format!("{unique}_"), &unique).unwrap();
-    // SAFETY: every node of this unique prefix is gone with the daemon.
-    let _ = unsafe {
-        iceoryx2::testing::remove_global_mgmt_segment::<iceoryx2::prelude::ipc::Service>(
-            &settings.iceoryx_config(),
-        )
-    };
+    // Every node of this unique prefix is gone with the daemon.
+    let _ = gaitd::ipc::private::forget_prefix(&settings);
 }

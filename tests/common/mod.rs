@@ -22,13 +22,9 @@ pub struct Isolated {
 
 impl Drop for Isolated {
     fn drop(&mut self) {
-        // SAFETY: the prefix is unique to this test and every node of it is gone by now (servers
-        // and clients are dropped before the `Isolated` they were made from).
-        let _ = unsafe {
-            iceoryx2::testing::remove_global_mgmt_segment::<iceoryx2::prelude::ipc::Service>(
-                &self.settings.iceoryx_config(),
-            )
-        };
+        // The prefix is unique to this test and every node of it is gone by now (servers and
+        // clients are dropped before the `Isolated` they were made from).
+        let _ = gaitd::ipc::private::forget_prefix(&self.settings);
     }
 }
 

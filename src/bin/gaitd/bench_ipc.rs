@@ -196,7 +196,7 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
             ..LegPatch::default()
         };
         let start = Instant::now();
-        let start_unix_ns = unix_ns_now();
+        let start_unix_ns = crate::learner_thread::unix_now_ns();
         let reply = client.update_capabilities(plan, LegSelector::One(0), &patch, WAIT)?;
         if let Err(rejection) = &reply.outcome {
             return Err(anyhow!("the daemon rejected update {i}: {rejection}"));
@@ -279,10 +279,4 @@ pub fn run(args: IpcArgs) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
-}
-
-fn unix_ns_now() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |since| since.as_nanos() as u64)
 }

@@ -17,7 +17,7 @@ use gaitd::model::{MOVES_PER_EVALUATION, Model};
 use rand::{RngExt, SeedableRng};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 #[derive(clap::Args)]
 pub struct RecoveryArgs {
@@ -112,12 +112,6 @@ fn catalogue(plan: BodyPlan, seed: u64) -> Vec<Damage> {
         .collect()
 }
 
-fn unix_now_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
-
 /// CPU time of the daemon's thread named `name` (from /proc), and the clock it was read at.
 fn thread_cpu(pid: u32, name: &str) -> Result<Duration> {
     let ticks_per_second = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as f64;
@@ -196,7 +190,7 @@ fn measure(
     let optimum_ticks = optimum_of(target)?;
     let ticks_per_fitness = (MOVES_PER_EVALUATION as i64 * gaitd::model::TICKS_PER_UNIT) as f64;
     let optimum = optimum_ticks.map(|ticks| ticks as f64 / ticks_per_fitness);
-    let sent_unix = unix_now_ns();
+    let sent_unix = crate::learner_thread::unix_now_ns();
     let sent = Instant::now();
     let reply = client.update_legs(plan, patches, Duration::from_secs(5))?;
     if let Err(rejection) = &reply.outcome {
