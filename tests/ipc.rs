@@ -275,7 +275,7 @@ fn bad_capability_updates_get_their_codes_and_change_nothing() {
     let no_plan = CapabilityRequest {
         op: 1,
         field_mask: 1,
-        values: [5.0, 0.0, 0.0, 0.0, 0.0],
+        values: [5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         ..CapabilityRequest::read(None)
     };
     expect_rejection(
@@ -342,8 +342,10 @@ fn capability_files_are_checked_whole_then_applied() {
     assert_eq!(reply.outcome.unwrap_err().code, RejectionCode::InvalidValue);
     assert_eq!(state.lock().unwrap().model_version, 1);
 
+    // `lift_time` (what `calibrate` measures for model version 2) travels like the paper's
+    // fields: the v2 payloads carried only those five, and a measured lift time was dropped.
     let good = CapabilitiesFile::parse(
-        "legs = 6\n[all]\nhorizontal_rate = 9.0\n[leg.1]\nmax_back = 4.0\n",
+        "legs = 6\n[all]\nhorizontal_rate = 9.0\n[leg.1]\nmax_back = 4.0\nlift_time = 0.375\n",
     )
     .unwrap();
     let reply = client.apply_file(&good, TIMEOUT).unwrap();
@@ -351,7 +353,10 @@ fn capability_files_are_checked_whole_then_applied() {
     // One file, one request, one model version.
     assert_eq!(reply.model_version, 2);
     assert_eq!(reply.capabilities.leg(1).max_back, 4.0);
+    assert_eq!(reply.capabilities.leg(1).lift_time, 0.375);
+    assert_eq!(reply.capabilities.leg(0).lift_time, 1.0);
     assert_eq!(reply.capabilities.leg(5).horizontal_rate, 9.0);
+    assert_eq!(reply.capabilities, state.lock().unwrap().capabilities);
 
     let wrong_plan = CapabilitiesFile::parse("legs = 8\n[leg.7]\nmax_back = 4.0\n").unwrap();
     let reply = client.apply_file(&wrong_plan, TIMEOUT).unwrap();

@@ -68,9 +68,11 @@ pub const OP_UPDATE_ALL_LEGS: u8 = 2;
 /// One patch per leg (`leg_field_masks`, `leg_values`), applied and validated at once.
 pub const OP_UPDATE_LEGS: u8 = 3;
 
-/// Every bit of `CapabilityRequest::field_mask`; bit `i` is `Field::FIGURE_5[i]` (the wire carries
-/// the paper's five fields; `lift_time` stays what the daemon has).
-pub const ALL_FIELD_BITS: u8 = (1 << Field::FIGURE_5.len()) - 1;
+/// Fields a request or response carries per leg: `Field::ALL`, the paper's five and `lift_time`.
+pub const FIELDS: usize = Field::ALL.len();
+
+/// Every bit of `CapabilityRequest::field_mask`; bit `i` is `Field::ALL[i]`.
+pub const ALL_FIELD_BITS: u8 = (1 << FIELDS) - 1;
 
 /// `GaitSample::source` and `StatusSample::active_gait_source` values.
 pub const SOURCE_CGA: u8 = 0;
@@ -105,16 +107,15 @@ pub const STORAGE_FAILING: u8 = 1;
 pub const RESPONSE_ACCEPTED: u8 = 1;
 pub const RESPONSE_REJECTED: u8 = 0;
 
-/// The bit of `field` in `CapabilityRequest::field_mask`, and its index in `values`; `None` for
-/// `lift_time`, which the v2 payloads do not carry.
-pub const fn field_index(field: Field) -> Option<usize> {
+/// The bit of `field` in `CapabilityRequest::field_mask`, and its index in `values`.
+pub const fn field_index(field: Field) -> usize {
     match field {
-        Field::MaxUp => Some(0),
-        Field::MaxDown => Some(1),
-        Field::MaxBack => Some(2),
-        Field::VerticalRate => Some(3),
-        Field::HorizontalRate => Some(4),
-        Field::LiftTime => None,
+        Field::MaxUp => 0,
+        Field::MaxDown => 1,
+        Field::MaxBack => 2,
+        Field::VerticalRate => 3,
+        Field::HorizontalRate => 4,
+        Field::LiftTime => 5,
     }
 }
 
@@ -173,12 +174,12 @@ pub enum RequestError {
         "operation {0} is unknown: {OP_READ} reads, {OP_UPDATE_LEG} updates one leg, {OP_UPDATE_ALL_LEGS} updates all legs, {OP_UPDATE_LEGS} updates each leg with its own fields"
     )]
     UnknownOperation(u8),
-    #[error("field mask {0:#04x} sets bits beyond the five fields (mask {ALL_FIELD_BITS:#04x})")]
+    #[error("field mask {0:#04x} sets bits beyond the six fields (mask {ALL_FIELD_BITS:#04x})")]
     UnknownFieldBits(u8),
     #[error("update names no field (field mask 0)")]
     NoFields,
     #[error(
-        "leg {leg}'s field mask {mask:#04x} sets bits beyond the five fields (mask {ALL_FIELD_BITS:#04x})"
+        "leg {leg}'s field mask {mask:#04x} sets bits beyond the six fields (mask {ALL_FIELD_BITS:#04x})"
     )]
     UnknownLegFieldBits { leg: usize, mask: u8 },
     #[error("request is for legs {0}: an update must name the robot's body plan, 6 or 8")]
@@ -697,34 +698,34 @@ impl TryFrom<&StatusSample> for DaemonStatus {
     }
 }
 
-/// `<prefix>/capabilities` request. 376 bytes, alignment 8.
+/// `<prefix>/capabilities` request. 448 bytes, alignment 8.
 #[derive(Copy, Clone, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("gaitd.CapabilityRequest.v2")]
+#[type_name("gaitd.CapabilityRequest.v3")]
 pub struct CapabilityRequest {
     /// [`OP_READ`], [`OP_UPDATE_LEG`], [`OP_UPDATE_ALL_LEGS`] or [`OP_UPDATE_LEGS`].
     pub op: u8,
     /// Body plan the client believes the daemon has: 6 or 8; 0 (read only) = any.
     pub legs: u8,
     /// Fields to set: bit `i` = `values[i]` (max_up, max_down, max_back, vertical_rate,
-    /// horizontal_rate). Ignored by a read.
+    /// horizontal_rate, lift_time). Ignored by a read.
     pub field_mask: u8,
     pub reserved0: u8,
     /// Leg to update with [`OP_UPDATE_LEG`]; ignored otherwise.
     pub leg: u32,
     /// Values of the fields in the mask (model units); unmasked entries are ignored (send 0).
-    pub values: [f64; 5],
+    pub values: [f64; FIELDS],
     /// [`OP_UPDATE_LEGS`]: leg `l`'s fields to set, as `field_mask`; 0 leaves the leg alone.
     /// Ignored by the other operations.
     pub leg_field_masks: [u8; MAX_LEGS],
     /// [`OP_UPDATE_LEGS`]: leg `l`'s values, as `values`.
-    pub leg_values: [[f64; 5]; MAX_LEGS],
+    pub leg_values: [[f64; FIELDS]; MAX_LEGS],
 }
 
-fn encode_patch(patch: &LegPatch) -> (u8, [f64; 5]) {
+fn encode_patch(patch: &LegPatch) -> (u8, [f64; FIELDS]) {
     let mut mask = 0;
-    let mut values = [0.0; 5];
-    for (index, field) in Field::FIGURE_5.into_iter().enumerate() {
+    let mut values = [0.0; FIELDS];
+    for (index, field) in Field::ALL.into_iter().enumerate() {
         if let Some(value) = patch.get(field) {
             mask |= 1 << index;
             values[index] = value;
@@ -733,9 +734,9 @@ fn encode_patch(patch: &LegPatch) -> (u8, [f64; 5]) {
     (mask, values)
 }
 
-fn decode_patch(mask: u8, values: &[f64; 5]) -> LegPatch {
+fn decode_patch(mask: u8, values: &[f64; FIELDS]) -> LegPatch {
     let mut patch = LegPatch::default();
-    for (index, field) in Field::FIGURE_5.into_iter().enumerate() {
+    for (index, field) in Field::ALL.into_iter().enumerate() {
         if mask & (1 << index) != 0 {
             patch.set(field, values[index]);
         }
@@ -752,9 +753,9 @@ impl CapabilityRequest {
             field_mask: 0,
             reserved0: 0,
             leg: 0,
-            values: [0.0; 5],
+            values: [0.0; FIELDS],
             leg_field_masks: [0; MAX_LEGS],
-            leg_values: [[0.0; 5]; MAX_LEGS],
+            leg_values: [[0.0; FIELDS]; MAX_LEGS],
         }
     }
 
@@ -859,16 +860,18 @@ impl TryFrom<&CapabilityRequest> for CapabilityCommand {
     }
 }
 
-/// One leg's capabilities in a response, fields in `Field::ALL` order. 40 bytes, alignment 8.
+/// One leg's capabilities in a response, fields in `Field::ALL` order. 48 bytes, alignment 8.
 #[derive(Copy, Clone, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("gaitd.LegCapabilities.v1")]
+#[type_name("gaitd.LegCapabilities.v2")]
 pub struct LegCapabilitiesWire {
     pub max_up: f64,
     pub max_down: f64,
     pub max_back: f64,
     pub vertical_rate: f64,
     pub horizontal_rate: f64,
+    /// Thousandths are what the model uses (docs/model.md section 13), in moves.
+    pub lift_time: f64,
 }
 
 impl LegCapabilitiesWire {
@@ -878,6 +881,7 @@ impl LegCapabilitiesWire {
         max_back: 0.0,
         vertical_rate: 0.0,
         horizontal_rate: 0.0,
+        lift_time: 0.0,
     };
 }
 
@@ -889,6 +893,7 @@ impl From<&LegCapabilities> for LegCapabilitiesWire {
             max_back: caps.max_back,
             vertical_rate: caps.vertical_rate,
             horizontal_rate: caps.horizontal_rate,
+            lift_time: caps.lift_time,
         }
     }
 }
@@ -901,15 +906,15 @@ impl From<&LegCapabilitiesWire> for LegCapabilities {
             max_back: wire.max_back,
             vertical_rate: wire.vertical_rate,
             horizontal_rate: wire.horizontal_rate,
-            lift_time: crate::capabilities::DEFAULT_LIFT_TIME,
+            lift_time: wire.lift_time,
         }
     }
 }
 
-/// `<prefix>/capabilities` response. 592 bytes, alignment 8.
+/// `<prefix>/capabilities` response. 656 bytes, alignment 8.
 #[derive(Copy, Clone, Debug, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("gaitd.CapabilityResponse.v2")]
+#[type_name("gaitd.CapabilityResponse.v3")]
 pub struct CapabilityResponse {
     /// After the request: the new version if an update was accepted, else the current one.
     pub model_version: u64,
@@ -1054,16 +1059,16 @@ const _: () = {
     assert!(offset_of!(StatusSample, driver_name_len) == 133);
     assert!(offset_of!(StatusSample, driver_name) == 136);
 
-    assert!(size_of::<CapabilityRequest>() == 376 && align_of::<CapabilityRequest>() == 8);
-    assert!(offset_of!(CapabilityRequest, leg_field_masks) == 48);
-    assert!(offset_of!(CapabilityRequest, leg_values) == 56);
+    assert!(size_of::<CapabilityRequest>() == 448 && align_of::<CapabilityRequest>() == 8);
+    assert!(offset_of!(CapabilityRequest, leg_field_masks) == 56);
+    assert!(offset_of!(CapabilityRequest, leg_values) == 64);
     assert!(offset_of!(CapabilityRequest, legs) == 1);
     assert!(offset_of!(CapabilityRequest, field_mask) == 2);
     assert!(offset_of!(CapabilityRequest, leg) == 4);
     assert!(offset_of!(CapabilityRequest, values) == 8);
 
-    assert!(size_of::<LegCapabilitiesWire>() == 40);
-    assert!(size_of::<CapabilityResponse>() == 592 && align_of::<CapabilityResponse>() == 8);
+    assert!(size_of::<LegCapabilitiesWire>() == 48);
+    assert!(size_of::<CapabilityResponse>() == 656 && align_of::<CapabilityResponse>() == 8);
     assert!(offset_of!(CapabilityResponse, accepted) == 8);
     assert!(offset_of!(CapabilityResponse, code) == 9);
     assert!(offset_of!(CapabilityResponse, legs) == 10);

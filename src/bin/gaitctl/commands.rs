@@ -96,6 +96,9 @@ pub struct MeasureArgs {
     vertical_rate: Option<f64>,
     #[arg(long, allow_hyphen_values = true)]
     horizontal_rate: Option<f64>,
+    /// Time a lift or lowering takes, in moves (model version 2; `calibrate` measures it).
+    #[arg(long, allow_hyphen_values = true)]
+    lift_time: Option<f64>,
     /// Shortcut: the leg no longer reaches the ground (max_down = max_up).
     #[arg(long, conflicts_with_all = ["max_down", "file"])]
     disable: bool,
@@ -266,6 +269,7 @@ fn measure(
         (Field::MaxBack, args.max_back),
         (Field::VerticalRate, args.vertical_rate),
         (Field::HorizontalRate, args.horizontal_rate),
+        (Field::LiftTime, args.lift_time),
     ] {
         if let Some(value) = value {
             patch.set(field, value);
@@ -273,7 +277,7 @@ fn measure(
     }
     if patch.is_empty() && !args.disable {
         return Err(usage(anyhow!(
-            "nothing to measure: give at least one of --max-up, --max-down, --max-back, --vertical-rate, --horizontal-rate, --disable"
+            "nothing to measure: give at least one of --max-up, --max-down, --max-back, --vertical-rate, --horizontal-rate, --lift-time, --disable"
         )));
     }
     // The daemon's current values are needed for --disable and for the body plan.
@@ -289,7 +293,7 @@ fn measure(
         patch.max_down = Some(max_up);
     }
     if patch.is_empty() {
-        return Err(anyhow!("nothing to measure: give at least one of --max-up, --max-down, --max-back, --vertical-rate, --horizontal-rate, --disable").into());
+        return Err(anyhow!("nothing to measure: give at least one of --max-up, --max-down, --max-back, --vertical-rate, --horizontal-rate, --lift-time, --disable").into());
     }
     Ok(client.update_capabilities(
         current.capabilities.plan(),

@@ -189,7 +189,7 @@ fn status_strategy() -> impl Strategy<Value = DaemonStatus> {
 }
 
 fn patch_strategy() -> impl Strategy<Value = LegPatch> {
-    prop::array::uniform5(prop::option::of(-2000.0..2000.0f64)).prop_map(|values| {
+    prop::array::uniform6(prop::option::of(-2000.0..2000.0f64)).prop_map(|values| {
         let mut patch = LegPatch::default();
         for (field, value) in Field::ALL.into_iter().zip(values) {
             if let Some(value) = value {
@@ -209,6 +209,7 @@ fn valid_capabilities() -> impl Strategy<Value = Capabilities> {
                 0.0..1000.0f64,
                 0.0..1000.0f64,
                 0.0..1000.0f64,
+                0.0..1000.0f64,
             ),
             plan.legs(),
         )
@@ -216,15 +217,14 @@ fn valid_capabilities() -> impl Strategy<Value = Capabilities> {
             let legs = legs
                 .into_iter()
                 .map(
-                    |(max_up, down_share, max_back, vertical_rate, horizontal_rate)| {
+                    |(max_up, down_share, max_back, vertical_rate, horizontal_rate, lift_time)| {
                         LegCapabilities {
                             max_up,
                             max_down: max_up * down_share,
                             max_back,
                             vertical_rate,
                             horizontal_rate,
-                            // The v2 payloads do not carry it; a read gives the default.
-                            lift_time: crate::capabilities::DEFAULT_LIFT_TIME,
+                            lift_time,
                         }
                     },
                 )
@@ -476,7 +476,7 @@ fn malformed_requests_name_their_fault_and_code() {
         legs: 6,
         field_mask: 0b100,
         leg: 3,
-        values: [0.0, 0.0, 3.5, 0.0, 0.0],
+        values: [0.0, 0.0, 3.5, 0.0, 0.0, 0.0],
         ..CapabilityRequest::read(None)
     };
     assert_eq!(
@@ -512,10 +512,10 @@ fn malformed_requests_name_their_fault_and_code() {
         ),
         (
             CapabilityRequest {
-                field_mask: 0x21,
+                field_mask: 0x41,
                 ..update
             },
-            RequestError::UnknownFieldBits(0x21),
+            RequestError::UnknownFieldBits(0x41),
         ),
         (
             CapabilityRequest {
@@ -626,8 +626,8 @@ fn type_names_are_stable() {
         [
             "gaitd.GaitSample.v1",
             "gaitd.StatusSample.v3",
-            "gaitd.CapabilityRequest.v2",
-            "gaitd.CapabilityResponse.v2"
+            "gaitd.CapabilityRequest.v3",
+            "gaitd.CapabilityResponse.v3"
         ]
     );
 }
