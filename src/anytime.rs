@@ -171,9 +171,22 @@ mod tests {
     use crate::capabilities::Capabilities;
     use crate::model::MOVES_PER_EVALUATION;
 
+    /// Model version 2 on six legs whose stroke takes one move (`max_back` 10): 4,096 states, so
+    /// a debug build certifies it in seconds (the defaults' 46,656 take minutes there).
+    fn short_strokes() -> Model {
+        let short = crate::capabilities::LegPatch {
+            max_back: Some(10.0),
+            ..Default::default()
+        };
+        let caps = Capabilities::defaults(BodyPlan::Six)
+            .patched(crate::capabilities::LegSelector::All, &short)
+            .unwrap();
+        Model::new(&caps).unwrap()
+    }
+
     #[test]
     fn the_healthy_hexapod_is_certified_exactly_and_its_witness_scores_the_optimum() {
-        let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        let model = short_strokes();
         let certificate = certify(
             &model,
             MOVES_PER_EVALUATION,
@@ -195,7 +208,7 @@ mod tests {
 
     #[test]
     fn beyond_the_limits_both_figures_are_bounds_above_any_gait() {
-        let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        let model = short_strokes();
         let tiny = OptimumLimits {
             max_pass_moves: 1,
             ..OptimumLimits::default()

@@ -291,8 +291,11 @@ mod tests {
     use crate::model::MOVES_PER_EVALUATION;
     use crate::model::optimum::OptimumLimits;
 
+    // The paper's model: a debug build certifies it in a fraction of a second (version 2's
+    // six-legged defaults take minutes there), and taking a certificate does not depend on the
+    // model version.
     fn healthy() -> Model {
-        Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap()
+        Model::paper(&Capabilities::defaults(BodyPlan::Six)).unwrap()
     }
 
     fn damaged() -> Model {
@@ -302,7 +305,7 @@ mod tests {
                 &LegPatch::from_full(&LegCapabilities::disabled()),
             )
             .unwrap();
-        Model::new(&caps).unwrap()
+        Model::paper(&caps).unwrap()
     }
 
     fn certificate(model: &Model) -> Certificate {

@@ -453,9 +453,13 @@ fn wait_status(daemon: &Daemon, within: Duration, ready: impl Fn(&Value) -> bool
     }
 }
 
+/// The anytime machinery on the paper's model, whose six-legged optimum a debug build solves in
+/// about a second; model version 2's takes minutes there (docs/anytime.md measures it in release).
+const PAPER_MODEL: &str = "[robot]\nmodel = \"paper\"\n";
+
 #[test]
 fn the_solver_certifies_the_gait_the_learner_idles_and_a_damage_is_certified_again() {
-    let daemon = Daemon::start("certify", "");
+    let daemon = Daemon::start("certify", PAPER_MODEL);
     let certified = |version: u64| {
         move |s: &Value| {
             s["model_version"] == version
@@ -509,7 +513,7 @@ fn without_the_solver_the_status_says_off_and_the_learner_never_idles() {
 
 #[test]
 fn with_idle_never_a_certified_learner_keeps_its_full_budget() {
-    let daemon = Daemon::start("busy", "idle = \"never\"\n");
+    let daemon = Daemon::start("busy", &format!("idle = \"never\"\n{PAPER_MODEL}"));
     let status = wait_status(&daemon, Duration::from_secs(90), |s| {
         s["optimum"]["certified_optimal"] == true
     });

@@ -100,7 +100,11 @@ fn bad_flags_are_refused_with_the_value() {
 
 #[test]
 fn seed_optimum_puts_the_certified_witness_in_the_initial_population() {
+    // The paper's model: a debug build solves its optimum in about a second, version 2's in
+    // minutes; seeding does not depend on the model.
     let common = [
+        "--model",
+        "paper",
         "--legs",
         "6",
         "--runs",

@@ -423,7 +423,10 @@ fn an_adopted_gait_scores_as_itself_and_draws_no_random_number() {
     use crate::cga::engine::chromosome_playing;
     use crate::gait::Gait;
     use crate::model::optimum::{OptimumLimits, solve_exact, solve_horizon};
-    let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+    // The paper's model: its optimum solves in a fraction of a second in a debug build, and
+    // adoption does not depend on the model version.
+    let caps = Capabilities::defaults(BodyPlan::Six);
+    let model = Model::paper(&caps).unwrap();
     let limits = OptimumLimits::default();
     let long_run = solve_exact(&model, &limits).unwrap().unwrap().witness;
     let horizon = solve_horizon(&model, 100, &limits)
@@ -457,7 +460,11 @@ fn an_adopted_gait_scores_as_itself_and_draws_no_random_number() {
         assert!(engine.adopt(&long_run));
         let after = engine.snapshot();
         assert_eq!(after.rng, before.rng);
-        assert_eq!(engine.best().fitness, 9.5);
+        // The witness as the engine scores it: its own 100-move evaluation (9.5).
+        let witness_fitness = model
+            .evaluate_sections(long_run.start(), long_run.iterative(), 100, 0)
+            .fitness();
+        assert_eq!(engine.best().fitness, witness_fitness);
         let changed = before
             .population
             .iter()

@@ -95,23 +95,34 @@ fn test_models() -> Vec<(&'static str, Model)> {
                 &[(0, disabled()), (7, disabled())],
             )),
         ),
-        ("v2 defaults", v2(&Capabilities::defaults(BodyPlan::Six))),
+        // Version 2's state holds each leg's stance before the move as well (its early part), so
+        // six legs at the defaults have 46,656 states against the paper's 729 and take seconds
+        // even optimized; short strokes (two horizontal positions, 4,096 states) keep every case
+        // here quick in a debug build. `gaitd optimum` solves the defaults (docs/optimum.md).
+        ("v2 short strokes", v2(&short_strokes(&[]))),
         (
-            "v2 leg 0 disabled",
-            v2(&patched(BodyPlan::Six, &[(0, disabled())])),
+            "v2 short strokes, leg 0 disabled",
+            v2(&short_strokes(&[(0, disabled())])),
         ),
         (
-            "v2 leg 2 weakened, leg 4 quick lift",
-            v2(&patched(
-                BodyPlan::Six,
-                &[(2, weakened()), (4, quick_lift())],
-            )),
-        ),
-        (
-            "v2 leg 3 slowed",
-            v2(&patched(BodyPlan::Six, &[(3, slowed())])),
+            "v2 short strokes, leg 2 slowed, leg 4 quick lift",
+            v2(&short_strokes(&[(2, slowed()), (4, quick_lift())])),
         ),
     ]
+}
+
+/// Six legs with a stroke of one move (`max_back` 10 at rate 10), then `patches`.
+fn short_strokes(patches: &[(usize, LegPatch)]) -> Capabilities {
+    let short = LegPatch {
+        max_back: Some(10.0),
+        ..LegPatch::default()
+    };
+    patches.iter().fold(
+        Capabilities::defaults(BodyPlan::Six)
+            .patched(LegSelector::All, &short)
+            .unwrap(),
+        |caps, (leg, patch)| caps.patched(LegSelector::One(*leg), patch).unwrap(),
+    )
 }
 
 fn xorshift(mut seed: u64) -> impl FnMut() -> u64 {
