@@ -122,8 +122,9 @@ def _witnesses(optimum: dict[str, Any]) -> list[tuple[str, Gait]]:
     horizon = optimum.get("horizon") or {}
     if "witness" in horizon:
         out.append(("100-move witness", parse_json(json.dumps(horizon["witness"]))))
-    if not out and "best_known" in optimum:
-        out.append(("best known", parse_json(json.dumps(optimum["best_known"]))))
+    if not out and "best_known_gait" in optimum:
+        # A model too large for the exact method: the bound's best known gait stands in.
+        out.append(("best known", parse_json(json.dumps(optimum["best_known_gait"]))))
     return out
 
 
@@ -416,7 +417,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m gaitd_physics.judge", description=__doc__)
     parser.add_argument(
         "--part",
-        choices=["ranking", "reference-ranking", "damages", "robustness", "phases"],
+        choices=["ranking", "reference-ranking", "contacts", "damages", "robustness", "phases"],
         required=True,
     )
     parser.add_argument("--repo", default=".")
@@ -429,6 +430,11 @@ def main(argv: list[str] | None = None) -> int:
     repo = Path(args.repo).resolve()
     if args.part == "reference-ranking":
         Path(args.out).write_text(json.dumps(reference_ranking(repo), indent=1))
+        return 0
+    if args.part == "contacts":
+        from .contacts import report as contacts_report
+
+        Path(args.out).write_text(json.dumps(contacts_report(repo), indent=1))
         return 0
 
     def log(message: str) -> None:

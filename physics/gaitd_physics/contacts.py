@@ -1,0 +1,217 @@
+"""Which feet carry the physics robot, move by move, and how much of the ranking gap that explains.
+
+docs/reality.md section 5 ("What the contacts explain"): the physics robot is traced a tenth of a
+move at a time (which feet touch the floor), and three walking rules are scored against its
+distance on the gaits of section 1:
+
+- *v2*: model version 2 as gaitd computes it (tests/reference_model/model.py);
+- *observed contacts*: the body moves with the mean displacement of the feet physics shows on the
+  floor in each tenth of a move (the model's kinematics, physics' contacts): how far a model that
+  knew the contacts could get;
+- *lowest plane*: the contacts predicted by geometry alone. The body rests on the plane below its
+  feet that is highest under the centre of mass (lifted feet are `1` above grounded ones): a
+  stance that does not hold the centre tips onto lifted feet, and a balanced edge through the
+  centre carries the body alone. `inter` takes the feet common to every such plane, `avg` averages
+  over the planes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import sys
+from collections.abc import Sequence
+from fractions import Fraction
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from .evaluate import SETTLE_SECONDS
+from .gait import Gait, parse_json
+from .robot import Robot
+from .stats import spearman
+
+MOVES = 100
+SAMPLES_PER_MOVE = 10
+# The model's default capabilities (docs/model.md section 3), in u and u per move.
+MAX_BACK, HORIZONTAL_RATE = 20, 10
+VERTICAL_RATE, MAX_UP = 10, 10
+# Half the default lift time of one move: the handover of docs/model.md section 13.
+EARLY_REACH = 5
+
+
+def foot(leg: int, legs: int) -> tuple[int, int]:
+    """Nominal foot position in half body-units, as docs/model.md section 1."""
+    segments = legs // 2
+    return (2 if leg % 2 == 0 else -2, (segments - 1) - 2 * (leg // 2))
+
+
+Trace = list[tuple[int, list[frozenset[int]]]]
+
+
+def trace(robot: Robot, gait: Gait) -> tuple[Trace, float]:
+    """Per move: the activation and the feet on the floor at the end of each tenth of it; and the
+    forward distance (m) along the initial heading after the walk."""
+    robot.reset()
+    robot.settle(SETTLE_SECONDS)
+    steps = robot.params.steps_per_move // SAMPLES_PER_MOVE
+    moves: Trace = []
+    for word in gait.activations(MOVES):
+        robot.set_activation(word)
+        samples = []
+        for _ in range(SAMPLES_PER_MOVE):
+            robot.step(steps)
+            samples.append(frozenset(robot.feet_down()))
+        moves.append((word, samples))
+    return moves, robot.pose().forward_m
+
+
+def displacements(word: int, back: list[int], legs: int) -> list[int]:
+    """Each foot's backward travel this move (u), updating `back`."""
+    out = []
+    for leg in range(legs):
+        if word >> (2 * leg + 1) & 1:
+            new = min(back[leg] + HORIZONTAL_RATE, MAX_BACK)
+        else:
+            new = max(back[leg] - HORIZONTAL_RATE, 0)
+        out.append(new - back[leg])
+        back[leg] = new
+    return out
+
+
+def mean(values: Sequence[float]) -> float:
+    return sum(values) / len(values) if values else 0.0
+
+
+def observed_walk(moves: Trace, legs: int) -> float:
+    """Mean u per move if the body moved with the mean of the feet physics shows down."""
+    back = [0] * legs
+    total = 0.0
+    for word, samples in moves:
+        travel = displacements(word, back, legs)
+        for sample, down in enumerate(samples):
+            start, end = sample / SAMPLES_PER_MOVE, (sample + 1) / SAMPLES_PER_MOVE
+            step = []
+            for leg in down:
+                duration = abs(travel[leg]) / HORIZONTAL_RATE
+                share = max(0.0, min(end, duration) - start) / duration if duration else 0.0
+                step.append(travel[leg] * share)
+            total += mean(step)
+    return total / len(moves)
+
+
+@cache
+def plane_contacts(stance: int, legs: int, rule: str) -> tuple[frozenset[int], ...]:
+    """The contact sets of the lowest-plane rule for a stance (grounded legs' bits)."""
+    points = [(*foot(leg, legs), 0 if stance >> leg & 1 else 1) for leg in range(legs)]
+    planes: list[tuple[Fraction, Fraction, Fraction]] = [(Fraction(0), Fraction(0), Fraction(0))]
+    for a, b, c in itertools.combinations(points, 3):
+        # Solve z = p x + q y + r through three points (Cramer's rule, exact).
+        det = a[0] * (b[1] - c[1]) - a[1] * (b[0] - c[0]) + (b[0] * c[1] - b[1] * c[0])
+        if det == 0:
+            continue
+        p = Fraction(a[2] * (b[1] - c[1]) - a[1] * (b[2] - c[2]) + (b[2] * c[1] - b[1] * c[2]), det)
+        q = Fraction(a[0] * (b[2] - c[2]) - a[2] * (b[0] - c[0]) + (b[0] * c[2] - b[2] * c[0]), det)
+        r = Fraction(
+            a[0] * (b[1] * c[2] - b[2] * c[1])
+            - a[1] * (b[0] * c[2] - b[2] * c[0])
+            + a[2] * (b[0] * c[1] - b[1] * c[0]),
+            det,
+        )
+        planes.append((p, q, r))
+    below = [(r, p, q) for p, q, r in planes if all(p * x + q * y + r <= z for x, y, z in points)]
+    height = max(r for r, _, _ in below)
+    tight = {
+        frozenset(i for i, (x, y, z) in enumerate(points) if p * x + q * y + r == z)
+        for r, p, q in below
+        if r == height
+    }
+    if rule == "inter":
+        return (frozenset.intersection(*tight),)
+    return tuple(sorted(tight, key=sorted))
+
+
+def plane_walk(gait: Gait, rule: str) -> float:
+    """Mean u per move under the lowest-plane contacts, with version 2's handover."""
+    legs = gait.legs
+    up = [0] * legs
+    back = [0] * legs
+    total = 0.0
+    for word in gait.activations(MOVES):
+        before = sum(1 << leg for leg in range(legs) if up[leg] <= 0)
+        for leg in range(legs):
+            if word >> (2 * leg) & 1:
+                up[leg] = min(up[leg] + VERTICAL_RATE, MAX_UP)
+            else:
+                up[leg] = max(up[leg] - VERTICAL_RATE, 0)
+        after = sum(1 << leg for leg in range(legs) if up[leg] <= 0)
+        travel = displacements(word, back, legs)
+        early = [math.copysign(min(abs(d), EARLY_REACH), d) if d else 0.0 for d in travel]
+        late = [d - e for d, e in zip(travel, early, strict=True)]
+        for stance, part in ((before, early), (after, late)):
+            sets = plane_contacts(stance, legs, rule)
+            total += mean([mean([part[leg] for leg in s]) for s in sets])
+    return total / MOVES
+
+
+def report(repo: Path) -> dict[str, Any]:
+    """Section 1's distinct gaits: traced in physics, scored by each rule."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "reference_model", repo / "tests/reference_model/model.py"
+    )
+    assert spec is not None and spec.loader is not None
+    reference = importlib.util.module_from_spec(spec)
+    sys.modules["reference_model"] = reference
+    spec.loader.exec_module(reference)
+    saved = json.loads((repo / "docs/reality/points.json").read_text())
+    result: dict[str, Any] = {}
+    for legs in (6, 8):
+        robot = Robot(legs)
+        caps = reference.default_capabilities(legs)
+        seen: set[str] = set()
+        rows = []
+        hits = {"inter": 0, "stance": 0}
+        moves_seen = 0
+        for point in saved[str(legs)]:
+            key = json.dumps(point["gait"], sort_keys=True)
+            if key in seen:
+                continue
+            seen.add(key)
+            gait = parse_json(json.dumps(point["gait"]))
+            moves, distance = trace(robot, gait)
+            up = [0] * legs
+            for word, samples in moves:
+                for leg in range(legs):
+                    if word >> (2 * leg) & 1:
+                        up[leg] = min(up[leg] + VERTICAL_RATE, MAX_UP)
+                    else:
+                        up[leg] = max(up[leg] - VERTICAL_RATE, 0)
+                after = sum(1 << leg for leg in range(legs) if up[leg] <= 0)
+                observed = samples[-1]
+                moves_seen += 1
+                hits["inter"] += observed == plane_contacts(after, legs, "inter")[0]
+                hits["stance"] += observed == frozenset(g for g in range(legs) if after >> g & 1)
+            model_gait = reference.Gait(legs, list(gait.start), list(gait.iterative))
+            rows.append(
+                {
+                    "physics_m": distance,
+                    "v2": float(reference.evaluate(model_gait, caps, MOVES, model="v2")["fitness"]),
+                    "observed": observed_walk(moves, legs),
+                    "inter": plane_walk(gait, "inter"),
+                    "avg": plane_walk(gait, "avg"),
+                }
+            )
+        physics = [r["physics_m"] for r in rows]
+        result[str(legs)] = {
+            "gaits": len(rows),
+            "rho": {
+                rule: spearman([r[rule] for r in rows], physics)
+                for rule in ("v2", "observed", "inter", "avg")
+            },
+            "end_of_move_contacts_equal": {k: v / moves_seen for k, v in hits.items()},
+            "rows": rows,
+        }
+    return result
