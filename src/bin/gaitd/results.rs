@@ -548,11 +548,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
     writeln!(md, "# CGA results\n")?;
     writeln!(
         md,
-        "Produced by `gaitd results --runs {} --jobs {} --seed {} --generations {}` \
+        "Produced by `gaitd results --model {} --runs {} --jobs {} --seed {} --generations {}` \
          (`cargo run --release -- results ...`), which rewrites this page and the plots in \
          `{}/`. Every number below comes from that run; rerunning it gives the same fitnesses \
          (runs are deterministic per seed) and similar times. Seeds {}..={}. The algorithm and \
          every interpretation of the paper are in docs/cga.md.\n",
+        args.model.name(),
         args.runs,
         args.jobs,
         args.seed,
