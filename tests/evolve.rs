@@ -62,6 +62,9 @@ fn out_directory_gets_the_gait_snapshots_and_curve() {
             "--population",
             "16",
         ])
+        // A given reference: the default one is the model's certified optimum, which version 2's
+        // six legs take a minute to solve in a debug build.
+        .args(["--reference", "5.0"])
         .args(["--runs", "2", "--no-dfs", "--out"])
         .arg(&out)
         .output()
