@@ -53,6 +53,9 @@ impl KeyFields {
 #[derive(Copy, Clone, Debug, Default)]
 struct PairEntry {
     key: i64,
+    /// The same for the move's early part (model version 2): the pair's grounded bits before the
+    /// move and its feet's early backward movements.
+    early_key: i64,
     /// First entry of the next state's row (the row's 16 entries are the 16 actions); top bits:
     /// the pair's grounded legs (bit 30 the right leg, bit 31 the left), for the inhibitors.
     next_row: u32,
@@ -68,10 +71,16 @@ pub(super) struct Kernel {
     entry_mask: usize,
     /// Score by key, in `score_unit` ticks, when small enough (empty otherwise).
     scores: Vec<i32>,
+    /// The early part's score by early key, likewise (empty when the model has no early part).
+    early_scores: Vec<i32>,
+    /// Whether the model has an early part (version 2).
+    has_early: bool,
     score_unit: i64,
     /// Per stance, the multipliers of the reference formula (for keys without a dense table),
     /// with the right and left multipliers already times the displacement unit.
     stance_scores: Vec<StanceScore>,
+    /// The same for the early part, by the stance before the move.
+    early_stance_scores: Vec<StanceScore>,
     fields: KeyFields,
     /// Added to the sum of the pairs' keys (offsets that make the side sums non-negative).
     key_base: i64,
@@ -100,15 +109,23 @@ impl Kernel {
             &model.transitions[base..base + model.leg_states(leg) * 4]
         };
         let unit = (0..legs)
-            .flat_map(|leg| leg_rows(leg).iter().map(|t| t.grounded_displacement as i64))
+            .flat_map(|leg| {
+                leg_rows(leg)
+                    .iter()
+                    .flat_map(|t| [t.grounded_displacement as i64, t.early_displacement as i64])
+            })
             .fold(0, gcd)
             .max(1);
-        // Largest |sum of displacements| per side, in units.
+        // Largest |sum of displacements| of either part per side, in units.
         let mut reach = [0i64; 2];
         for leg in 0..legs {
             reach[leg % 2] += leg_rows(leg)
                 .iter()
-                .map(|t| (t.grounded_displacement as i64 / unit).abs())
+                .map(|t| {
+                    (t.grounded_displacement as i64 / unit)
+                        .abs()
+                        .max((t.early_displacement as i64 / unit).abs())
+                })
                 .max()
                 .unwrap_or(0);
         }
@@ -127,19 +144,39 @@ impl Kernel {
         };
         let key_base = (reach[0] << right_shift) + reach[1];
 
-        // A dense table of scores in units of their common divisor, where it is small enough.
+        // Dense tables of scores in units of their common divisor, where they are small enough.
         let score_len = 1usize << (stance_shift as usize + legs);
         let scores = if score_len <= MAX_SCORE_ENTRIES {
-            dense_scores(&model.stance_scores, &fields, reach, legs, score_len)
+            let mut tables = vec![&model.stance_scores[..]];
+            if model.has_early {
+                tables.push(&model.early_scores[..]);
+            }
+            dense_scores(&tables, &fields, reach, legs, score_len).map(|(mut tables, unit)| {
+                let early = if model.has_early {
+                    tables.pop().unwrap_or_default()
+                } else {
+                    Vec::new()
+                };
+                (tables.pop().unwrap_or_default(), early, unit)
+            })
         } else {
             None
         };
-        let (scores, score_unit) = scores.unwrap_or((Vec::new(), 1));
+        let (scores, early_scores, score_unit) = scores.unwrap_or((Vec::new(), Vec::new(), 1));
 
         let key_of = |leg: usize, t: &Transition| -> i64 {
             let grounded = (t.next_row_grounded >> 31) as i64;
             let displacement = t.grounded_displacement as i64 / unit;
             (grounded << leg << stance_shift)
+                + if leg.is_multiple_of(2) {
+                    displacement << right_shift
+                } else {
+                    displacement
+                }
+        };
+        let early_key_of = |leg: usize, grounded_before: u8, t: &Transition| -> i64 {
+            let displacement = t.early_displacement as i64 / unit;
+            ((grounded_before as i64) << leg << stance_shift)
                 + if leg.is_multiple_of(2) {
                     displacement << right_shift
                 } else {
@@ -153,13 +190,20 @@ impl Kernel {
             (model.vertical[leg].positions[v] <= 0) as u8
         };
         // Per leg and (state, action): the next state's index within the leg, whether it is
-        // grounded, and the move's part of the key.
-        let leg_moves = |leg: usize| -> Vec<(usize, u32, i64)> {
+        // grounded, and the move's parts of the key and of the early key.
+        let leg_moves = |leg: usize| -> Vec<(usize, u32, i64, i64)> {
             leg_rows(leg)
                 .iter()
-                .map(|t| {
+                .enumerate()
+                .map(|(index, t)| {
                     let next = (t.next_row_grounded & !GROUNDED_BIT) - model.leg_base_row[leg];
-                    (next as usize, t.next_row_grounded >> 31, key_of(leg, t))
+                    let early = early_key_of(leg, grounded_at(leg, index / 4), t);
+                    (
+                        next as usize,
+                        t.next_row_grounded >> 31,
+                        key_of(leg, t),
+                        early,
+                    )
                 })
                 .collect()
         };
@@ -178,12 +222,15 @@ impl Kernel {
                 for l in 0..left_states {
                     row_stance.push(grounded_at(right, r) | grounded_at(left, l) << 1);
                     for action in 0..16 {
-                        let (next_r, grounded_r, key_r) = right_moves[r * 4 + (action & 3)];
-                        let (next_l, grounded_l, key_l) = left_moves[l * 4 + (action >> 2)];
+                        let (next_r, grounded_r, key_r, early_r) =
+                            right_moves[r * 4 + (action & 3)];
+                        let (next_l, grounded_l, key_l, early_l) =
+                            left_moves[l * 4 + (action >> 2)];
                         let next_row = base + ((next_r * left_states + next_l) * 16) as u32;
                         entries.push(PairEntry {
                             next_row: next_row | grounded_r << 30 | grounded_l << 31,
                             key: key_r + key_l,
+                            early_key: early_r + early_l,
                         });
                     }
                 }
@@ -199,8 +246,11 @@ impl Kernel {
             entries,
             entry_mask,
             scores,
+            early_scores,
+            has_early: model.has_early,
             score_unit,
             stance_scores: model.stance_scores.clone(),
+            early_stance_scores: model.early_scores.clone(),
             fields,
             key_base,
             initial,
@@ -231,24 +281,42 @@ impl Kernel {
         sequence: &[Activation],
         inhibitor_bits: u16,
     ) -> i64 {
-        let i = inhibitor_bits;
-        match (plan, i == 0, self.is_dense()) {
-            (BodyPlan::Six, true, true) => self.run_pairs::<3, false, true>(state, sequence, 0),
-            (BodyPlan::Six, false, true) => self.run_pairs::<3, true, true>(state, sequence, i),
-            (BodyPlan::Six, true, false) => self.run_pairs::<3, false, false>(state, sequence, 0),
-            (BodyPlan::Six, false, false) => self.run_pairs::<3, true, false>(state, sequence, i),
-            (BodyPlan::Eight, true, true) => self.run_pairs::<4, false, true>(state, sequence, 0),
-            (BodyPlan::Eight, false, true) => self.run_pairs::<4, true, true>(state, sequence, i),
-            (BodyPlan::Eight, true, false) => self.run_pairs::<4, false, false>(state, sequence, 0),
-            (BodyPlan::Eight, false, false) => self.run_pairs::<4, true, false>(state, sequence, i),
+        macro_rules! run {
+            ($pairs:literal, $early:literal) => {
+                match (inhibitor_bits == 0, self.is_dense()) {
+                    (true, true) => {
+                        self.run_pairs::<$pairs, false, true, $early>(state, sequence, 0)
+                    }
+                    (false, true) => self.run_pairs::<$pairs, true, true, $early>(
+                        state,
+                        sequence,
+                        inhibitor_bits,
+                    ),
+                    (true, false) => {
+                        self.run_pairs::<$pairs, false, false, $early>(state, sequence, 0)
+                    }
+                    (false, false) => self.run_pairs::<$pairs, true, false, $early>(
+                        state,
+                        sequence,
+                        inhibitor_bits,
+                    ),
+                }
+            };
+        }
+        match (plan, self.has_early) {
+            (BodyPlan::Six, false) => run!(3, false),
+            (BodyPlan::Six, true) => run!(3, true),
+            (BodyPlan::Eight, false) => run!(4, false),
+            (BodyPlan::Eight, true) => run!(4, true),
         }
     }
 
     /// The loop, specialised by pair count, by whether inhibitors can act (without them the
     /// stance is not needed from one move to the next, only the keys) and by whether scores come
-    /// from the dense table (in `score_unit` ticks) or the formula (in ticks).
+    /// from the dense table (in `score_unit` ticks) or the formula (in ticks), and by whether the
+    /// move has an early part (model version 2).
     #[inline(always)]
-    fn run_pairs<const PAIRS: usize, const INHIBIT: bool, const DENSE: bool>(
+    fn run_pairs<const PAIRS: usize, const INHIBIT: bool, const DENSE: bool, const EARLY: bool>(
         &self,
         state: &mut PairState,
         sequence: &[Activation],
@@ -258,6 +326,8 @@ impl Kernel {
         let entries = &self.entries[..=self.entry_mask];
         let scores = &self.scores[..];
         let score_mask = scores.len().wrapping_sub(1);
+        let early_scores = &self.early_scores[..];
+        let early_mask = early_scores.len().wrapping_sub(1);
         let blocked = &self.blocked_lift_bits[..1 << (2 * PAIRS)];
         let mut rows: [u32; PAIRS] = std::array::from_fn(|pair| state[pair]);
         let mut current_stance = if INHIBIT { self.stance_of(&rows) } else { 0 };
@@ -270,12 +340,16 @@ impl Kernel {
                 activation.0
             } as usize;
             let mut key = self.key_base;
+            let mut early_key = self.key_base;
             let mut new_stance = 0u32;
             for (pair, row) in rows.iter_mut().enumerate() {
                 let action = (word >> (4 * pair)) & 15;
                 let entry = entries[(*row as usize + action) & self.entry_mask];
                 *row = entry.next_row & ROW_MASK;
                 key += entry.key;
+                if EARLY {
+                    early_key += entry.early_key;
+                }
                 if INHIBIT {
                     new_stance |= (entry.next_row >> 30) << (2 * pair);
                 }
@@ -288,6 +362,13 @@ impl Kernel {
             } else {
                 self.fields.score(&self.stance_scores, key)
             };
+            if EARLY {
+                total += if DENSE {
+                    early_scores[early_key as usize & early_mask] as i64
+                } else {
+                    self.fields.score(&self.early_stance_scores, early_key)
+                };
+            }
         }
         state[..PAIRS].copy_from_slice(&rows);
         if DENSE {
@@ -305,22 +386,24 @@ impl Kernel {
     }
 }
 
-/// The dense score table, in units of a divisor of every score, or `None` if a score does not fit
-/// 32 bits in those units. The divisor is the greatest common divisor of the formula's terms
+/// The dense score tables (one per table of stance scores: the late and, in version 2, the early
+/// part of a move), in units of one divisor of every score, or `None` if a score does not fit 32
+/// bits in those units. The divisor is the greatest common divisor of the formula's terms
 /// (`score_ticks`: the three multipliers times the displacement unit, and the balance), which
 /// divides every score since a score is an integer combination of them; each entry is then the
-/// formula on the divided terms, with no division per entry (the table is rebuilt on every
-/// model change and has up to 2^18 entries). Keys outside the fields' ranges never occur and
+/// formula on the divided terms, with no division per entry (the tables are rebuilt on every
+/// model change and have up to 2^18 entries). Keys outside the fields' ranges never occur and
 /// keep 0.
 fn dense_scores(
-    stance_scores: &[StanceScore],
+    tables: &[&[StanceScore]],
     fields: &KeyFields,
     reach: [i64; 2],
     legs: usize,
     score_len: usize,
-) -> Option<(Vec<i32>, i64)> {
-    let score_unit = stance_scores
+) -> Option<(Vec<Vec<i32>>, i64)> {
+    let score_unit = tables
         .iter()
+        .flat_map(|table| table.iter())
         .flat_map(|s| {
             [
                 s.forward_multiplier * fields.unit,
@@ -331,6 +414,29 @@ fn dense_scores(
         })
         .fold(0, gcd)
         .max(1);
+    let mut dense = Vec::with_capacity(tables.len());
+    for stance_scores in tables {
+        dense.push(dense_table(
+            stance_scores,
+            fields,
+            reach,
+            legs,
+            score_len,
+            score_unit,
+        )?);
+    }
+    Some((dense, score_unit))
+}
+
+/// One table of `dense_scores`, in `score_unit` ticks.
+fn dense_table(
+    stance_scores: &[StanceScore],
+    fields: &KeyFields,
+    reach: [i64; 2],
+    legs: usize,
+    score_len: usize,
+    score_unit: i64,
+) -> Option<Vec<i32>> {
     let mut scores = vec![0i32; score_len];
     for (stance, score) in stance_scores.iter().enumerate().take(1 << legs) {
         let in_units = StanceScore {
@@ -352,10 +458,10 @@ fn dense_scores(
             }
         }
     }
-    Some((scores, score_unit))
+    Some(scores)
 }
 
-/// The reference score of a move (step 5), in ticks.
+/// The reference score of one part of a move (step 5), in ticks.
 pub(super) fn score_ticks(score: &StanceScore, right_sum: i64, left_sum: i64) -> i64 {
     let asymmetry = (right_sum * score.right_multiplier - left_sum * score.left_multiplier).abs();
     (right_sum + left_sum) * score.forward_multiplier - asymmetry - score.balance_ticks

@@ -6,7 +6,7 @@ use gaitd::anytime::{Certificate, SolverSettings};
 use gaitd::capabilities::Capabilities;
 use gaitd::cga::EngineSnapshot;
 use gaitd::learner::Learner;
-use gaitd::model::Model;
+use gaitd::model::{Model, Weights};
 use gaitd::pacing::Pacer;
 use gaitd::published::{GaitSource, OptimumState, OptimumStatus, PublishedGait};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -22,6 +22,8 @@ pub enum ToLearner {
     /// capabilities) are built after the acknowledgment, not before it.
     NewModel {
         capabilities: Box<Capabilities>,
+        /// The walking model's weights (`[robot] model`) to build it with.
+        weights: Weights,
         version: u64,
     },
     /// Send back an engine snapshot with the active gait, for a checkpoint.
@@ -435,9 +437,10 @@ fn handle(
         }
         ToLearner::NewModel {
             capabilities,
+            weights,
             version,
         } => {
-            let changed = Model::new(&capabilities)
+            let changed = Model::with_weights(&capabilities, weights)
                 .map_err(|e| e.to_string())
                 .and_then(|model| {
                     learner

@@ -6,7 +6,7 @@
 use crate::learner_thread::{ToLearner, unix_now_ns};
 use gaitd::capabilities::Capabilities;
 use gaitd::ipc::{CapabilityCommand, CapabilityReply, Rejection, RejectionCode};
-use gaitd::model::Model;
+use gaitd::model::{Model, ModelVersion, StabilityReading, Weights};
 use gaitd::published::StorageStatus;
 use gaitd::state::journal::{Journal, ModelRecord};
 use std::sync::mpsc;
@@ -31,6 +31,8 @@ pub struct ModelStore {
     journal: Journal,
     learner: mpsc::Sender<ToLearner>,
     storage: StorageStatus,
+    /// The walking model (`[robot] model`) every new version's capabilities are scored by.
+    walking_model: ModelVersion,
 }
 
 impl ModelStore {
@@ -40,6 +42,7 @@ impl ModelStore {
         journal: Journal,
         learner: mpsc::Sender<ToLearner>,
         storage: StorageStatus,
+        walking_model: ModelVersion,
     ) -> ModelStore {
         ModelStore {
             capabilities,
@@ -48,6 +51,7 @@ impl ModelStore {
             journal,
             learner,
             storage,
+            walking_model,
         }
     }
 
@@ -95,6 +99,7 @@ impl ModelStore {
             return Ok(Committed::Unchanged);
         }
         // The check only: the learner builds the model's tables after the acknowledgment.
+        let weights = Weights::of(self.walking_model, new.plan(), StabilityReading::Standard);
         Model::check(&new)
             .map_err(|e| Rejection::new(RejectionCode::InvalidValue, e.to_string()))?;
         let Some(version) = self.next_version else {
@@ -127,6 +132,7 @@ impl ModelStore {
         // the next start learns on it.
         let _ = self.learner.send(ToLearner::NewModel {
             capabilities: Box::new(new),
+            weights,
             version,
         });
         Ok(Committed::NewVersion(version))

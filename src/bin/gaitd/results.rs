@@ -10,7 +10,7 @@ use gaitd::body::BodyPlan;
 use gaitd::capabilities::Capabilities;
 use gaitd::cga::config::{CgaConfig, Preset, Probability, Representation};
 use gaitd::model::optimum::upper_bound;
-use gaitd::model::{Model, StabilityReading, Weights};
+use gaitd::model::{Model, ModelVersion, StabilityReading, Weights};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -43,6 +43,9 @@ pub struct Args {
     /// docs/results.md "Readings"); `--readings ""` skips the table.
     #[arg(long, default_value = "docs/paper-readings.toml")]
     readings: PathBuf,
+    /// Walking model the runs are scored by (docs/model.md): `v2` (the default) or `paper`.
+    #[arg(long, default_value = "v2")]
+    model: ModelVersion,
 }
 
 /// One reading of an under-specified point of the paper: a table of CGA fields over `paper`.
@@ -449,7 +452,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let models: Vec<(BodyPlan, Model, Reference)> = BodyPlan::ALL
         .iter()
         .map(|&plan| {
-            let model = Model::new(&Capabilities::defaults(plan)).expect("default model");
+            let weights = Weights::of(args.model, plan, StabilityReading::Standard);
+            let model =
+                Model::with_weights(&Capabilities::defaults(plan), weights).expect("default model");
             let reference = default_reference(&model);
             (plan, model, reference)
         })
@@ -517,7 +522,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     // scores the paper's 9.5: both presets, against the quadripod's fitness there.
     let spread_model = Model::with_weights(
         &Capabilities::defaults(BodyPlan::Eight),
-        Weights::for_reading(BodyPlan::Eight, StabilityReading::Spread),
+        Weights::of(args.model, BodyPlan::Eight, StabilityReading::Spread),
     )
     .expect("default model");
     let spread_reference = Reference {
@@ -543,11 +548,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
     writeln!(md, "# CGA results\n")?;
     writeln!(
         md,
-        "Produced by `gaitd results --runs {} --jobs {} --seed {} --generations {}` \
+        "Produced by `gaitd results --model {} --runs {} --jobs {} --seed {} --generations {}` \
          (`cargo run --release -- results ...`), which rewrites this page and the plots in \
          `{}/`. Every number below comes from that run; rerunning it gives the same fitnesses \
          (runs are deterministic per seed) and similar times. Seeds {}..={}. The algorithm and \
          every interpretation of the paper are in docs/cga.md.\n",
+        args.model.name(),
         args.runs,
         args.jobs,
         args.seed,

@@ -112,8 +112,13 @@ fn layer(
         graph.states_per_check(),
         stop,
         |range| match &graph.reward_table {
-            Some(table) => layer_with(graph, previous, range, RewardTable(table)),
-            None => layer_with(graph, previous, range, RewardArithmetic(&graph.scores)),
+            Some((late, early)) => layer_with(graph, previous, range, RewardTable(late, early)),
+            None => layer_with(
+                graph,
+                previous,
+                range,
+                RewardArithmetic(&graph.scores, &graph.early_scores),
+            ),
         },
     )
 }

@@ -20,9 +20,22 @@ fn exact_with(model: &Model, threads: usize) -> Optimum {
         .expect("within the default limits")
 }
 
-/// Shared with the 100-move optimum's tests.
+/// The paper's model, whose optima docs/optimum.md quotes. Shared with the 100-move optimum's
+/// tests.
 pub(in crate::model::optimum) fn model(caps: &Capabilities) -> Model {
+    Model::with_weights(caps, crate::model::Weights::paper(caps.plan())).unwrap()
+}
+
+/// Model version 2 (the default). Shared with the 100-move optimum's tests.
+pub(in crate::model::optimum) fn v2(caps: &Capabilities) -> Model {
     Model::new(caps).unwrap()
+}
+
+fn quick_lift() -> LegPatch {
+    LegPatch {
+        lift_time: Some(0.25),
+        ..LegPatch::default()
+    }
 }
 
 /// Shared with the 100-move optimum's tests.
@@ -82,7 +95,34 @@ fn test_models() -> Vec<(&'static str, Model)> {
                 &[(0, disabled()), (7, disabled())],
             )),
         ),
+        // Version 2's state holds each leg's stance before the move as well (its early part), so
+        // six legs at the defaults have 46,656 states against the paper's 729 and take seconds
+        // even optimized; short strokes (two horizontal positions, 4,096 states) keep every case
+        // here quick in a debug build. `gaitd optimum` solves the defaults (docs/optimum.md).
+        ("v2 short strokes", v2(&short_strokes(&[]))),
+        (
+            "v2 short strokes, leg 0 disabled",
+            v2(&short_strokes(&[(0, disabled())])),
+        ),
+        (
+            "v2 short strokes, leg 2 slowed, leg 4 quick lift",
+            v2(&short_strokes(&[(2, slowed()), (4, quick_lift())])),
+        ),
     ]
+}
+
+/// Six legs with a stroke of one move (`max_back` 10 at rate 10), then `patches`.
+fn short_strokes(patches: &[(usize, LegPatch)]) -> Capabilities {
+    let short = LegPatch {
+        max_back: Some(10.0),
+        ..LegPatch::default()
+    };
+    patches.iter().fold(
+        Capabilities::defaults(BodyPlan::Six)
+            .patched(LegSelector::All, &short)
+            .unwrap(),
+        |caps, (leg, patch)| caps.patched(LegSelector::One(*leg), patch).unwrap(),
+    )
 }
 
 fn xorshift(mut seed: u64) -> impl FnMut() -> u64 {
@@ -297,17 +337,19 @@ fn howard_agrees_with_karp_on_small_models() {
             caps = caps.patched(LegSelector::One(leg), &post).unwrap();
         }
         caps = caps.patched(LegSelector::One(b), &patch).unwrap();
-        let m = model(&caps);
         let activations: Vec<Activation> = (0..16u16)
             .map(|bits| Activation((bits & 3) << (2 * a) | (bits >> 2) << (2 * b)))
             .collect();
-        let optimum = exact_with(&m, 1);
-        let reference = karp(&m, &activations);
-        assert!(
-            optimum.gain.cmp_exact(&reference).is_eq(),
-            "legs {a},{b}: howard {:?}, karp {reference:?}",
-            optimum.gain
-        );
+        for m in [model(&caps), v2(&caps)] {
+            let optimum = exact_with(&m, 1);
+            let reference = karp(&m, &activations);
+            assert!(
+                optimum.gain.cmp_exact(&reference).is_eq(),
+                "legs {a},{b} ({}): howard {:?}, karp {reference:?}",
+                m.weights().version,
+                optimum.gain
+            );
+        }
     }
 }
 
@@ -316,8 +358,10 @@ fn bounds_hold_and_are_tight_where_known() {
     for (name, m) in test_models() {
         let optimum = exact_with(&m, 2);
         let bound = upper_bound(&m);
+        // Version 2's per-move bound adds its two parts' largest movements, which the duty
+        // factor does not always beat; both must hold.
         assert!(
-            bound.duty_ticks <= bound.per_move_ticks,
+            name.starts_with("v2") || bound.duty_ticks <= bound.per_move_ticks,
             "{name}: {bound:?}"
         );
         assert!(
