@@ -20,7 +20,6 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import sys
 from collections.abc import Sequence
 from fractions import Fraction
 from functools import cache
@@ -78,6 +77,22 @@ def displacements(word: int, back: list[int], legs: int) -> list[int]:
         out.append(new - back[leg])
         back[leg] = new
     return out
+
+
+def grounded(up: list[int]) -> int:
+    """The stance: bit `leg` set when the leg's foot is down."""
+    return sum(1 << leg for leg, height in enumerate(up) if height <= 0)
+
+
+def vertical_step(word: int, up: list[int]) -> int:
+    """Moves each foot up or down by its rate (the default capabilities), updating `up`, and
+    returns the stance after the move."""
+    for leg in range(len(up)):
+        if word >> (2 * leg) & 1:
+            up[leg] = min(up[leg] + VERTICAL_RATE, MAX_UP)
+        else:
+            up[leg] = max(up[leg] - VERTICAL_RATE, 0)
+    return grounded(up)
 
 
 def mean(values: Sequence[float]) -> float:
@@ -139,13 +154,8 @@ def plane_walk(gait: Gait, rule: str) -> float:
     back = [0] * legs
     total = 0.0
     for word in gait.activations(MOVES):
-        before = sum(1 << leg for leg in range(legs) if up[leg] <= 0)
-        for leg in range(legs):
-            if word >> (2 * leg) & 1:
-                up[leg] = min(up[leg] + VERTICAL_RATE, MAX_UP)
-            else:
-                up[leg] = max(up[leg] - VERTICAL_RATE, 0)
-        after = sum(1 << leg for leg in range(legs) if up[leg] <= 0)
+        before = grounded(up)
+        after = vertical_step(word, up)
         travel = displacements(word, back, legs)
         early = [math.copysign(min(abs(d), EARLY_REACH), d) if d else 0.0 for d in travel]
         late = [d - e for d, e in zip(travel, early, strict=True)]
@@ -157,15 +167,9 @@ def plane_walk(gait: Gait, rule: str) -> float:
 
 def report(repo: Path) -> dict[str, Any]:
     """Section 1's distinct gaits: traced in physics, scored by each rule."""
-    import importlib.util
+    from .judge import load_reference_model
 
-    spec = importlib.util.spec_from_file_location(
-        "reference_model", repo / "tests/reference_model/model.py"
-    )
-    assert spec is not None and spec.loader is not None
-    reference = importlib.util.module_from_spec(spec)
-    sys.modules["reference_model"] = reference
-    spec.loader.exec_module(reference)
+    reference = load_reference_model(repo)
     saved = json.loads((repo / "docs/reality/points.json").read_text())
     result: dict[str, Any] = {}
     for legs in (6, 8):
@@ -184,12 +188,7 @@ def report(repo: Path) -> dict[str, Any]:
             moves, distance = trace(robot, gait)
             up = [0] * legs
             for word, samples in moves:
-                for leg in range(legs):
-                    if word >> (2 * leg) & 1:
-                        up[leg] = min(up[leg] + VERTICAL_RATE, MAX_UP)
-                    else:
-                        up[leg] = max(up[leg] - VERTICAL_RATE, 0)
-                after = sum(1 << leg for leg in range(legs) if up[leg] <= 0)
+                after = vertical_step(word, up)
                 observed = samples[-1]
                 moves_seen += 1
                 hits["inter"] += observed == plane_contacts(after, legs, "inter")[0]

@@ -26,7 +26,7 @@ from . import robot as robot_module
 from .calibrate import calibrate, capability_toml
 from .damage import parse_damages
 from .gait import Gait, alternating, parse_json, reference_gaits
-from .report import CATALOGUE, MOVES, RANDOM_SEED, Binaries, random_gaits
+from .report import CATALOGUE, MOVES, RANDOM_SEED, Binaries, random_gaits, search_children
 from .stats import spearman
 
 # The physics parameters varied for the robustness table: (label, field changes). Times are the
@@ -213,25 +213,9 @@ def _search(
     """The direct physics search of docs/reality.md section 2 (truncation selection, one-point
     crossover of the iterative sections, bit-flip mutation), on the given robot."""
     population = sorted(seeds, key=lambda t: -t[0])[:12]
-    bits = 2 * legs
     evaluations = 0
     for _ in range(generations):
-        children = []
-        for _ in range(12):
-            a = population[int(rng.integers(0, len(population)))][1]
-            b = population[int(rng.integers(0, len(population)))][1]
-            cut_a = int(rng.integers(0, len(a.iterative) + 1))
-            cut_b = int(rng.integers(0, len(b.iterative) + 1))
-            words = list(a.iterative[:cut_a] + b.iterative[cut_b:]) or list(a.iterative)
-            words = words[:16]
-            for i in range(len(words)):
-                for bit in range(bits):
-                    if rng.random() < 1.0 / (bits * 2):
-                        words[i] ^= 1 << bit
-            if rng.random() < 0.2 and len(words) < 16:
-                j = int(rng.integers(0, len(words)))
-                words.insert(j, words[j])
-            children.append(Gait(legs, (), tuple(words)))
+        children = search_children([g for _, g, _ in population], legs, rng)
         outcomes = physics.run(legs, children, damage, changes)
         evaluations += len(children)
         population += [(_mm_s(o), g, o) for g, o in zip(children, outcomes, strict=True)]
@@ -344,10 +328,8 @@ def robustness(bins: Binaries, physics: Physics, n_random: int, generations: int
     return out
 
 
-def reference_ranking(repo: Path) -> dict[str, Any]:
-    """Section 1's distinct gaits scored by tests/reference_model/model.py (which
-    tests/independent_model.rs holds equal to `gaitd evaluate`, both versions), against the
-    physics outcomes saved in docs/reality/points.json: no binary and no new physics needed."""
+def load_reference_model(repo: Path) -> Any:
+    """tests/reference_model/model.py, the independent Python model of docs/model.md."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location(
@@ -357,6 +339,14 @@ def reference_ranking(repo: Path) -> dict[str, Any]:
     reference = importlib.util.module_from_spec(spec)
     sys.modules["reference_model"] = reference
     spec.loader.exec_module(reference)
+    return reference
+
+
+def reference_ranking(repo: Path) -> dict[str, Any]:
+    """Section 1's distinct gaits scored by tests/reference_model/model.py (which
+    tests/independent_model.rs holds equal to `gaitd evaluate`, both versions), against the
+    physics outcomes saved in docs/reality/points.json: no binary and no new physics needed."""
+    reference = load_reference_model(repo)
     saved = json.loads((repo / "docs/reality/points.json").read_text())
     result: dict[str, Any] = {}
     for legs in (6, 8):

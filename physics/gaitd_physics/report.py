@@ -259,6 +259,29 @@ def switch_anatomy(legs: int, group: list[int]) -> dict[str, float]:
     }
 
 
+def search_children(parents: list[Gait], legs: int, rng: np.random.Generator) -> list[Gait]:
+    """One generation of the physics search's children: two random parents, one-point crossover
+    of their iterative sections (at most 16 words), bit-flip mutation, sometimes a repeated word."""
+    bits = 2 * legs
+    children = []
+    for _ in range(12):
+        a = parents[int(rng.integers(0, len(parents)))]
+        b = parents[int(rng.integers(0, len(parents)))]
+        cut_a = int(rng.integers(0, len(a.iterative) + 1))
+        cut_b = int(rng.integers(0, len(b.iterative) + 1))
+        words = list(a.iterative[:cut_a] + b.iterative[cut_b:]) or list(a.iterative)
+        words = words[:16]
+        for i in range(len(words)):
+            for bit in range(bits):
+                if rng.random() < 1.0 / (bits * 2):
+                    words[i] ^= 1 << bit
+        if rng.random() < 0.2 and len(words) < 16:
+            j = int(rng.integers(0, len(words)))
+            words.insert(j, words[j])
+        children.append(Gait(legs, (), tuple(words)))
+    return children
+
+
 def physics_search(legs: int, plan: PlanResult, physics: Physics) -> tuple[Point, int]:
     """A short evolutionary search with physics speed as fitness, seeded from the random sample
     only (never from the model's gaits): truncation selection, one-point crossover of the
@@ -268,24 +291,8 @@ def physics_search(legs: int, plan: PlanResult, physics: Physics) -> tuple[Point
     pool = sorted(randoms, key=lambda p: -p.speed_mm_s)[:12]
     population = [(p.speed_mm_s, p.gait, p.physics) for p in pool]
     evaluations = 0
-    bits = 2 * legs
     for _generation in range(SEARCH_GENERATIONS):
-        children = []
-        for _ in range(12):
-            a = population[int(rng.integers(0, len(population)))][1]
-            b = population[int(rng.integers(0, len(population)))][1]
-            cut_a = int(rng.integers(0, len(a.iterative) + 1))
-            cut_b = int(rng.integers(0, len(b.iterative) + 1))
-            words = list(a.iterative[:cut_a] + b.iterative[cut_b:]) or list(a.iterative)
-            words = words[:16]
-            for i in range(len(words)):
-                for bit in range(bits):
-                    if rng.random() < 1.0 / (bits * 2):
-                        words[i] ^= 1 << bit
-            if rng.random() < 0.2 and len(words) < 16:
-                j = int(rng.integers(0, len(words)))
-                words.insert(j, words[j])
-            children.append(Gait(legs, (), tuple(words)))
+        children = search_children([g for _, g, _ in population], legs, rng)
         outcomes = physics.run(legs, children)
         evaluations += len(children)
         for gait, outcome in zip(children, outcomes, strict=True):
