@@ -446,8 +446,8 @@ mod tests {
     }
 
     /// config/gaitd.toml documents the defaults: it gives exactly what an empty file gives, and
-    /// every key of the code appears in it (the file is parsed with unknown keys refused, so
-    /// every key in it has one definition in the code).
+    /// every key in it has one definition in the code (the file is parsed with unknown keys
+    /// refused).
     #[test]
     fn the_shipped_config_is_the_defaults() {
         let shipped = include_str!("../config/gaitd.toml");
