@@ -758,6 +758,20 @@ impl Graph {
         (MOVES_PER_CHECK >> (2 * self.legs.len())).max(1) as usize
     }
 
+    /// The state the move `action` leads to from `state`: each action is enumerated once, so the
+    /// 100-move horizon keeps only its best actions and follows them back through this.
+    fn next_state(&self, state: usize, action: u16) -> Option<usize> {
+        let mut found = None;
+        self.for_each_move_group(state, |base, inner| {
+            if found.is_none()
+                && let Some(e) = inner.iter().find(|e| base.action | e.action == action)
+            {
+                found = Some((base.next + e.next) as usize);
+            }
+        });
+        found
+    }
+
     /// Calls `visit(base, inner)` for every combination of the outer legs' outcomes from `state`:
     /// each move from `state` is `base.join(e)` for one `e` of `inner`.
     #[inline(always)]

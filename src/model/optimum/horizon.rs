@@ -14,8 +14,8 @@ use crate::gait::Gait;
 use crate::model::{Evaluation, Model};
 
 /// Most values (solved states times computed layers `value_k`) [`solve_horizon`] keeps; beyond
-/// it the answer is `NotExact::TooManyValues`. Each costs 16 bytes (the value and the best move),
-/// so the limit is 64 MiB. Eight legs at the defaults need 6,561 states times at most
+/// it the answer is `NotExact::TooManyValues`. Each costs 10 bytes (the value and the best move's
+/// activation; its next state is found again from the graph), so the limit is 40 MiB. Eight legs at the defaults need 6,561 states times at most
 /// `moves + 1` layers.
 pub const MAX_HORIZON_CELLS: u64 = 1 << 22;
 
@@ -65,19 +65,12 @@ pub fn solve_horizon_unless(
     solve_horizon_with(model, moves, limits, true, stop)
 }
 
-/// The best move from one state at one layer: its next state and activation bits.
-#[derive(Copy, Clone, Debug)]
-struct Choice {
-    next: u32,
-    action: u16,
-}
-
 fn layer_with<R: Rewards>(
     graph: &Graph,
     previous: &[i64],
     range: std::ops::Range<usize>,
     rewards: R,
-) -> Vec<(i64, Choice)> {
+) -> Vec<(i64, u16)> {
     range
         .map(|state| {
             let mut best = Candidate {
@@ -87,13 +80,7 @@ fn layer_with<R: Rewards>(
             graph.for_each_move_group(state, |base, inner| {
                 scan_block::<R, true>(base, inner, rewards, previous, &[], 1, &mut best);
             });
-            (
-                best.value,
-                Choice {
-                    next: best.next,
-                    action: best.action,
-                },
-            )
+            (best.value, best.action)
         })
         .collect()
 }
@@ -105,7 +92,7 @@ fn layer(
     previous: &[i64],
     threads: usize,
     stop: StopHook,
-) -> Option<Vec<(i64, Choice)>> {
+) -> Option<Vec<(i64, u16)>> {
     split_states(
         graph.states,
         threads,
@@ -176,8 +163,8 @@ fn solve_horizon_with(
     let n = graph.states;
     let threads = limits.threads.max(1);
     let mut values: Vec<Vec<i64>> = vec![vec![0; n]];
-    // choices[k]: the best moves at layer k (index 0 unused).
-    let mut choices: Vec<Vec<Choice>> = vec![Vec::new()];
+    // choices[k]: the activation of the best move at layer k (index 0 unused).
+    let mut choices: Vec<Vec<u16>> = vec![Vec::new()];
     let mut repeat: Option<(usize, i64)> = None;
     for k in 1..=moves as usize {
         let kept = (k as u64 + 1) * n as u64;
@@ -187,7 +174,7 @@ fn solve_horizon_with(
                 limit: MAX_HORIZON_CELLS,
             }));
         }
-        let (layer_values, layer_choices): (Vec<i64>, Vec<Choice>) =
+        let (layer_values, layer_choices): (Vec<i64>, Vec<u16>) =
             layer(&graph, &values[k - 1], threads, stop)
                 .ok_or(OptimumError::Stopped)?
                 .into_iter()
@@ -231,10 +218,13 @@ fn solve_horizon_with(
     let (mut state, mut check) = (0usize, 0i128);
     for remaining in (1..=moves as usize).rev() {
         let (j, _) = reduce(remaining);
-        let choice = choices[j][state];
-        sequence.push(Activation(choice.action));
-        check += (values[j][state] - values[j - 1][choice.next as usize]) as i128;
-        state = choice.next as usize;
+        let action = choices[j][state];
+        let next = graph
+            .next_state(state, action)
+            .expect("a best move is one of the state's moves");
+        sequence.push(Activation(action));
+        check += (values[j][state] - values[j - 1][next]) as i128;
+        state = next;
     }
     debug_assert_eq!(
         check, total_units,
