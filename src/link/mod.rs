@@ -16,6 +16,7 @@ pub mod streamer;
 
 use crate::activation::Activation;
 use crate::capabilities::Capabilities;
+use crate::model::Weights;
 use crate::published::DriverState;
 use std::path::PathBuf;
 
@@ -127,15 +128,17 @@ pub struct OpenedDriver {
 }
 
 /// Builds the configured driver. `sim_capabilities` are the simulated robot's true capabilities
-/// (used only by the `sim` driver). A device that is missing is not an error here: the driver
-/// starts disconnected and the streamer reconnects when it appears.
+/// and `sim_weights` the walking model it follows (both used only by the `sim` driver, which
+/// then walks as the configured `[robot] model` scores). A device that is missing is not an error
+/// here: the driver starts disconnected and the streamer reconnects when it appears.
 pub fn open_driver(
     settings: &DriverSettings,
     sim_capabilities: &Capabilities,
+    sim_weights: Weights,
 ) -> Result<OpenedDriver, LinkError> {
     let (driver, sim, open_error): (Box<dyn RobotDriver>, _, _) = match settings {
         DriverSettings::Sim => {
-            let model = crate::model::Model::new(sim_capabilities)?;
+            let model = crate::model::Model::with_weights(sim_capabilities, sim_weights)?;
             let (robot, handle) = sim::SimRobot::new(model);
             (Box::new(robot), Some(handle), None)
         }

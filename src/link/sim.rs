@@ -187,6 +187,25 @@ mod tests {
         assert_eq!(robot.activation_bits(), 12);
     }
 
+    /// The daemon's sim robot walks as the configured `[robot] model` scores: `open_driver` used
+    /// to build it on version 2 whatever the configuration said.
+    #[test]
+    fn the_opened_sim_follows_the_given_walking_model() {
+        let caps = Capabilities::defaults(BodyPlan::Six);
+        let tripod = reference::tripod();
+        for model in [Model::paper(&caps).unwrap(), Model::new(&caps).unwrap()] {
+            let expected = model.evaluate_sections(tripod.start(), tripod.iterative(), 100, 0);
+            let mut opened =
+                crate::link::open_driver(&crate::link::DriverSettings::Sim, &caps, model.weights())
+                    .unwrap();
+            for activation in tripod.activations(100) {
+                opened.driver.write(activation).unwrap();
+            }
+            let snapshot = opened.sim.unwrap().snapshot();
+            assert!((snapshot.score / 100.0 - expected.fitness()).abs() < 1e-9);
+        }
+    }
+
     #[test]
     fn lifting_every_leg_is_unstable_and_goes_nowhere() {
         let model = Model::paper(&Capabilities::defaults(BodyPlan::Six)).unwrap();

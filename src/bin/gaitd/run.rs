@@ -299,8 +299,12 @@ impl Daemon {
         // The robot only now: nothing above may send it anything.
         let OpenedDriver {
             driver, open_error, ..
-        } = open_driver(&settings.link.driver, &restored.capabilities)
-            .context("opening the robot driver")?;
+        } = open_driver(
+            &settings.link.driver,
+            &restored.capabilities,
+            restored.engine.model().weights(),
+        )
+        .context("opening the robot driver")?;
         if let Some(e) = open_error {
             warn!(error = %e, "robot device not available yet; the streamer will keep retrying");
         }
