@@ -9,24 +9,30 @@ docs/reality.md section 5.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
 import tempfile
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from . import params as P
-from . import robot as robot_module
 from .calibrate import calibrate, capability_toml
 from .damage import parse_damages
 from .gait import Gait, alternating, parse_json, reference_gaits
-from .report import CATALOGUE, MOVES, RANDOM_SEED, Binaries, random_gaits, search_children
+from .report import (
+    CATALOGUE,
+    MOVES,
+    RANDOM_SEED,
+    Binaries,
+    Physics,
+    mm_s,
+    random_gaits,
+    search_children,
+    use_variant,
+)
 from .stats import spearman
 
 # The physics parameters varied for the robustness table: (label, field changes). Times are the
@@ -41,62 +47,12 @@ VARIANTS: list[tuple[str, dict[str, float]]] = [
     ("stroke -30 %", {"stroke_length": 0.7}),
     ("stroke +30 %", {"stroke_length": 1.3}),
 ]
-SCALED = {"stroke_length"}
 
 Log = Callable[[str], None]
-
-_VARIANT: dict[str, float] = {}
-_EVALUATORS: dict[tuple[int, tuple[str, ...]], Any] = {}
-
-
-def _use_variant(changes: dict[str, float]) -> None:
-    """Makes every robot built from now on in this process use the varied parameters."""
-    global _VARIANT
-    _VARIANT = dict(changes)
-    _EVALUATORS.clear()
-    nominal = P.parameters
-
-    def varied(legs: int) -> P.RobotParameters:
-        base = nominal(legs)
-        fields = {k: (getattr(base, k) * v if k in SCALED else v) for k, v in _VARIANT.items()}
-        return dataclasses.replace(base, **fields)
-
-    robot_module.parameters = varied  # type: ignore[assignment]
-
-
-def _job(job: tuple[dict[str, float], int, tuple[str, ...], str]) -> dict[str, Any]:
-    from .evaluate import Evaluator
-
-    changes, legs, damage, gait_json = job
-    if changes != _VARIANT:
-        _use_variant(changes)
-    key = (legs, damage)
-    if key not in _EVALUATORS:
-        _EVALUATORS[key] = Evaluator(legs, parse_damages(list(damage), legs))
-    return _EVALUATORS[key].run(parse_json(gait_json), MOVES).to_dict()
-
-
-class Physics:
-    def __init__(self, jobs: int) -> None:
-        self.pool = ProcessPoolExecutor(max_workers=jobs)
-
-    def run(
-        self,
-        legs: int,
-        gaits: list[Gait],
-        damage: list[str] | None = None,
-        changes: dict[str, float] | None = None,
-    ) -> list[dict[str, Any]]:
-        work = [(dict(changes or {}), legs, tuple(damage or []), g.to_json()) for g in gaits]
-        return list(self.pool.map(_job, work, chunksize=2))
 
 
 def _key(gait: Gait) -> tuple[tuple[int, ...], tuple[int, ...]]:
     return (gait.start, gait.iterative)
-
-
-def _mm_s(outcome: dict[str, Any]) -> float:
-    return float(outcome["speed_m_s"]) * 1000.0
 
 
 def _evaluate(bins: Binaries, gait: Gait, model: str, caps: str | None = None) -> dict[str, Any]:
@@ -175,7 +131,7 @@ def ranking(bins: Binaries, physics: Physics, repo: Path, winners: int, log: Log
                     "model": float(v2["fitness"]),
                     "paper": float(paper["fitness"]),
                     "turn": float(v2["turn"]),
-                    "mm_s": _mm_s(e["physics"]),
+                    "mm_s": mm_s(e["physics"]),
                     "heading_deg": float(e["physics"]["heading_deg"]),
                 }
             )
@@ -218,7 +174,7 @@ def _search(
         children = search_children([g for _, g, _ in population], legs, rng)
         outcomes = physics.run(legs, children, damage, changes)
         evaluations += len(children)
-        population += [(_mm_s(o), g, o) for g, o in zip(children, outcomes, strict=True)]
+        population += [(mm_s(o), g, o) for g, o in zip(children, outcomes, strict=True)]
         population = sorted(population, key=lambda t: -t[0])[:12]
     best = population[0]
     return best[0], best[1], best[2], evaluations
@@ -238,7 +194,7 @@ def _robot_case(
 ) -> dict[str, Any]:
     """Calibrate the robot, solve the model on the measurement, walk the witnesses and the
     unadapted gait, and search physics directly (seeded from random gaits and the references)."""
-    _use_variant(changes)
+    use_variant(changes)
     measured = calibrate(legs, parse_damages(damage, legs))
     caps = bins.work / f"caps-{seed}.toml"
     caps.write_text(capability_toml(legs, measured))
@@ -250,20 +206,20 @@ def _robot_case(
     log(f"  physics of {len(gaits)} gaits")
     outcomes = physics.run(legs, gaits, damage, changes)
     n_w = len(witnesses)
-    seeds = [(_mm_s(o), g, o) for g, o in zip(gaits[n_w + 1 :], outcomes[n_w + 1 :], strict=True)]
+    seeds = [(mm_s(o), g, o) for g, o in zip(gaits[n_w + 1 :], outcomes[n_w + 1 :], strict=True)]
     rng = np.random.default_rng(RANDOM_SEED + 200 + seed)
     log("  physics search")
     best_mm_s, best_gait, best_outcome, evaluations = _search(
         legs, seeds, physics, damage, changes, generations, rng
     )
-    everything = [(_mm_s(o), g, o) for g, o in zip(gaits, outcomes, strict=True)]
+    everything = [(mm_s(o), g, o) for g, o in zip(gaits, outcomes, strict=True)]
     everything.append((best_mm_s, best_gait, best_outcome))
     top = max(everything, key=lambda t: t[0])
     # The model's ranking on this robot: references and random gaits, on the measured model.
     ranked = []
     for g, o in zip(gaits[n_w + 1 :], outcomes[n_w + 1 :], strict=True):
         ranked.append(
-            {"model": float(_evaluate(bins, g, "v2", str(caps))["fitness"]), "mm_s": _mm_s(o)}
+            {"model": float(_evaluate(bins, g, "v2", str(caps))["fitness"]), "mm_s": mm_s(o)}
         )
     witness_rows = []
     for (name, gait), o in zip(witnesses, outcomes[:n_w], strict=True):
@@ -273,7 +229,7 @@ def _robot_case(
                 "name": name,
                 "gait": json.loads(gait.to_json()),
                 "model": fitness,
-                "mm_s": _mm_s(o),
+                "mm_s": mm_s(o),
                 "heading_deg": float(o["heading_deg"]),
             }
         )
@@ -285,7 +241,7 @@ def _robot_case(
         "lift_time": [c.lift_time for c in measured],
         "certified": optimum.get("exact", optimum.get("certified")),
         "witnesses": witness_rows,
-        "unadapted_mm_s": _mm_s(unadapted_outcome),
+        "unadapted_mm_s": mm_s(unadapted_outcome),
         "unadapted_heading_deg": float(unadapted_outcome["heading_deg"]),
         "search_best_mm_s": best_mm_s,
         "search_best_gait": json.loads(best_gait.to_json()),
@@ -397,7 +353,7 @@ def _phase_rows(bins: Binaries, physics: Physics) -> list[list[float]]:
                     k,
                     float(_evaluate(bins, gait, "paper")["fitness"]),
                     float(_evaluate(bins, gait, "v2")["fitness"]),
-                    _mm_s(o),
+                    mm_s(o),
                 ]
             )
     return rows
@@ -443,7 +399,7 @@ def main(argv: list[str] | None = None) -> int:
             value = robustness(bins, physics, args.random, args.generations, log)
         else:
             value = _phase_rows(bins, physics)
-        physics.pool.shutdown()
+        physics.close()
     Path(args.out).write_text(json.dumps(value, indent=1))
     return 0
 

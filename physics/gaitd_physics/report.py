@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -21,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from . import params as P
+from . import robot as robot_module
 from .damage import parse_damages
 from .gait import Gait, alternating, parse_any, parse_json, reference_gaits, to_bits
 from .robot import Robot
@@ -49,20 +51,42 @@ CATALOGUE: list[tuple[int, str, list[str]]] = [
 CATALOGUE_INDEX = {label: i for i, (_, label, _) in enumerate(CATALOGUE)}
 
 # ---------------------------------------------------------------------------------------------
-# Physics evaluation in worker processes (one robot per body plan and damage, reused).
+# Physics evaluation in worker processes (one robot per body plan and damage, reused), on the
+# nominal robot or on a variant of its parameters (the robustness table of docs/reality.md).
 
-_EVALUATORS: dict[tuple[int, tuple[str, ...]], object] = {}
+# Parameters given as a factor of the nominal value; the others replace it.
+SCALED = {"stroke_length"}
+
+_VARIANT: dict[str, float] = {}
+_EVALUATORS: dict[tuple[int, tuple[str, ...]], Any] = {}
 
 
-def _physics_job(job: tuple[int, tuple[str, ...], str, int]) -> dict[str, Any]:
+def use_variant(changes: dict[str, float]) -> None:
+    """Makes every robot built from now on in this process use the varied parameters ({} for the
+    nominal robot)."""
+    global _VARIANT
+    _VARIANT = dict(changes)
+    _EVALUATORS.clear()
+    nominal = P.parameters
+
+    def varied(legs: int) -> P.RobotParameters:
+        base = nominal(legs)
+        fields = {k: (getattr(base, k) * v if k in SCALED else v) for k, v in _VARIANT.items()}
+        return dataclasses.replace(base, **fields)
+
+    robot_module.parameters = varied  # type: ignore[assignment]
+
+
+def _physics_job(job: tuple[dict[str, float], int, tuple[str, ...], str, int]) -> dict[str, Any]:
     from .evaluate import Evaluator
 
-    legs, damage, gait_json, moves = job
+    changes, legs, damage, gait_json, moves = job
+    if changes != _VARIANT:
+        use_variant(changes)
     key = (legs, damage)
     if key not in _EVALUATORS:
         _EVALUATORS[key] = Evaluator(legs, parse_damages(list(damage), legs))
-    evaluator = _EVALUATORS[key]
-    return evaluator.run(parse_json(gait_json), moves).to_dict()
+    return _EVALUATORS[key].run(parse_json(gait_json), moves).to_dict()
 
 
 class Physics:
@@ -70,10 +94,15 @@ class Physics:
         self.pool = ProcessPoolExecutor(max_workers=jobs)
 
     def run(
-        self, legs: int, gaits: list[Gait], damage: list[str] | None = None, moves: int = MOVES
+        self,
+        legs: int,
+        gaits: list[Gait],
+        damage: list[str] | None = None,
+        changes: dict[str, float] | None = None,
+        moves: int = MOVES,
     ) -> list[dict[str, Any]]:
         key = tuple(damage or [])
-        work = [(legs, key, g.to_json(), moves) for g in gaits]
+        work = [(dict(changes or {}), legs, key, g.to_json(), moves) for g in gaits]
         return list(self.pool.map(_physics_job, work, chunksize=4))
 
     def close(self) -> None:
@@ -157,7 +186,7 @@ class Point:
     physics: dict[str, Any]
 
     @property
-    def speed_mm_s(self) -> float:
+    def speedmm_s(self) -> float:
         return float(self.physics["speed_m_s"]) * 1000.0
 
 
@@ -519,7 +548,7 @@ def anytime_loop(
 # The document.
 
 
-def _mm_s(outcome: dict[str, Any]) -> float:
+def mm_s(outcome: dict[str, Any]) -> float:
     return float(outcome["speed_m_s"]) * 1000
 
 
@@ -675,7 +704,7 @@ def anytime_plot(loops: list[LoopResult]) -> str:
     groups = [
         (
             f"{r.legs}L {r.label.split(' ')[0]} {r.label.split(' ')[1]}",
-            [_mm_s(r.healthy_on_healthy), _mm_s(r.healthy_on_damaged), _mm_s(r.adapted_on_damaged)],
+            [mm_s(r.healthy_on_healthy), mm_s(r.healthy_on_damaged), mm_s(r.adapted_on_damaged)],
         )
         for r in loops
     ]
@@ -940,13 +969,13 @@ def render(
     ratios = []
     wires = []
     for r in loops:
-        un, ad = _mm_s(r.healthy_on_damaged), _mm_s(r.adapted_on_damaged)
+        un, ad = mm_s(r.healthy_on_damaged), mm_s(r.adapted_on_damaged)
         ratio = ad / un if un > 0 else math.inf
         ratios.append(ratio)
         wires.append(r.wire_s)
         w(
             f"| {r.legs} | {r.label} (`{' '.join(r.damage)}`) | {r.flagged} | "
-            f"{_mm_s(r.healthy_on_healthy):.2f} | {un:.2f} ({float(r.healthy_on_damaged['heading_deg']):.1f}) | "
+            f"{mm_s(r.healthy_on_healthy):.2f} | {un:.2f} ({float(r.healthy_on_damaged['heading_deg']):.1f}) | "
             f"{ad:.2f} ({float(r.adapted_on_damaged['heading_deg']):.1f}) | {ratio:.2f} | "
             f"{r.wire_unadapted_mm_s:.2f} -> {r.wire_adapted_mm_s:.2f} | {r.model_before:.3f} -> "
             f"{r.model_after:.3f} | {moves_per_activation(r.healthy_gait):.2f} -> "
