@@ -34,7 +34,9 @@ impl Default for SolverSettings {
     fn default() -> Self {
         SolverSettings {
             enabled: true,
-            threads: 1,
+            // Both cores of the reference machine: a certificate is a finite burst of work per
+            // model version, run 10 nice levels down, and two workers halve the time to it.
+            threads: 2,
             cpu_share: 1.0,
         }
     }
@@ -120,7 +122,8 @@ impl Certificate {
 }
 
 /// The certificate of `model` over `moves` moves: the exact 100-move optimum first (what the
-/// learner can use), then the long-run optimum. Where either has no exact solution within
+/// learner can use), then the long-run optimum, read off the 100-move optimum's repeating value
+/// functions when they repeat within the horizon (policy iteration otherwise). Where either has no exact solution within
 /// `limits` (or does not converge), both are replaced by upper bounds: per move, the largest
 /// one-move score (valid over any horizon), and the duty-factor bound for the long run. Only
 /// `Err(OptimumError::Stopped)` (from `stop`) or an invalid witness is an error.
@@ -147,7 +150,13 @@ pub fn certify(
         Ok(Err(_)) | Err(OptimumError::NotConverged { .. }) => return Ok(bounded()),
         Err(error) => return Err(error),
     };
-    let long_run = match solve_exact_unless(model, limits, stop) {
+    // Value functions that repeat give the long-run optimum too; policy iteration only when
+    // the horizon ended before they did.
+    let long_run = match horizon.long_run {
+        Some(optimum) => Ok(Ok(optimum)),
+        None => solve_exact_unless(model, limits, stop),
+    };
+    let long_run = match long_run {
         Ok(Ok(optimum)) => optimum,
         Ok(Err(_)) | Err(OptimumError::NotConverged { .. }) => return Ok(bounded()),
         Err(error) => return Err(error),

@@ -91,7 +91,8 @@ pub struct Optimum {
     pub activations: u64,
     /// Legs that never ground, as a leg mask.
     pub collapsed_legs: u16,
-    /// Improvement passes of policy iteration, the last one confirming optimality.
+    /// Improvement passes of policy iteration, the last one confirming optimality; 0 when the
+    /// optimum was read off the 100-move optimum's repetition (`HorizonOptimum::long_run`).
     pub iterations: u32,
 }
 

@@ -27,6 +27,9 @@ pub struct RecoveryArgs {
     /// `on`: the daemon's certified solver runs (the default); `off`: the CGA alone.
     #[arg(long, value_enum, default_value_t = Switch::On)]
     solver: Switch,
+    /// The daemon's `[solver] threads` (workers per solver pass); default: the shipped default.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=64))]
+    solver_threads: Option<u64>,
     /// Seconds after convergence over which the learner's CPU use is measured.
     #[arg(long, default_value_t = 60.0)]
     idle_seconds: f64,
@@ -112,25 +115,38 @@ fn catalogue(plan: BodyPlan, seed: u64) -> Vec<Damage> {
         .collect()
 }
 
-/// CPU time of the daemon's thread named `name` (from /proc), and the clock it was read at.
-fn thread_cpu(pid: u32, name: &str) -> Result<Duration> {
+/// CPU time (user and system) in a `/proc/.../stat` file.
+fn stat_cpu(stat: &str) -> Duration {
     let ticks_per_second = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as f64;
-    let mut total = 0.0;
+    // Fields after the parenthesised name: state is field 3, utime 14 and stime 15.
+    let rest = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = fields.get(11).and_then(|f| f.parse().ok()).unwrap_or(0.0);
+    let stime: f64 = fields.get(12).and_then(|f| f.parse().ok()).unwrap_or(0.0);
+    Duration::from_secs_f64((utime + stime) / ticks_per_second)
+}
+
+/// CPU time of the daemon's live threads whose name `counts`.
+fn thread_cpu(pid: u32, counts: impl Fn(&str) -> bool) -> Result<Duration> {
+    let mut total = Duration::ZERO;
     for entry in std::fs::read_dir(format!("/proc/{pid}/task"))? {
         let task = entry?.path();
         let comm = std::fs::read_to_string(task.join("comm")).unwrap_or_default();
-        if comm.trim() != name {
+        if !counts(comm.trim()) {
             continue;
         }
-        let stat = std::fs::read_to_string(task.join("stat"))?;
-        // Fields after the parenthesised name: state is field 3, utime 14 and stime 15.
-        let rest = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
-        let fields: Vec<&str> = rest.split_whitespace().collect();
-        let utime: f64 = fields.get(11).and_then(|f| f.parse().ok()).unwrap_or(0.0);
-        let stime: f64 = fields.get(12).and_then(|f| f.parse().ok()).unwrap_or(0.0);
-        total += (utime + stime) / ticks_per_second;
+        total += stat_cpu(&std::fs::read_to_string(task.join("stat"))?);
     }
-    Ok(Duration::from_secs_f64(total))
+    Ok(total)
+}
+
+/// CPU time of the solver: the pass workers it starts (scoped threads, gone from
+/// `/proc/PID/task` once a pass ends) count in the process's total, so it is that total less
+/// every live thread but the solver's own. A thread of another kind that ended (an idle tokio
+/// blocking thread) would count here too; they do next to no work.
+fn solver_cpu(pid: u32) -> Result<Duration> {
+    let process = stat_cpu(&std::fs::read_to_string(format!("/proc/{pid}/stat"))?);
+    Ok(process.saturating_sub(thread_cpu(pid, |name| name != "gaitd-solver")?))
 }
 
 /// The daemon's peak resident set (VmHWM), in KiB.
@@ -263,6 +279,9 @@ fn cell(ms: Option<f64>) -> String {
 pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
     let plan = BodyPlan::from_legs(args.legs)?;
     let solver = args.solver.is_on();
+    let solver_threads = args
+        .solver_threads
+        .unwrap_or(gaitd::anytime::SolverSettings::default().threads as u64);
     let limit = Duration::from_secs_f64(args.case_seconds);
     let healthy = Capabilities::defaults(plan);
     let restore = {
@@ -275,7 +294,7 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
     let (mut daemon, settings) = BenchDaemon::start(
         "benchrec",
         &format!(
-            "[robot]\nlegs = {}\n[learner]\nseed = {}\n[solver]\nenabled = {solver}\n",
+            "[robot]\nlegs = {}\n[learner]\nseed = {}\n[solver]\nenabled = {solver}\nthreads = {solver_threads}\n",
             args.legs, args.seed
         ),
         args.daemon.as_deref(),
@@ -299,10 +318,10 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    let learner_before = thread_cpu(pid, "gaitd-learner")?;
+    let learner_before = thread_cpu(pid, |name| name == "gaitd-learner")?;
     let measured_from = Instant::now();
     std::thread::sleep(Duration::from_secs_f64(args.idle_seconds));
-    let learner_after = thread_cpu(pid, "gaitd-learner")?;
+    let learner_after = thread_cpu(pid, |name| name == "gaitd-learner")?;
     let idle_share = (learner_after - learner_before).as_secs_f64()
         / measured_from.elapsed().as_secs_f64().max(1e-9);
     let status = client.status(Duration::from_secs(1))?;
@@ -348,7 +367,7 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
             limit,
         )?;
     }
-    let solver_cpu = thread_cpu(pid, "gaitd-solver")?;
+    let solver_cpu = solver_cpu(pid)?;
     let peak_rss = peak_rss_kib(pid);
     drop(client);
     drop(daemon);
@@ -357,6 +376,7 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
         let report = serde_json::json!({
             "legs": args.legs,
             "solver": solver,
+            "solver_threads": solver_threads,
             "seed": args.seed,
             "converged_ms": converged_ms,
             "learner_cpu_share_after_convergence": idle_share,
@@ -373,7 +393,11 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
         "{} legs, solver {}: converged {} ms after start; learner CPU {:.2} % of a core over the \
          next {:.0} s (idle {}); solver CPU {:.1} s in all; daemon peak RSS {}",
         args.legs,
-        if solver { "on" } else { "off" },
+        if solver {
+            format!("on ({solver_threads} threads)")
+        } else {
+            "off".to_string()
+        },
         cell(converged_ms),
         idle_share * 100.0,
         args.idle_seconds,

@@ -77,6 +77,8 @@ fn horizon_json(horizon: &HorizonOptimum, seconds: f64) -> Result<serde_json::Va
         "total_ticks": horizon.evaluation.total_ticks,
         "witness": serde_json::from_str::<serde_json::Value>(&horizon.witness.to_json())?,
         "layers": horizon.layers,
+        "period": horizon.repetition.map(|(period, _)| period),
+        "long_run_fitness": horizon.long_run.as_ref().map(|optimum| optimum.gain.fitness()),
         "seconds": seconds,
     }))
 }

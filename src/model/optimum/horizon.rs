@@ -6,8 +6,8 @@
 //! once the value functions repeat up to a constant.
 
 use super::{
-    Candidate, Graph, NotExact, OptimumError, OptimumLimits, RewardArithmetic, RewardTable,
-    Rewards, StopHook, scan_block, split_states,
+    Graph, NotExact, OptimumError, OptimumLimits, RewardArithmetic, RewardTable, Rewards, StopHook,
+    split_states,
 };
 use crate::activation::Activation;
 use crate::gait::Gait;
@@ -35,6 +35,10 @@ pub struct HorizonOptimum {
     /// When `value_layers = value_{layers - period} + period_ticks` everywhere, every later layer
     /// repeats too: the period in moves and the ticks it adds.
     pub repetition: Option<(u32, i64)>,
+    /// The long-run optimum, read off the repetition when there is one (see
+    /// [`long_run_from_repetition`]): the same gain policy iteration finds, with a witness,
+    /// without one of its passes.
+    pub long_run: Option<super::Optimum>,
 }
 
 impl HorizonOptimum {
@@ -73,14 +77,25 @@ fn layer_with<R: Rewards>(
 ) -> Vec<(i64, u16)> {
     range
         .map(|state| {
-            let mut best = Candidate {
-                value: i64::MIN,
-                ..Candidate::default()
-            };
+            let (mut best_value, mut best_action) = (i64::MIN, 0u16);
             graph.for_each_move_group(state, |base, inner| {
-                scan_block::<R, true>(base, inner, rewards, previous, &[], 1, &mut best);
+                // Most blocks hold nothing better than the best so far: a plain maximum (no
+                // index kept, so no dependency between iterations beyond it) finds out, and only
+                // a block that beats it is scanned again for its first best move, which keeps
+                // the earliest move enumerated on ties, as one scan would.
+                let value = |e: &super::Outcome| {
+                    rewards.reward(&base, e) + previous[(base.next + e.next) as usize]
+                };
+                let block_best = inner.iter().map(value).max().unwrap_or(i64::MIN);
+                if block_best > best_value {
+                    let first = inner
+                        .iter()
+                        .find(|e| value(e) == block_best)
+                        .expect("the block's maximum is one of its moves");
+                    (best_value, best_action) = (block_best, base.action | first.action);
+                }
             });
-            (best.value, best.action)
+            (best_value, best_action)
         })
         .collect()
 }
@@ -232,13 +247,91 @@ fn solve_horizon_with(
     );
     let (start, period) = shortest_sections(&sequence);
     let witness = Gait::new(model.plan(), start, period)?;
+    let long_run = match repeat {
+        Some((p, _)) => Some(long_run_from_repetition(
+            model, &graph, &values, &choices, p,
+        )?),
+        None => None,
+    };
     Ok(Ok(HorizonOptimum {
         evaluation: Evaluation { moves, total_ticks },
         witness,
         solved_states: n as u64,
         layers: computed as u32,
         repetition: repeat.map(|(p, c)| (p as u32, c * graph.score_unit)),
+        long_run,
     }))
+}
+
+/// The long-run optimum from value functions that repeat: `value_K = value_{K-p} + c` in every
+/// state (K the last layer computed) makes `value_{K+mp} = value_K + mc` for every m, so every
+/// state's best total over t moves grows as `t c / p`, and the best mean of the cycles any state
+/// reaches, the long-run optimum, is `c / p`. Following each layer's best moves from the relaxed
+/// state, with the layer index taken cyclically among the last p (layer `K - p + 1` is followed by
+/// layer K, which behaves as layer `K - p` shifted by c), is a walk on the pairs (state, layer):
+/// it enters a loop, and each best move scores exactly `value_j(s) - value_{j-1}(next)`, so a loop
+/// of w wraps scores `w c` over `w p` moves: the optimum's mean. The path to the loop is the
+/// witness's start, the loop its period.
+fn long_run_from_repetition(
+    model: &Model,
+    graph: &Graph,
+    values: &[Vec<i64>],
+    choices: &[Vec<u16>],
+    period: usize,
+) -> Result<super::Optimum, crate::gait::GaitError> {
+    let last = values.len() - 1;
+    let mut seen: std::collections::HashMap<(usize, usize), usize> =
+        std::collections::HashMap::new();
+    let mut walk: Vec<(u16, i64)> = Vec::new();
+    let (mut state, mut layer) = (0usize, last);
+    let loop_start = loop {
+        if let Some(&at) = seen.get(&(state, layer)) {
+            break at;
+        }
+        seen.insert((state, layer), walk.len());
+        let action = choices[layer][state];
+        let next = graph
+            .next_state(state, action)
+            .expect("a best move is one of the state's moves");
+        walk.push((action, values[layer][state] - values[layer - 1][next]));
+        state = next;
+        layer = if layer - 1 == last - period {
+            last
+        } else {
+            layer - 1
+        };
+    };
+    let mut start: Vec<u16> = walk[..loop_start].iter().map(|&(a, _)| a).collect();
+    let looped = &walk[loop_start..];
+    // The loop of pairs may repeat a shorter cycle of moves (and of scores, so its total divides
+    // exactly); keep the shortest, which plays the same moves.
+    let len = looped.len();
+    let shortest = (1..=len)
+        .find(|&d| len.is_multiple_of(d) && (0..len).all(|k| looped[k] == looped[(k + d) % len]))
+        .unwrap_or(len);
+    let cycle_units: i64 = looped[..shortest].iter().map(|&(_, units)| units).sum();
+    let mut cycle: Vec<u16> = looped[..shortest].iter().map(|&(a, _)| a).collect();
+    // A start that ends as the cycle does is the cycle entered one move earlier.
+    while start.last().is_some_and(|&a| Some(&a) == cycle.last()) {
+        start.pop();
+        cycle.rotate_right(1);
+    }
+    let to_activations = |codes: &[u16]| codes.iter().map(|&c| Activation(c)).collect::<Vec<_>>();
+    let witness = Gait::new(model.plan(), to_activations(&start), to_activations(&cycle))?;
+    Ok(super::Optimum {
+        gain: super::Gain {
+            cycle_ticks: cycle_units * graph.score_unit,
+            cycle_moves: cycle.len() as u64,
+        },
+        witness,
+        states: (0..model.plan().legs())
+            .map(|leg| model.leg_states(leg) as u64)
+            .product(),
+        solved_states: graph.states as u64,
+        activations: 1 << (2 * graph.legs.len()),
+        collapsed_legs: graph.collapsed_legs,
+        iterations: 0,
+    })
 }
 
 #[cfg(test)]

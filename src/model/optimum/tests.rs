@@ -72,8 +72,9 @@ fn slowed() -> LegPatch {
     }
 }
 
-/// Models small enough for every test, six legs unless said otherwise.
-fn test_models() -> Vec<(&'static str, Model)> {
+/// Models small enough for every test, six legs unless said otherwise. Shared with the 100-move
+/// optimum's tests.
+pub(in crate::model::optimum) fn test_models() -> Vec<(&'static str, Model)> {
     vec![
         ("defaults", model(&Capabilities::defaults(BodyPlan::Six))),
         (

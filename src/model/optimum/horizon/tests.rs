@@ -5,8 +5,9 @@ use super::*;
 use crate::body::BodyPlan;
 use crate::capabilities::{Capabilities, LegPatch, LegSelector};
 use crate::gait::reference;
+use crate::model::optimum::long_run_gain;
 use crate::model::optimum::solve_exact;
-use crate::model::optimum::tests::{disabled, model, patched, v2, weakened};
+use crate::model::optimum::tests::{disabled, model, patched, test_models, v2, weakened};
 use crate::model::{MOVES_PER_EVALUATION, RobotState, TICKS_PER_UNIT};
 use std::collections::HashMap;
 
@@ -122,6 +123,48 @@ fn the_repetition_shortcut_changes_nothing() {
         assert_eq!(witness_total(&m, &fast), fast.evaluation.total_ticks);
         assert_eq!(witness_total(&m, &plain), plain.evaluation.total_ticks);
     }
+}
+
+#[test]
+fn the_long_run_optimum_read_off_the_repetition_is_policy_iterations() {
+    let mut read_off = 0;
+    for (name, m) in test_models() {
+        let h = horizon(&m, MOVES_PER_EVALUATION, 2);
+        let Some(long_run) = &h.long_run else {
+            assert!(
+                h.repetition.is_none(),
+                "{name}: a repetition gives the long run"
+            );
+            continue;
+        };
+        read_off += 1;
+        let howard = solve_exact(&m, &limits(2)).unwrap().unwrap();
+        assert_eq!(
+            long_run.gain.cmp_exact(&howard.gain),
+            std::cmp::Ordering::Equal,
+            "{name}: {:?} against policy iteration's {:?}",
+            long_run.gain,
+            howard.gain
+        );
+        let witness = &long_run.witness;
+        let played = long_run_gain(&m, witness.start(), witness.iterative(), 0);
+        assert_eq!(
+            played.cmp_exact(&long_run.gain),
+            std::cmp::Ordering::Equal,
+            "{name}: the witness plays {played:?}, not {:?}",
+            long_run.gain
+        );
+        assert_eq!(
+            witness.iterative().len() as u64,
+            long_run.gain.cycle_moves,
+            "{name}"
+        );
+        assert_eq!(long_run.iterations, 0);
+    }
+    assert!(
+        read_off >= 6,
+        "only {read_off} models repeated within the horizon"
+    );
 }
 
 /// Two moving legs, the other four posts (grounded, immovable): few states, 16 activations.
