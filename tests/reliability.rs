@@ -392,7 +392,19 @@ fn an_update_that_cannot_be_made_durable_is_refused_with_code_7() {
     let reply = daemon.json(&["measure", "--leg", "1", "--max-back", "6"]);
     assert_eq!(reply["accepted"], true);
     assert!(reply["model_version"].as_u64() > before["model_version"].as_u64());
-    let status = daemon.json(&["status"]);
+    // The status is published with the new version's first gait, once the learner has taken
+    // the model (a busy machine can delay that): wait for it, then it must say durable again.
+    let deadline = Instant::now() + WITHIN;
+    let mut status = daemon.json(&["status"]);
+    while status["model_version"].as_u64() < reply["model_version"].as_u64() {
+        assert!(
+            Instant::now() < deadline,
+            "status never reached model version {}: {status}",
+            reply["model_version"]
+        );
+        std::thread::sleep(Duration::from_millis(50));
+        status = daemon.json(&["status"]);
+    }
     assert_eq!(status["storage"]["failing"], false, "{status}");
     // Durable: it is there after a kill -9.
     let version = reply["model_version"].clone();

@@ -827,6 +827,64 @@ impl Graph {
         outcome
     }
 
+    /// A shortest move sequence from the relaxed state (index 0) to a state where `is_target`
+    /// holds, the best-scoring one among the shortest (so a witness loses as little as possible
+    /// to its start), and the state it ends in. Layer by layer; within a layer each state keeps
+    /// its best-scoring parent.
+    fn shortest_entry(&self, is_target: impl Fn(usize) -> bool) -> (Vec<u16>, usize) {
+        if is_target(0) {
+            return (Vec::new(), 0);
+        }
+        const UNREACHED: u32 = u32::MAX;
+        let mut depth = vec![UNREACHED; self.states];
+        let mut score = vec![i64::MIN; self.states];
+        let mut parent: Vec<(u32, u16)> = vec![(0, 0); self.states];
+        depth[0] = 0;
+        score[0] = 0;
+        let mut frontier = vec![0usize];
+        let mut layer = 0;
+        let entry = loop {
+            assert!(!frontier.is_empty(), "the target states are reachable");
+            let mut next_frontier = Vec::new();
+            for &s in &frontier {
+                self.for_each_move_group(s, |base, inner| {
+                    for e in inner {
+                        let o = base.join(*e);
+                        let t = o.next as usize;
+                        let total = score[s] + self.score(&o);
+                        if depth[t] == UNREACHED {
+                            depth[t] = layer + 1;
+                            next_frontier.push(t);
+                        } else if depth[t] != layer + 1 || total <= score[t] {
+                            continue;
+                        }
+                        score[t] = total;
+                        parent[t] = (s as u32, o.action);
+                    }
+                });
+            }
+            layer += 1;
+            let best = next_frontier
+                .iter()
+                .copied()
+                .filter(|&t| is_target(t))
+                .max_by(|&a, &b| score[a].cmp(&score[b]).then(b.cmp(&a)));
+            if let Some(t) = best {
+                break t;
+            }
+            frontier = next_frontier;
+        };
+        let mut start = Vec::new();
+        let mut s = entry;
+        while s != 0 {
+            let (p, code) = parent[s];
+            start.push(code);
+            s = p as usize;
+        }
+        start.reverse();
+        (start, entry)
+    }
+
     /// The score of a move in solver units.
     fn score(&self, outcome: &Outcome) -> i64 {
         RewardArithmetic(&self.scores, &self.early_scores).reward(&Outcome::default(), outcome)
@@ -1174,58 +1232,7 @@ impl<'g> Howard<'g> {
         let is_target = |s: usize| {
             self.on_cycle[s] && self.means[self.class[s] as usize].cmp(&target_mean).is_eq()
         };
-        let mut entry = 0usize;
-        let mut start = Vec::new();
-        if !is_target(0) {
-            // Layer by layer; within a layer each state keeps its best-scoring parent.
-            const UNREACHED: u32 = u32::MAX;
-            let mut depth = vec![UNREACHED; graph.states];
-            let mut score = vec![i64::MIN; graph.states];
-            let mut parent: Vec<(u32, u16)> = vec![(0, 0); graph.states];
-            depth[0] = 0;
-            score[0] = 0;
-            let mut frontier = vec![0usize];
-            let mut layer = 0;
-            let found = loop {
-                assert!(!frontier.is_empty(), "optimal cycles are reachable");
-                let mut next_frontier = Vec::new();
-                for &s in &frontier {
-                    graph.for_each_move_group(s, |base, inner| {
-                        for e in inner {
-                            let o = base.join(*e);
-                            let t = o.next as usize;
-                            let total = score[s] + graph.score(&o);
-                            if depth[t] == UNREACHED {
-                                depth[t] = layer + 1;
-                                next_frontier.push(t);
-                            } else if depth[t] != layer + 1 || total <= score[t] {
-                                continue;
-                            }
-                            score[t] = total;
-                            parent[t] = (s as u32, o.action);
-                        }
-                    });
-                }
-                layer += 1;
-                let best = next_frontier
-                    .iter()
-                    .copied()
-                    .filter(|&t| is_target(t))
-                    .max_by(|&a, &b| score[a].cmp(&score[b]).then(b.cmp(&a)));
-                if let Some(t) = best {
-                    break t;
-                }
-                frontier = next_frontier;
-            };
-            entry = found;
-            let mut s = entry;
-            while s != 0 {
-                let (p, code) = parent[s];
-                start.push(code);
-                s = p as usize;
-            }
-            start.reverse();
-        }
+        let (start, entry) = graph.shortest_entry(is_target);
         let mut cycle = Vec::new();
         let mut s = entry;
         loop {

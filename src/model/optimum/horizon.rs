@@ -280,37 +280,69 @@ fn long_run_from_repetition(
     period: usize,
 ) -> Result<super::Optimum, crate::gait::GaitError> {
     let last = values.len() - 1;
-    let mut seen: std::collections::HashMap<(usize, usize), usize> =
-        std::collections::HashMap::new();
-    let mut walk: Vec<(u16, i64)> = Vec::new();
-    let (mut state, mut layer) = (0usize, last);
-    let loop_start = loop {
-        if let Some(&at) = seen.get(&(state, layer)) {
-            break at;
-        }
-        seen.insert((state, layer), walk.len());
-        let action = choices[layer][state];
-        let next = graph
-            .next_state(state, action)
-            .expect("a best move is one of the state's moves");
-        walk.push((action, values[layer][state] - values[layer - 1][next]));
-        state = next;
-        layer = if layer - 1 == last - period {
-            last
-        } else {
-            layer - 1
+    // The walk from (state, layer): each layer's best move, the layer index cyclic among the last
+    // `period`, until a pair repeats; returns the loop as (state, activation, score) per move.
+    let loop_from = |mut state: usize, mut layer: usize| -> Vec<(usize, u16, i64)> {
+        let mut seen: std::collections::HashMap<(usize, usize), usize> =
+            std::collections::HashMap::new();
+        let mut walk: Vec<(usize, u16, i64)> = Vec::new();
+        let loop_start = loop {
+            if let Some(&at) = seen.get(&(state, layer)) {
+                break at;
+            }
+            seen.insert((state, layer), walk.len());
+            let action = choices[layer][state];
+            let next = graph
+                .next_state(state, action)
+                .expect("a best move is one of the state's moves");
+            walk.push((
+                state,
+                action,
+                values[layer][state] - values[layer - 1][next],
+            ));
+            state = next;
+            layer = if layer - 1 == last - period {
+                last
+            } else {
+                layer - 1
+            };
         };
+        walk.split_off(loop_start)
     };
-    let mut start: Vec<u16> = walk[..loop_start].iter().map(|&(a, _)| a).collect();
-    let looped = &walk[loop_start..];
+    // Every loop of these walks is optimal, and its moves repeat from any of its states: the
+    // witness enters one by a shortest path from the relaxed state (as policy iteration's
+    // witness does), which a short chromosome can hold, rather than by a walk's own start, which
+    // follows the 100-move optimum's transient. The walks from the relaxed state at each of the
+    // `period` phases offer the loops.
+    let loops: Vec<Vec<(usize, u16, i64)>> = (last + 1 - period..=last)
+        .map(|layer| loop_from(0, layer))
+        .collect();
+    let mut loop_of = vec![usize::MAX; graph.states];
+    for (index, looped) in loops.iter().enumerate() {
+        for &(state, _, _) in looped {
+            if loop_of[state] == usize::MAX {
+                loop_of[state] = index;
+            }
+        }
+    }
+    let (mut start, entry) = graph.shortest_entry(|state| loop_of[state] != usize::MAX);
+    let mut looped = loops[loop_of[entry]].clone();
+    let at = looped
+        .iter()
+        .position(|&(state, _, _)| state == entry)
+        .expect("the entry is on the loop");
+    looped.rotate_left(at);
     // The loop of pairs may repeat a shorter cycle of moves (and of scores, so its total divides
     // exactly); keep the shortest, which plays the same moves.
     let len = looped.len();
+    let same = |a: &(usize, u16, i64), b: &(usize, u16, i64)| a.1 == b.1 && a.2 == b.2;
     let shortest = (1..=len)
-        .find(|&d| len.is_multiple_of(d) && (0..len).all(|k| looped[k] == looped[(k + d) % len]))
+        .find(|&d| {
+            len.is_multiple_of(d) && (0..len).all(|k| same(&looped[k], &looped[(k + d) % len]))
+        })
         .unwrap_or(len);
-    let cycle_units: i64 = looped[..shortest].iter().map(|&(_, units)| units).sum();
-    let mut cycle: Vec<u16> = looped[..shortest].iter().map(|&(a, _)| a).collect();
+    let cycle_units: i64 = looped[..shortest].iter().map(|&(_, _, units)| units).sum();
+    let mut cycle: Vec<u16> = looped[..shortest].iter().map(|&(_, a, _)| a).collect();
     // A start that ends as the cycle does is the cycle entered one move earlier.
     while start.last().is_some_and(|&a| Some(&a) == cycle.last()) {
         start.pop();
