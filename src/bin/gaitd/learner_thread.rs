@@ -218,7 +218,7 @@ impl LearnerThread {
     /// Starts the learner, and with `solver` set its solver thread, which is asked for the
     /// current model's certificate at once.
     pub fn spawn(
-        mut learner: Learner,
+        learner: Learner,
         budget: Budget,
         solver: Option<&SolverSettings>,
         commands: mpsc::Sender<ToLearner>,
@@ -241,7 +241,7 @@ impl LearnerThread {
             idle: false,
             busy_until: None,
         };
-        let mut pacer = Pacer::new(budget.cpu_share, budget.max_generations_per_second);
+        let pacer = Pacer::new(budget.cpu_share, budget.max_generations_per_second);
         anytime.request(&learner);
         let progress = Arc::new(Mutex::new(Progress {
             last_step: None,
@@ -250,28 +250,28 @@ impl LearnerThread {
         let shared = progress.clone();
         let stopping = Arc::new(AtomicBool::new(false));
         let stop_flag = stopping.clone();
+        let mut worker = Worker {
+            learner,
+            anytime,
+            pacer,
+            events,
+            progress: shared,
+        };
         let thread = std::thread::Builder::new()
             .name("gaitd-learner".into())
             .spawn(move || {
                 crate::solver_thread::lower_priority("learner");
                 let mut window_start = Instant::now();
                 let mut window_generations = 0u64;
-                if let Some(first) = learner.publish_if_none(unix_now_ns()) {
-                    publish(&events, first);
+                if let Some(first) = worker.learner.publish_if_none(unix_now_ns()) {
+                    publish(&worker.events, first);
                 }
                 'run: loop {
                     // Commands first, so a new model never waits behind a generation.
                     loop {
                         match inbox.try_recv() {
                             Ok(command) => {
-                                if !handle(
-                                    &mut learner,
-                                    &mut anytime,
-                                    &mut pacer,
-                                    command,
-                                    &events,
-                                    &shared,
-                                ) {
+                                if !worker.handle(command) {
                                     break 'run;
                                 }
                             }
@@ -282,37 +282,32 @@ impl LearnerThread {
 
                     let started = Instant::now();
                     let stop = || stop_flag.load(Ordering::Relaxed);
-                    let Some((summary, publication)) = learner.step_unless(unix_now_ns(), &stop)
+                    let Some((summary, publication)) =
+                        worker.learner.step_unless(unix_now_ns(), &stop)
                     else {
                         // Stopping: the generation was undone; answer what is still asked (the
                         // final checkpoint's snapshot) until told to stop.
                         while let Ok(command) = inbox.recv() {
-                            if !handle(
-                                &mut learner,
-                                &mut anytime,
-                                &mut pacer,
-                                command,
-                                &events,
-                                &shared,
-                            ) {
+                            if !worker.handle(command) {
                                 break;
                             }
                         }
                         break 'run;
                     };
                     let took = started.elapsed();
-                    let settled = anytime.settle(&learner, &mut pacer);
+                    let settled = worker.anytime.settle(&worker.learner, &mut worker.pacer);
                     if let Some(gait) = publication {
-                        refresh(&shared, &learner, &anytime);
-                        publish(&events, gait);
+                        refresh(&worker.progress, &worker.learner, &worker.anytime);
+                        publish(&worker.events, gait);
                     } else if settled {
-                        refresh(&shared, &learner, &anytime);
-                        let _ = events.send(FromLearner::StatusChanged);
+                        refresh(&worker.progress, &worker.learner, &worker.anytime);
+                        let _ = worker.events.send(FromLearner::StatusChanged);
                     }
                     window_generations += 1;
                     let window = window_start.elapsed();
                     if window >= PROGRESS_EVERY {
-                        let mut progress = shared
+                        let mut progress = worker
+                            .progress
                             .lock()
                             .unwrap_or_else(|poisoned| poisoned.into_inner());
                         progress.generation = summary.generation;
@@ -320,31 +315,26 @@ impl LearnerThread {
                             window_generations as f64 / window.as_secs_f64();
                         progress.best_fitness = summary.best_fitness;
                         progress.mean_fitness = summary.mean_fitness;
-                        progress.model_version = learner.model_version();
-                        if let Some(active) = learner.active() {
+                        progress.model_version = worker.learner.model_version();
+                        if let Some(active) = worker.learner.active() {
                             progress.active_generation = active.generation;
                             progress.active_model_version = active.model_version;
                         }
-                        progress.active_fitness = learner.active_fitness();
-                        progress.active_source =
-                            learner.active().map_or(GaitSource::Cga, |a| a.source);
-                        progress.optimum = anytime.optimum(&learner);
+                        progress.active_fitness = worker.learner.active_fitness();
+                        progress.active_source = worker
+                            .learner
+                            .active()
+                            .map_or(GaitSource::Cga, |a| a.source);
+                        progress.optimum = worker.anytime.optimum(&worker.learner);
                         progress.last_step = Some(Instant::now());
                         window_start = Instant::now();
                         window_generations = 0;
                     }
-                    if let Some(sleep) = pacer.after_step(took) {
+                    if let Some(sleep) = worker.pacer.after_step(took) {
                         // Sleep on the inbox, so a command cuts the sleep short.
                         match inbox.recv_timeout(sleep) {
                             Ok(command) => {
-                                if !handle(
-                                    &mut learner,
-                                    &mut anytime,
-                                    &mut pacer,
-                                    command,
-                                    &events,
-                                    &shared,
-                                ) {
+                                if !worker.handle(command) {
                                     break 'run;
                                 }
                             }
@@ -393,7 +383,30 @@ fn refresh(progress: &Mutex<Progress>, learner: &Learner, anytime: &Anytime) {
     *progress = progress_now(learner, anytime, rate);
 }
 
-/// Carries out one command; false when the thread should stop.
+/// What the learner thread owns: the learner, its anytime state and pacer, and where it reports.
+struct Worker {
+    learner: Learner,
+    anytime: Anytime,
+    pacer: Pacer,
+    events: tokio::sync::mpsc::UnboundedSender<FromLearner>,
+    progress: Arc<Mutex<Progress>>,
+}
+
+impl Worker {
+    /// Carries out one command; false when the thread should stop.
+    fn handle(&mut self, command: ToLearner) -> bool {
+        let Worker {
+            learner,
+            anytime,
+            pacer,
+            events,
+            progress,
+        } = self;
+        handle(learner, anytime, pacer, command, events, progress)
+    }
+}
+
+/// [`Worker::handle`], on the worker's fields.
 fn handle(
     learner: &mut Learner,
     anytime: &mut Anytime,
