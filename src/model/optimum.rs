@@ -214,24 +214,15 @@ pub fn solve_exact_unless(
         }
     }
     let (start, cycle) = solver.witness();
-    let to_activations = |codes: &[u16]| codes.iter().map(|&c| Activation(c)).collect::<Vec<_>>();
-    let cycle_ticks: i64 = cycle.iter().map(|&(_, reward)| reward).sum::<i64>() * graph.score_unit;
+    let cycle_units: i64 = cycle.iter().map(|&(_, reward)| reward).sum();
     let codes: Vec<u16> = cycle.iter().map(|&(code, _)| code).collect();
-    let witness = Gait::new(model.plan(), to_activations(&start), to_activations(&codes))?;
-    Ok(Ok(Optimum {
-        gain: Gain {
-            cycle_ticks,
-            cycle_moves: cycle.len() as u64,
-        },
-        witness,
-        states: (0..model.plan().legs())
-            .map(|leg| model.leg_states(leg) as u64)
-            .product(),
-        solved_states: graph.states as u64,
-        activations: 1 << (2 * graph.legs.len()),
-        collapsed_legs: graph.collapsed_legs,
+    Ok(Ok(graph.optimum(
+        model,
+        &start,
+        &codes,
+        cycle_units,
         iterations,
-    }))
+    )?))
 }
 
 /// The long-run average of a gait: the mean of the cycle its pass-boundary states fall into.
@@ -825,6 +816,35 @@ impl Graph {
             rest /= table.states();
         }
         outcome
+    }
+
+    /// The optimum whose witness plays `start` then repeats `cycle` (activation codes), the cycle
+    /// scoring `cycle_units` solver units, found in `iterations` passes of policy iteration (0 when
+    /// read off the 100-move optimum's repetition).
+    fn optimum(
+        &self,
+        model: &Model,
+        start: &[u16],
+        cycle: &[u16],
+        cycle_units: i64,
+        iterations: u32,
+    ) -> Result<Optimum, GaitError> {
+        let to_activations =
+            |codes: &[u16]| codes.iter().map(|&c| Activation(c)).collect::<Vec<_>>();
+        Ok(Optimum {
+            gain: Gain {
+                cycle_ticks: cycle_units * self.score_unit,
+                cycle_moves: cycle.len() as u64,
+            },
+            witness: Gait::new(model.plan(), to_activations(start), to_activations(cycle))?,
+            states: (0..model.plan().legs())
+                .map(|leg| model.leg_states(leg) as u64)
+                .product(),
+            solved_states: self.states as u64,
+            activations: 1 << (2 * self.legs.len()),
+            collapsed_legs: self.collapsed_legs,
+            iterations,
+        })
     }
 
     /// A shortest move sequence from the relaxed state (index 0) to a state where `is_target`

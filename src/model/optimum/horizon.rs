@@ -348,22 +348,7 @@ fn long_run_from_repetition(
         start.pop();
         cycle.rotate_right(1);
     }
-    let to_activations = |codes: &[u16]| codes.iter().map(|&c| Activation(c)).collect::<Vec<_>>();
-    let witness = Gait::new(model.plan(), to_activations(&start), to_activations(&cycle))?;
-    Ok(super::Optimum {
-        gain: super::Gain {
-            cycle_ticks: cycle_units * graph.score_unit,
-            cycle_moves: cycle.len() as u64,
-        },
-        witness,
-        states: (0..model.plan().legs())
-            .map(|leg| model.leg_states(leg) as u64)
-            .product(),
-        solved_states: graph.states as u64,
-        activations: 1 << (2 * graph.legs.len()),
-        collapsed_legs: graph.collapsed_legs,
-        iterations: 0,
-    })
+    graph.optimum(model, &start, &cycle, cycle_units, 0)
 }
 
 #[cfg(test)]
