@@ -55,7 +55,7 @@ struct StreamerArgs {
     /// Saturate every core with model evaluations of random gaits while streaming.
     #[arg(long)]
     load: bool,
-    /// Also run the daemon's certified solver on the eight-legged model over and over (its thread
+    /// Also run the daemon's certified solver on the six-legged model over and over (its thread
     /// at the daemon solver's priority and `[solver]` defaults), as after a stream of measurements.
     #[arg(long)]
     solver: bool,
@@ -120,12 +120,17 @@ pub fn run(args: Args) -> Result<ExitCode> {
 }
 
 /// One learner-like worker: evaluates random six-legged gaits until told to stop.
-/// The daemon's solver thread without the daemon: certificates of the eight-legged model, one
-/// after another, until `stop`.
+/// The daemon's solver thread without the daemon: certificates of the six-legged model, one
+/// after another, until `stop`, on the daemon's default number of pass workers. Six legs: on
+/// model version 2 they are the largest exact solve at the defaults (eight legs get bounds at
+/// once, which would leave the cores idle).
 fn solver_worker(stop: Arc<AtomicBool>, solves: Arc<AtomicU64>) {
     crate::solver_thread::lower_priority("bench solver");
-    let model = Model::new(&Capabilities::defaults(BodyPlan::Eight)).expect("the default model");
-    let limits = gaitd::model::optimum::OptimumLimits::default();
+    let model = Model::new(&Capabilities::defaults(BodyPlan::Six)).expect("the default model");
+    let limits = gaitd::model::optimum::OptimumLimits {
+        threads: gaitd::anytime::SolverSettings::default().threads,
+        ..Default::default()
+    };
     let moves = gaitd::model::MOVES_PER_EVALUATION;
     while !stop.load(Ordering::Relaxed) {
         let stopped = || stop.load(Ordering::Relaxed);
@@ -289,7 +294,7 @@ fn streamer(args: StreamerArgs) -> Result<ExitCode> {
             "none".into()
         },
         if args.solver {
-            format!(", solver: {solves} eight-legged certificates")
+            format!(", solver: {solves} six-legged certificates")
         } else {
             String::new()
         },
