@@ -351,8 +351,14 @@ fn the_python_example_prints_the_daemons_gait() {
     );
     daemon.wait_json(&["gait"], Duration::from_secs(20));
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/python/print_gait.py");
+    let gaitctl_text =
+        || String::from_utf8(daemon.gaitctl(&["gait", "--format", "text"]).stdout).unwrap();
     let mut last = String::new();
-    for _ in 0..3 {
+    // The learner may still publish while a client starts (a Python start-up takes seconds on a
+    // loaded machine): the Python client's gait must be the one gaitctl reads just before or
+    // just after it.
+    for _ in 0..5 {
+        let before = gaitctl_text();
         let output = Command::new(&python)
             .arg(&script)
             .args(["--ipc-prefix", &daemon.prefix, "--root-path"])
@@ -365,12 +371,13 @@ fn the_python_example_prints_the_daemons_gait() {
             String::from_utf8_lossy(&output.stderr)
         );
         let printed = String::from_utf8(output.stdout).unwrap();
-        let expected =
-            String::from_utf8(daemon.gaitctl(&["gait", "--format", "text"]).stdout).unwrap();
-        if printed.contains(&expected) {
+        let after = gaitctl_text();
+        if printed.contains(&before) || printed.contains(&after) {
             return;
         }
-        last = format!("python printed:\n{printed}\ngaitctl printed:\n{expected}");
+        last = format!(
+            "python printed:\n{printed}\ngaitctl printed before:\n{before}\nand after:\n{after}"
+        );
     }
     panic!("the Python client and gaitctl disagree: {last}");
 }
