@@ -123,8 +123,8 @@ impl Certificate {
 
 /// The certificate of `model` over `moves` moves: the exact 100-move optimum first (what the
 /// learner can use), then the long-run optimum, read off the 100-move optimum's repeating value
-/// functions when they repeat within the horizon (policy iteration otherwise). Where either has no exact solution within
-/// `limits` (or does not converge), both are replaced by upper bounds: per move, the largest
+/// functions when they repeat within the horizon (policy iteration otherwise). Where either has
+/// no exact solution within `limits` (or does not converge), both are replaced by upper bounds: per move, the largest
 /// one-move score (valid over any horizon), and the duty-factor bound for the long run. Only
 /// `Err(OptimumError::Stopped)` (from `stop`) or an invalid witness is an error.
 pub fn certify(

@@ -144,7 +144,7 @@ fn thread_cpu(pid: u32, counts: impl Fn(&str) -> bool) -> Result<Duration> {
 /// `/proc/PID/task` once a pass ends) count in the process's total, so it is that total less
 /// every live thread but the solver's own. A thread of another kind that ended (an idle tokio
 /// blocking thread) would count here too; they do next to no work.
-fn solver_cpu(pid: u32) -> Result<Duration> {
+fn solver_cpu_time(pid: u32) -> Result<Duration> {
     let process = stat_cpu(&std::fs::read_to_string(format!("/proc/{pid}/stat"))?);
     Ok(process.saturating_sub(thread_cpu(pid, |name| name != "gaitd-solver")?))
 }
@@ -294,7 +294,8 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
     let (mut daemon, settings) = BenchDaemon::start(
         "benchrec",
         &format!(
-            "[robot]\nlegs = {}\n[learner]\nseed = {}\n[solver]\nenabled = {solver}\nthreads = {solver_threads}\n",
+            "[robot]\nlegs = {}\n[learner]\nseed = {}\n\
+             [solver]\nenabled = {solver}\nthreads = {solver_threads}\n",
             args.legs, args.seed
         ),
         args.daemon.as_deref(),
@@ -367,7 +368,7 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
             limit,
         )?;
     }
-    let solver_cpu = solver_cpu(pid)?;
+    let solver_cpu = solver_cpu_time(pid)?;
     let peak_rss = peak_rss_kib(pid);
     drop(client);
     drop(daemon);

@@ -3,7 +3,8 @@
 //! what the start transient gains. Backward dynamic programming on the same quotient state graph
 //! as policy iteration: `value_k(s) = max_a [score(s, a) + value_{k-1}(next(s, a))]`, `value_0 = 0`,
 //! exact in integers. docs/optimum.md ("The 100-move optimum") explains the shortcut that stops
-//! once the value functions repeat up to a constant.
+//! once the value functions repeat up to a constant, and how the long-run optimum is read off
+//! that repetition.
 
 use super::{
     Graph, NotExact, OptimumError, OptimumLimits, RewardArithmetic, RewardTable, Rewards, StopHook,
@@ -15,8 +16,8 @@ use crate::model::{Evaluation, Model};
 
 /// Most values (solved states times computed layers `value_k`) [`solve_horizon`] keeps; beyond
 /// it the answer is `NotExact::TooManyValues`. Each costs 10 bytes (the value and the best move's
-/// activation; its next state is found again from the graph), so the limit is 40 MiB. Eight legs at the defaults need 6,561 states times at most
-/// `moves + 1` layers.
+/// activation; its next state is found again from the graph), so the limit is 40 MiB. Eight legs
+/// at the paper model's defaults need 6,561 states times at most `moves + 1` layers.
 pub const MAX_HORIZON_CELLS: u64 = 1 << 22;
 
 /// The best total over a fixed number of moves from the relaxed state.
@@ -314,7 +315,7 @@ fn long_run_from_repetition(
     // witness does), which a short chromosome can hold, rather than by a walk's own start, which
     // follows the 100-move optimum's transient. The walks from the relaxed state at each of the
     // `period` phases offer the loops.
-    let loops: Vec<Vec<(usize, u16, i64)>> = (last + 1 - period..=last)
+    let mut loops: Vec<Vec<(usize, u16, i64)>> = (last + 1 - period..=last)
         .map(|layer| loop_from(0, layer))
         .collect();
     let mut loop_of = vec![usize::MAX; graph.states];
@@ -326,7 +327,7 @@ fn long_run_from_repetition(
         }
     }
     let (mut start, entry) = graph.shortest_entry(|state| loop_of[state] != usize::MAX);
-    let mut looped = loops[loop_of[entry]].clone();
+    let mut looped = loops.swap_remove(loop_of[entry]);
     let at = looped
         .iter()
         .position(|&(state, _, _)| state == entry)
