@@ -110,13 +110,17 @@ impl Instance {
             }
         }
 
-        // The instance's /etc/gaitd/NAME.toml: its own robot, device, seed and metrics file; a slow
-        // learner (so the gait holds still while the test reads it) and a guard that never
-        // changes an activation, so the terminal carries exactly the published gait.
+        // The instance's /etc/gaitd/NAME.toml: its own robot, device, seed and metrics file; a
+        // learner that steps once in 20 s and no solver (so the gait holds still for the 2-4 s the
+        // test reads the terminal: on model version 2 the CGA improves nearly every generation for
+        // the first minutes, and a certified witness would be published whenever it is ready) and
+        // a guard that never changes an activation, so the terminal carries exactly the published
+        // gait.
         let config = format!(
             "[robot]\nlegs = {legs}\n\
              [daemon]\ncheckpoint_interval_s = 0.5\nstatus_interval_ms = 200\n\
-             [learner]\nseed = {seed}\nmax_generations_per_second = 2.0\n\
+             [learner]\nseed = {seed}\nmax_generations_per_second = 0.05\n\
+             [solver]\nenabled = false\n\
              [ipc]\nroot_path = \"{}\"\n\
              [driver]\nkind = \"serial\"\n[driver.serial]\npath = \"{}\"\nwrite_timeout_ms = 10\n\
              [streamer]\nperiod_ms = 20\nrealtime_priority = 0\nspin_us = 0\n\
