@@ -6,8 +6,7 @@
 
 use crate::gait::Gait;
 use crate::model::optimum::{
-    Gain, OptimumError, OptimumLimits, StopHook, solve_exact_unless, solve_horizon_unless,
-    upper_bound,
+    Gain, InterimHook, OptimumError, OptimumLimits, StopHook, solve_horizon_unless, upper_bound,
 };
 use crate::model::{Evaluation, Model, TICKS_PER_UNIT};
 use crate::setting;
@@ -124,14 +123,17 @@ impl Certificate {
 /// The certificate of `model` over `moves` moves: the exact 100-move optimum first (what the
 /// learner can use), then the long-run optimum, read off the 100-move optimum's repeating value
 /// functions when they repeat within the horizon (policy iteration otherwise). Where either has
-/// no exact solution within `limits` (or does not converge), both are replaced by upper bounds: per move, the largest
-/// one-move score (valid over any horizon), and the duty-factor bound for the long run. Only
-/// `Err(OptimumError::Stopped)` (from `stop`) or an invalid witness is an error.
+/// no exact solution within `limits` (or does not converge), both are replaced by upper bounds:
+/// per move, the largest one-move score (valid over any horizon), and the duty-factor bound for
+/// the long run. While the 100-move optimum is computed, `interim` gets each interim gait that
+/// beats the ones before it. Only `Err(OptimumError::Stopped)` (from `stop`) or an invalid
+/// witness is an error.
 pub fn certify(
     model: &Model,
     moves: u32,
     limits: &OptimumLimits,
     stop: StopHook,
+    interim: Option<InterimHook>,
 ) -> Result<Certificate, OptimumError> {
     let bounded = || {
         let bound = upper_bound(model);
@@ -145,19 +147,8 @@ pub fn certify(
             },
         }
     };
-    let horizon = match solve_horizon_unless(model, moves, limits, stop) {
+    let horizon = match solve_horizon_unless(model, moves, limits, stop, interim) {
         Ok(Ok(horizon)) => horizon,
-        Ok(Err(_)) | Err(OptimumError::NotConverged { .. }) => return Ok(bounded()),
-        Err(error) => return Err(error),
-    };
-    // Value functions that repeat give the long-run optimum too; policy iteration only when
-    // the horizon ended before they did.
-    let long_run = match horizon.long_run {
-        Some(optimum) => Ok(Ok(optimum)),
-        None => solve_exact_unless(model, limits, stop),
-    };
-    let long_run = match long_run {
-        Ok(Ok(optimum)) => optimum,
         Ok(Err(_)) | Err(OptimumError::NotConverged { .. }) => return Ok(bounded()),
         Err(error) => return Err(error),
     };
@@ -167,8 +158,8 @@ pub fn certify(
             witness: horizon.witness,
         },
         long_run: LongRunYardstick::Exact {
-            gain: long_run.gain,
-            witness: long_run.witness,
+            gain: horizon.long_run.gain,
+            witness: horizon.long_run.witness,
         },
     })
 }
@@ -201,6 +192,7 @@ mod tests {
             MOVES_PER_EVALUATION,
             &OptimumLimits::default(),
             &|| false,
+            None,
         )
         .unwrap();
         assert!(certificate.exact());
@@ -222,7 +214,7 @@ mod tests {
             max_pass_moves: 1,
             ..OptimumLimits::default()
         };
-        let certificate = certify(&model, MOVES_PER_EVALUATION, &tiny, &|| false).unwrap();
+        let certificate = certify(&model, MOVES_PER_EVALUATION, &tiny, &|| false, None).unwrap();
         assert!(!certificate.exact());
         assert!(certificate.witnesses().is_empty());
         let exact = certify(
@@ -230,6 +222,7 @@ mod tests {
             MOVES_PER_EVALUATION,
             &OptimumLimits::default(),
             &|| false,
+            None,
         )
         .unwrap();
         assert!(certificate.horizon_fitness() >= exact.horizon_fitness());
@@ -244,6 +237,7 @@ mod tests {
             MOVES_PER_EVALUATION,
             &OptimumLimits::default(),
             &|| true,
+            None,
         );
         assert!(matches!(stopped, Err(OptimumError::Stopped)));
     }

@@ -9,15 +9,23 @@ use crate::gait::Gait;
 use crate::model::Model;
 use crate::published::{ChromosomeKind, ChromosomeRecord, GaitSource, GeneRecord, PublishedGait};
 
-/// What became of a certificate offered to the learner.
+/// What became of a certificate or an interim gait offered to the learner.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Offered {
-    /// The certificate was for an older model version and was dropped.
+    /// It was for an older model version and was dropped.
     pub stale: bool,
-    /// Witness gaits that joined the population.
+    /// Gaits that joined the population.
     pub adopted: usize,
-    /// The witness, published because it beats the active gait.
+    /// The gait published because the offer beats the active gait.
     pub publication: Option<PublishedGait>,
+}
+
+impl Offered {
+    const STALE: Offered = Offered {
+        stale: true,
+        adopted: 0,
+        publication: None,
+    };
 }
 
 /// The learner: the engine, the model version it learns on, and the gait the robot walks.
@@ -122,34 +130,61 @@ impl Learner {
     /// population and publication.
     pub fn offer(&mut self, certificate: Certificate, version: u64, now_unix_ns: u64) -> Offered {
         if version != self.model_version {
-            return Offered {
-                stale: true,
-                adopted: 0,
-                publication: None,
-            };
+            return Offered::STALE;
         }
+        let witnesses: Vec<Gait> = certificate.witnesses().into_iter().cloned().collect();
+        let exact = certificate.exact();
+        self.certificate = Some(certificate);
+        self.take_gaits(&witnesses, exact, 0.0, now_unix_ns)
+    }
+
+    /// Takes an interim gait of the solver for model version `version` (docs/anytime.md,
+    /// "Interim gaits"), between two generations, as a certificate's witness is taken: it joins
+    /// the population when it fits, and it is published, marked as the solver's, when it beats
+    /// the active gait by more than the publish margin (it is not certified: the margin keeps a
+    /// run of slightly better interim gaits from being published one after the other).
+    /// Deterministic as [`Learner::offer`].
+    pub fn offer_interim(&mut self, gait: Gait, version: u64, now_unix_ns: u64) -> Offered {
+        if version != self.model_version {
+            return Offered::STALE;
+        }
+        self.take_gaits(
+            std::slice::from_ref(&gait),
+            true,
+            self.publish_margin,
+            now_unix_ns,
+        )
+    }
+
+    /// `gaits` join the population; the first, when it could not join and `publish_unadopted`,
+    /// is published itself if it beats both the active gait by more than `margin` and the
+    /// engine's best (which may hold another of `gaits`); otherwise the engine's best is
+    /// published if the gaits raised it above the active gait by more than `margin`.
+    fn take_gaits(
+        &mut self,
+        gaits: &[Gait],
+        publish_unadopted: bool,
+        margin: f64,
+        now_unix_ns: u64,
+    ) -> Offered {
         let before = self.engine.best().fitness;
         let mut adopted = 0;
-        let mut unadopted_witness = None;
-        for (index, witness) in certificate.witnesses().into_iter().enumerate() {
-            if self.engine.adopt(witness) {
+        let mut unadopted = None;
+        for (index, gait) in gaits.iter().enumerate() {
+            if self.engine.adopt(gait) {
                 adopted += 1;
-            } else if index == 0 && certificate.exact() {
-                unadopted_witness = Some(witness.clone());
+            } else if index == 0 && publish_unadopted {
+                unadopted = Some(gait.clone());
             }
         }
-        self.certificate = Some(certificate);
         let best = self.engine.best().fitness;
-        // The 100-move witness is the best over the evaluation: when it could not join the
-        // population it is published itself, unless the engine's best (which may hold an
-        // adopted long-run witness) is as good.
-        let direct = unadopted_witness.and_then(|witness| {
-            let evaluation = self.judge(&witness);
-            (evaluation.fitness() > self.active_fitness && evaluation.fitness() > best)
-                .then_some((witness, evaluation))
+        let direct = unadopted.and_then(|gait| {
+            let evaluation = self.judge(&gait);
+            (evaluation.fitness() > self.active_fitness + margin && evaluation.fitness() > best)
+                .then_some((gait, evaluation))
         });
         let publication = match direct {
-            Some((witness, evaluation)) => {
+            Some((gait, evaluation)) => {
                 let record = |list: &[crate::activation::Activation]| {
                     list.iter()
                         .map(|&activation| GeneRecord {
@@ -166,10 +201,10 @@ impl Learner {
                         kind: ChromosomeKind::Variable,
                         coordinators: 0,
                         inhibitors: 0,
-                        start: record(witness.start()),
-                        iterative: record(witness.iterative()),
+                        start: record(gait.start()),
+                        iterative: record(gait.iterative()),
                     },
-                    gait: witness,
+                    gait,
                     published_unix_ns: now_unix_ns,
                     source: GaitSource::Solver,
                 };
@@ -178,7 +213,7 @@ impl Learner {
                 self.active = Some(published.clone());
                 Some(published)
             }
-            None if best > before && best > self.active_fitness => {
+            None if best > before && best > self.active_fitness + margin => {
                 Some(self.publish_best(now_unix_ns, GaitSource::Solver))
             }
             None => None,
@@ -314,6 +349,7 @@ mod tests {
             MOVES_PER_EVALUATION,
             &OptimumLimits::default(),
             &|| false,
+            None,
         )
         .unwrap()
     }
@@ -368,8 +404,61 @@ mod tests {
         assert!(learner.certificate().is_none());
     }
 
-    /// Determinism: the same seed and the same inputs (model changes and certificates) taken at
-    /// the same generations give the same publications, bit for bit.
+    /// The solver's best interim gait of `model`.
+    fn best_interim(model: &Model) -> Gait {
+        let mut best = None;
+        crate::model::optimum::solve_horizon_unless(
+            model,
+            MOVES_PER_EVALUATION,
+            &OptimumLimits::default(),
+            &|| false,
+            Some(&mut |interim| best = Some(interim.gait)),
+        )
+        .unwrap()
+        .unwrap();
+        best.expect("the solve offers interim gaits")
+    }
+
+    #[test]
+    fn an_interim_gait_is_published_by_the_margin_and_dropped_for_another_version() {
+        let mut learner = learner(5);
+        learner.publish_if_none(0);
+        learner.change_model(damaged(), 2, 1).unwrap();
+        let interim = best_interim(&damaged());
+
+        let before = learner.snapshot();
+        let stale = learner.offer_interim(interim.clone(), 1, 2);
+        assert!(stale.stale);
+        assert_eq!(stale.publication, None);
+        assert_eq!(
+            learner.snapshot(),
+            before,
+            "a stale interim changes nothing"
+        );
+
+        let active = learner.active_fitness();
+        let offered = learner.offer_interim(interim.clone(), 2, 3);
+        assert!(!offered.stale);
+        let published = offered
+            .publication
+            .expect("the interim gait beats the CGA's first gait on the damaged model");
+        assert_eq!(published.source, GaitSource::Solver);
+        assert!(
+            published.fitness > active + 0.01,
+            "{} vs {active}",
+            published.fitness
+        );
+        assert_eq!(learner.active_fitness(), published.fitness);
+        assert!(
+            !learner.certified_optimal(),
+            "an interim gait is not certified"
+        );
+        // The same gait again is no better than the active gait by the margin.
+        assert_eq!(learner.offer_interim(interim, 2, 4).publication, None);
+    }
+
+    /// Determinism: the same seed and the same inputs (model changes, interim gaits and
+    /// certificates) taken at the same generations give the same publications, bit for bit.
     #[test]
     fn the_same_inputs_at_the_same_generations_give_the_same_publications() {
         let run = || {
@@ -379,6 +468,10 @@ mod tests {
             for generation in 0..120u64 {
                 if generation == 30 {
                     published.extend(learner.change_model(damaged(), 2, 0).unwrap());
+                }
+                if generation == 38 {
+                    let offered = learner.offer_interim(best_interim(&damaged()), 2, 0);
+                    published.extend(offered.publication);
                 }
                 if generation == 45 {
                     let offered = learner.offer(certificate(&damaged()), 2, 0);

@@ -18,7 +18,9 @@ use std::cmp::Ordering;
 use std::collections::HashMap;
 
 pub use bound::{Bounded, UpperBound, best_known, upper_bound};
-pub use horizon::{HorizonOptimum, MAX_HORIZON_CELLS, solve_horizon, solve_horizon_unless};
+pub use horizon::{
+    HorizonOptimum, Interim, InterimHook, MAX_HORIZON_CELLS, solve_horizon, solve_horizon_unless,
+};
 
 /// How much work an exact solution may take.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -195,7 +197,17 @@ pub fn solve_exact_unless(
         Ok(graph) => graph,
         Err(reason) => return Ok(Err(reason)),
     };
-    let mut solver = Howard::new(&graph);
+    Ok(Ok(policy_iteration(model, &graph, limits, stop)?))
+}
+
+/// Howard's policy iteration on a built graph, with its witness.
+fn policy_iteration(
+    model: &Model,
+    graph: &Graph,
+    limits: &OptimumLimits,
+    stop: StopHook,
+) -> Result<Optimum, OptimumError> {
+    let mut solver = Howard::new(graph);
     let mut iterations = 0;
     loop {
         if stop() {
@@ -216,13 +228,7 @@ pub fn solve_exact_unless(
     let (start, cycle) = solver.witness();
     let cycle_units: i64 = cycle.iter().map(|&(_, reward)| reward).sum();
     let codes: Vec<u16> = cycle.iter().map(|&(code, _)| code).collect();
-    Ok(Ok(graph.optimum(
-        model,
-        &start,
-        &codes,
-        cycle_units,
-        iterations,
-    )?))
+    Ok(graph.optimum(model, &start, &codes, cycle_units, iterations)?)
 }
 
 /// The long-run average of a gait: the mean of the cycle its pass-boundary states fall into.
@@ -849,19 +855,24 @@ impl Graph {
 
     /// A shortest move sequence from the relaxed state (index 0) to a state where `is_target`
     /// holds, the best-scoring one among the shortest (so a witness loses as little as possible
-    /// to its start), and the state it ends in. Layer by layer; within a layer each state keeps
-    /// its best-scoring parent.
+    /// to its start), and the state it ends in.
     fn shortest_entry(&self, is_target: impl Fn(usize) -> bool) -> (Vec<u16>, usize) {
-        if is_target(0) {
-            return (Vec::new(), 0);
+        self.shortest_path(0, is_target)
+    }
+
+    /// [`Graph::shortest_entry`] from state `from`. Layer by layer; within a layer each state
+    /// keeps its best-scoring parent.
+    fn shortest_path(&self, from: usize, is_target: impl Fn(usize) -> bool) -> (Vec<u16>, usize) {
+        if is_target(from) {
+            return (Vec::new(), from);
         }
         const UNREACHED: u32 = u32::MAX;
         let mut depth = vec![UNREACHED; self.states];
         let mut score = vec![i64::MIN; self.states];
         let mut parent: Vec<(u32, u16)> = vec![(0, 0); self.states];
-        depth[0] = 0;
-        score[0] = 0;
-        let mut frontier = vec![0usize];
+        depth[from] = 0;
+        score[from] = 0;
+        let mut frontier = vec![from];
         let mut layer = 0;
         let entry = loop {
             assert!(!frontier.is_empty(), "the target states are reachable");
@@ -896,13 +907,74 @@ impl Graph {
         };
         let mut start = Vec::new();
         let mut s = entry;
-        while s != 0 {
+        while s != from {
             let (p, code) = parent[s];
             start.push(code);
             s = p as usize;
         }
         start.reverse();
         (start, entry)
+    }
+
+    /// The state `codes` lead to from `from`.
+    fn played_from(&self, from: usize, codes: &[u16]) -> usize {
+        codes.iter().fold(from, |state, &code| {
+            self.next_state(state, code)
+                .expect("a played move is one of the state's moves")
+        })
+    }
+
+    /// `played`, then a shortest path into the cycle of `gait` (a gait from the relaxed state),
+    /// then that cycle forever (see [`Graph::play_then_loop`]).
+    fn play_then_cycle(
+        &self,
+        model: &Model,
+        played: &[u16],
+        gait: &Gait,
+    ) -> Result<Gait, GaitError> {
+        let codes = |list: &[Activation]| list.iter().map(|a| a.0).collect::<Vec<u16>>();
+        let loop_from = self.played_from(0, &codes(gait.start()));
+        self.play_then_loop(model, played, loop_from, &codes(gait.iterative()))
+    }
+
+    /// `played` (a move sequence from the relaxed state), then a shortest path into the moves of
+    /// `looped` repeated from state `loop_from`, then those moves forever: a gait whose first
+    /// `played.len()` moves are `played` and whose long run is that of `looped` from
+    /// `loop_from`. Every (state, phase) pair the repetition visits until a pair repeats is an
+    /// entry (what follows it is the rest of the same walk), including states before its loop:
+    /// `loop_from` need not be on it (a witness whose start was shortened by a move that its
+    /// cycle ends with starts one state before its loop).
+    fn play_then_loop(
+        &self,
+        model: &Model,
+        played: &[u16],
+        loop_from: usize,
+        looped: &[u16],
+    ) -> Result<Gait, GaitError> {
+        let mut phase_of: HashMap<usize, usize> = HashMap::new();
+        let mut visited: std::collections::HashSet<(usize, usize)> = Default::default();
+        let (mut state, mut phase) = (loop_from, 0usize);
+        while visited.insert((state, phase)) {
+            phase_of.entry(state).or_insert(phase);
+            state = self
+                .next_state(state, looped[phase])
+                .expect("a loop move is one of the state's moves");
+            phase = (phase + 1) % looped.len();
+        }
+        let end = self.played_from(0, played);
+        let (path, entry) = self.shortest_path(end, |s| phase_of.contains_key(&s));
+        let mut start: Vec<u16> = played.iter().copied().chain(path).collect();
+        let mut cycle = looped.to_vec();
+        cycle.rotate_left(phase_of[&entry]);
+        // A start that ends as the cycle does is the cycle entered one move earlier: the same
+        // moves played.
+        while start.last().is_some_and(|&a| Some(&a) == cycle.last()) {
+            start.pop();
+            cycle.rotate_right(1);
+        }
+        let to_activations =
+            |codes: &[u16]| codes.iter().map(|&c| Activation(c)).collect::<Vec<_>>();
+        Gait::new(model.plan(), to_activations(&start), to_activations(&cycle))
     }
 
     /// The score of a move in solver units.

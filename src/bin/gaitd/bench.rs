@@ -134,7 +134,7 @@ fn solver_worker(stop: Arc<AtomicBool>, solves: Arc<AtomicU64>) {
     let moves = gaitd::model::MOVES_PER_EVALUATION;
     while !stop.load(Ordering::Relaxed) {
         let stopped = || stop.load(Ordering::Relaxed);
-        if gaitd::anytime::certify(&model, moves, &limits, &stopped).is_ok() {
+        if gaitd::anytime::certify(&model, moves, &limits, &stopped, None).is_ok() {
             solves.fetch_add(1, Ordering::Relaxed);
         }
     }

@@ -547,7 +547,7 @@ pub fn batch_from_args(args: &Args) -> Result<Batch> {
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             ..Default::default()
         };
-        let certificate = gaitd::anytime::certify(&model, settings.moves, &limits, &|| false)
+        let certificate = gaitd::anytime::certify(&model, settings.moves, &limits, &|| false, None)
             .context("computing the certified optimum for --seed-optimum")?;
         anyhow::ensure!(
             certificate.exact(),

@@ -5,6 +5,7 @@ use crate::solver_thread::SolverThread;
 use gaitd::anytime::{Certificate, SolverSettings};
 use gaitd::capabilities::Capabilities;
 use gaitd::cga::EngineSnapshot;
+use gaitd::gait::Gait;
 use gaitd::learner::Learner;
 use gaitd::model::{Model, Weights};
 use gaitd::pacing::Pacer;
@@ -33,6 +34,15 @@ pub enum ToLearner {
         certificate: Box<Certificate>,
         version: u64,
         solve_ms: u64,
+    },
+    /// An interim gait of the solver for model version `version`, before its certificate
+    /// (docs/anytime.md, "Interim gaits"): `layers` value functions in, scoring `fitness` on the
+    /// model without the guard.
+    Interim {
+        gait: Box<Gait>,
+        version: u64,
+        layers: u32,
+        fitness: f64,
     },
     /// A config reload: back to the full CPU budget at once.
     Wake,
@@ -446,6 +456,30 @@ fn handle(
                 None => {
                     let _ = events.send(FromLearner::StatusChanged);
                 }
+            }
+        }
+        ToLearner::Interim {
+            gait,
+            version,
+            layers,
+            fitness,
+        } => {
+            let offered = learner.offer_interim(*gait, version, unix_now_ns());
+            if offered.stale {
+                return true;
+            }
+            tracing::info!(
+                model_version = version,
+                generation = learner.engine().generation(),
+                layers,
+                fitness,
+                adopted = offered.adopted,
+                published = offered.publication.is_some(),
+                "interim gait taken by the learner"
+            );
+            if let Some(gait) = offered.publication {
+                refresh(progress, learner, anytime);
+                publish(events, gait);
             }
         }
         ToLearner::NewModel {

@@ -6,7 +6,8 @@ use anyhow::{Context, Result};
 use gaitd::body::BodyPlan;
 use gaitd::gait::{Gait, classify};
 use gaitd::model::optimum::{
-    Gain, HorizonOptimum, OptimumLimits, Solution, UpperBound, solve, solve_horizon, upper_bound,
+    Gain, HorizonOptimum, OptimumLimits, Solution, UpperBound, solve, solve_horizon_unless,
+    upper_bound,
 };
 use gaitd::model::{
     MOVES_PER_EVALUATION, Model, ModelVersion, StabilityReading, TICKS_PER_UNIT, Weights,
@@ -70,7 +71,19 @@ fn bound_json(bound: &UpperBound) -> serde_json::Value {
     })
 }
 
-fn horizon_json(horizon: &HorizonOptimum, seconds: f64) -> Result<serde_json::Value> {
+/// An interim gait as `gaitd optimum` reports it: after how many layers, its fitness, and the
+/// seconds from the start of the 100-move solve.
+struct InterimSeen {
+    layers: u32,
+    fitness: f64,
+    seconds: f64,
+}
+
+fn horizon_json(
+    horizon: &HorizonOptimum,
+    seconds: f64,
+    interims: &[InterimSeen],
+) -> Result<serde_json::Value> {
     Ok(serde_json::json!({
         "moves": horizon.evaluation.moves,
         "fitness": horizon.fitness(),
@@ -78,8 +91,16 @@ fn horizon_json(horizon: &HorizonOptimum, seconds: f64) -> Result<serde_json::Va
         "witness": serde_json::from_str::<serde_json::Value>(&horizon.witness.to_json())?,
         "layers": horizon.layers,
         "period": horizon.repetition.map(|(period, _)| period),
-        "long_run_fitness": horizon.long_run.as_ref().map(|optimum| optimum.gain.fitness()),
+        "long_run_fitness": horizon.long_run.gain.fitness(),
         "seconds": seconds,
+        "interims": interims
+            .iter()
+            .map(|interim| serde_json::json!({
+                "layers": interim.layers,
+                "fitness": interim.fitness,
+                "seconds": interim.seconds,
+            }))
+            .collect::<Vec<_>>(),
     }))
 }
 
@@ -116,10 +137,23 @@ pub fn run(args: Args) -> Result<ExitCode> {
             .fitness()
     };
     let started = Instant::now();
+    let mut interims = Vec::new();
     let horizon = match &solution {
-        Solution::Exact(_) => solve_horizon(&model, args.moves, &limits)
-            .context("solving for the finite-horizon optimum")?
-            .map_err(|reason| reason.to_string()),
+        Solution::Exact(_) => solve_horizon_unless(
+            &model,
+            args.moves,
+            &limits,
+            &|| false,
+            Some(&mut |interim| {
+                interims.push(InterimSeen {
+                    layers: interim.layers,
+                    fitness: interim.evaluation.fitness(),
+                    seconds: started.elapsed().as_secs_f64(),
+                })
+            }),
+        )
+        .context("solving for the finite-horizon optimum")?
+        .map_err(|reason| reason.to_string()),
         Solution::Bounded(_) => Err("no exact solution".to_string()),
     };
     let horizon_seconds = started.elapsed().as_secs_f64();
@@ -144,7 +178,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
                     "seconds": seconds,
                     "bound": bound_json(&bound),
                     "horizon": match &horizon {
-                        Ok(h) => horizon_json(h, horizon_seconds)?,
+                        Ok(h) => horizon_json(h, horizon_seconds, &interims)?,
                         Err(reason) => serde_json::json!({ "moves": args.moves, "reason": reason }),
                     },
                 });
@@ -196,6 +230,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
                         horizon_seconds,
                     );
                     print!("{}", h.witness.to_text());
+                    for interim in &interims {
+                        println!(
+                            "interim gait after {} layers: {:.6} ({:.1} % of the optimum, {:.3} s)",
+                            interim.layers,
+                            interim.fitness,
+                            100.0 * interim.fitness / h.fitness(),
+                            interim.seconds
+                        );
+                    }
                 }
                 Err(reason) => println!("no exact {}-move optimum: {reason}", args.moves),
             }

@@ -1,6 +1,6 @@
 //! The certified solver's own thread: for each model version the learner hands it, computes the
 //! certificate (`gaitd::anytime::certify`: the exact 100-move and long-run optima with witnesses,
-//! or bounds) and hands it back to the learner's inbox. A newer version cancels the computation
+//! or bounds) and hands it back to the learner's inbox, with the interim gaits before it. A newer version cancels the computation
 //! under way at its next stop-hook call (about a millisecond of work); the hook also keeps the
 //! thread's CPU share, and the thread runs at a lower scheduling priority than the rest of the
 //! daemon, so the streamer and the IPC thread always come first.
@@ -8,7 +8,7 @@
 use crate::learner_thread::ToLearner;
 use gaitd::anytime::{SolverSettings, certify};
 use gaitd::model::Model;
-use gaitd::model::optimum::{OptimumError, OptimumLimits};
+use gaitd::model::optimum::{Interim, OptimumError, OptimumLimits};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, mpsc};
@@ -127,7 +127,27 @@ impl SolverThread {
                         cancelled()
                     };
                     let started = Instant::now();
-                    match certify(&request.model, moves, &limits, &stop) {
+                    // Each interim gait goes to the learner at once: it is all the robot has
+                    // from the solver until the certificate, seconds later on large graphs.
+                    let mut interim = |interim: Interim| {
+                        if cancelled() {
+                            return;
+                        }
+                        debug!(
+                            model_version = version,
+                            layers = interim.layers,
+                            fitness = interim.evaluation.fitness(),
+                            after_ms = started.elapsed().as_millis() as u64,
+                            "interim gait"
+                        );
+                        let _ = learner.send(ToLearner::Interim {
+                            gait: Box::new(interim.gait),
+                            version,
+                            layers: interim.layers,
+                            fitness: interim.evaluation.fitness(),
+                        });
+                    };
+                    match certify(&request.model, moves, &limits, &stop, Some(&mut interim)) {
                         Ok(certificate) => {
                             let solve_ms = started.elapsed().as_millis() as u64;
                             info!(

@@ -10,7 +10,6 @@ use super::{
     Graph, NotExact, OptimumError, OptimumLimits, RewardArithmetic, RewardTable, Rewards, StopHook,
     split_states,
 };
-use crate::activation::Activation;
 use crate::gait::Gait;
 use crate::model::{Evaluation, Model};
 
@@ -27,7 +26,10 @@ pub struct HorizonOptimum {
     /// fitness [`Model::evaluate_sections`] can give over that many moves.
     pub evaluation: Evaluation,
     /// A gait scoring exactly that over that many moves (without neighbour inhibitors): an
-    /// optimal activation sequence, written as its shortest start section plus period.
+    /// optimal activation sequence as the start section, continued by a shortest path into the
+    /// long-run witness's cycle, which is the iterative section. The robot walks the gait for as
+    /// long as it is published, so what follows the horizon's last move must be the best cycle
+    /// too, not the repeated end of the horizon (which lost 10 % to 17 % in the long run).
     pub witness: Gait,
     /// Solved states (as in [`super::Optimum::solved_states`]).
     pub solved_states: u64,
@@ -36,11 +38,31 @@ pub struct HorizonOptimum {
     /// When `value_layers = value_{layers - period} + period_ticks` everywhere, every later layer
     /// repeats too: the period in moves and the ticks it adds.
     pub repetition: Option<(u32, i64)>,
-    /// The long-run optimum, read off the repetition when there is one (see
-    /// [`long_run_from_repetition`]): the same gain policy iteration finds, with a witness,
-    /// without one of its passes.
-    pub long_run: Option<super::Optimum>,
+    /// The long-run optimum: read off the repetition when there is one (see
+    /// [`long_run_from_repetition`]), the same gain policy iteration finds without one of its
+    /// passes; found by policy iteration on the same graph otherwise.
+    pub long_run: super::Optimum,
 }
+
+/// A gait the 100-move solver offers before it is done: after `layers` value functions, layer
+/// `layers`'s best moves until `layers` moves are left, then the exact last layers' best moves,
+/// then the cycle layer `layers`'s best moves settle into. Not optimal, but usually within a
+/// percent of it after a few layers (docs/optimum.md, "Interim gaits").
+#[derive(Clone, Debug)]
+pub struct Interim {
+    pub layers: u32,
+    pub gait: Gait,
+    /// The gait's score over the horizon, as [`Model::evaluate_sections`] gives it.
+    pub evaluation: Evaluation,
+}
+
+/// Called with each interim gait that beats the ones before it.
+pub type InterimHook<'a> = &'a mut dyn FnMut(Interim);
+
+/// Most moves an interim gait's settling walk takes before the interim is skipped: loops of a
+/// layer's best moves are short (at most 18 moves on the catalogue's models), and each step scans
+/// a state's moves.
+const MAX_SETTLING_MOVES: usize = 1024;
 
 impl HorizonOptimum {
     /// The best fitness over the horizon, comparable to [`Evaluation::fitness`].
@@ -57,17 +79,19 @@ pub fn solve_horizon(
     moves: u32,
     limits: &OptimumLimits,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
-    solve_horizon_with(model, moves, limits, true, &|| false)
+    solve_horizon_with(model, moves, limits, true, &|| false, None)
 }
 
-/// [`solve_horizon`], abandoned with [`OptimumError::Stopped`] as soon as `stop` says so.
+/// [`solve_horizon`], abandoned with [`OptimumError::Stopped`] as soon as `stop` says so, handing
+/// `interim` each interim gait that beats the ones before it.
 pub fn solve_horizon_unless(
     model: &Model,
     moves: u32,
     limits: &OptimumLimits,
     stop: StopHook,
+    interim: Option<InterimHook>,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
-    solve_horizon_with(model, moves, limits, true, stop)
+    solve_horizon_with(model, moves, limits, true, stop, interim)
 }
 
 fn layer_with<R: Rewards>(
@@ -139,29 +163,41 @@ fn repetition(values: &[Vec<i64>], k: usize) -> Option<(usize, i64)> {
     })
 }
 
-/// The shortest `start + period` (start first, then period) with `sequence` = start, then the
-/// period repeated and cut off.
-fn shortest_sections(sequence: &[Activation]) -> (Vec<Activation>, Vec<Activation>) {
-    let n = sequence.len();
-    if n == 0 {
-        return (Vec::new(), vec![Activation(0)]);
+/// The interim gait after the last of `choices` (see [`Interim`]); `None` when the settling walk
+/// does not loop within [`MAX_SETTLING_MOVES`].
+fn interim_gait(
+    model: &Model,
+    graph: &Graph,
+    choices: &[Vec<u16>],
+    moves: usize,
+) -> Result<Option<Gait>, crate::gait::GaitError> {
+    let last = choices.len() - 1;
+    let mut played = Vec::with_capacity(moves);
+    let mut state = 0usize;
+    for remaining in (1..=moves).rev() {
+        let action = choices[remaining.min(last)][state];
+        played.push(action);
+        state = graph
+            .next_state(state, action)
+            .expect("a best move is one of the state's moves");
     }
-    let mut best = (n - 1, 1);
-    for p in 1..=n {
-        if p >= best.0 + best.1 {
-            break;
+    let mut seen: std::collections::HashMap<usize, usize> = std::collections::HashMap::new();
+    let mut settling = Vec::new();
+    while !seen.contains_key(&state) {
+        if settling.len() == MAX_SETTLING_MOVES {
+            return Ok(None);
         }
-        // The earliest i from which the sequence has period p.
-        let mut i = n - p;
-        while i > 0 && sequence[i - 1] == sequence[i - 1 + p] {
-            i -= 1;
-        }
-        if i + p < best.0 + best.1 {
-            best = (i, p);
-        }
+        seen.insert(state, settling.len());
+        let action = choices[last][state];
+        settling.push(action);
+        state = graph
+            .next_state(state, action)
+            .expect("a best move is one of the state's moves");
     }
-    let (i, p) = best;
-    (sequence[..i].to_vec(), sequence[i..i + p].to_vec())
+    let looped = settling.split_off(seen[&state]);
+    graph
+        .play_then_loop(model, &played, state, &looped)
+        .map(Some)
 }
 
 /// [`solve_horizon`], with the repetition shortcut optional (tests compare both).
@@ -171,6 +207,7 @@ fn solve_horizon_with(
     limits: &OptimumLimits,
     shortcut: bool,
     stop: StopHook,
+    mut interim: Option<InterimHook>,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
     let graph = match Graph::build(model, limits) {
         Ok(graph) => graph,
@@ -182,6 +219,7 @@ fn solve_horizon_with(
     // choices[k]: the activation of the best move at layer k (index 0 unused).
     let mut choices: Vec<Vec<u16>> = vec![Vec::new()];
     let mut repeat: Option<(usize, i64)> = None;
+    let mut best_interim: Option<i64> = None;
     for k in 1..=moves as usize {
         let kept = (k as u64 + 1) * n as u64;
         if kept > MAX_HORIZON_CELLS {
@@ -201,6 +239,20 @@ fn solve_horizon_with(
             repeat = repetition(&values, k);
             if repeat.is_some() {
                 break;
+            }
+        }
+        if let Some(hook) = interim.as_mut()
+            && k < moves as usize
+            && let Some(gait) = interim_gait(model, &graph, &choices, moves as usize)?
+        {
+            let evaluation = model.evaluate_sections(gait.start(), gait.iterative(), moves, 0);
+            if best_interim.is_none_or(|ticks| evaluation.total_ticks > ticks) {
+                best_interim = Some(evaluation.total_ticks);
+                hook(Interim {
+                    layers: k as u32,
+                    gait,
+                    evaluation,
+                });
             }
         }
     }
@@ -238,7 +290,7 @@ fn solve_horizon_with(
         let next = graph
             .next_state(state, action)
             .expect("a best move is one of the state's moves");
-        sequence.push(Activation(action));
+        sequence.push(action);
         check += (values[j][state] - values[j - 1][next]) as i128;
         state = next;
     }
@@ -246,14 +298,11 @@ fn solve_horizon_with(
         check, total_units,
         "the best moves add up to the best total"
     );
-    let (start, period) = shortest_sections(&sequence);
-    let witness = Gait::new(model.plan(), start, period)?;
     let long_run = match repeat {
-        Some((p, _)) => Some(long_run_from_repetition(
-            model, &graph, &values, &choices, p,
-        )?),
-        None => None,
+        Some((p, _)) => long_run_from_repetition(model, &graph, &values, &choices, p)?,
+        None => super::policy_iteration(model, &graph, limits, stop)?,
     };
+    let witness = graph.play_then_cycle(model, &sequence, &long_run.witness)?;
     Ok(Ok(HorizonOptimum {
         evaluation: Evaluation { moves, total_ticks },
         witness,

@@ -441,7 +441,8 @@ fn a_stop_hook_abandons_both_solvers_and_a_silent_one_changes_nothing() {
         let stopped = solve_exact_unless(&m, &limits(threads), &after(2));
         assert!(matches!(stopped, Err(OptimumError::Stopped)));
         calls.store(0, Ordering::Relaxed);
-        let stopped = solve_horizon_unless(&m, MOVES_PER_EVALUATION, &limits(threads), &after(3));
+        let stopped =
+            solve_horizon_unless(&m, MOVES_PER_EVALUATION, &limits(threads), &after(3), None);
         assert!(matches!(stopped, Err(OptimumError::Stopped)));
 
         let counted = AtomicU32::new(0);
@@ -454,9 +455,10 @@ fn a_stop_hook_abandons_both_solvers_and_a_silent_one_changes_nothing() {
             .unwrap();
         assert_eq!(exact.gain, exact_with(&m, 1).gain);
         assert_eq!(exact.witness, exact_with(&m, 1).witness);
-        let horizon = solve_horizon_unless(&m, MOVES_PER_EVALUATION, &limits(threads), &silent)
-            .unwrap()
-            .unwrap();
+        let horizon =
+            solve_horizon_unless(&m, MOVES_PER_EVALUATION, &limits(threads), &silent, None)
+                .unwrap()
+                .unwrap();
         let plain = solve_horizon(&m, MOVES_PER_EVALUATION, &limits(1))
             .unwrap()
             .unwrap();

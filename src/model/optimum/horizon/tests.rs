@@ -2,6 +2,7 @@
 //! dynamic programme without the repetition shortcut, and brute force on the unreduced graph.
 
 use super::*;
+use crate::activation::Activation;
 use crate::body::BodyPlan;
 use crate::capabilities::{Capabilities, LegPatch, LegSelector};
 use crate::gait::reference;
@@ -113,10 +114,10 @@ fn horizon_optimum_beats_random_gaits_and_its_witness_scores_it() {
 fn the_repetition_shortcut_changes_nothing() {
     let m = model(&patched(BodyPlan::Six, &[(0, disabled())]));
     for moves in [0, 1, 2, 37, 100] {
-        let fast = solve_horizon_with(&m, moves, &limits(1), true, &|| false)
+        let fast = solve_horizon_with(&m, moves, &limits(1), true, &|| false, None)
             .unwrap()
             .unwrap();
-        let plain = solve_horizon_with(&m, moves, &limits(1), false, &|| false)
+        let plain = solve_horizon_with(&m, moves, &limits(1), false, &|| false, None)
             .unwrap()
             .unwrap();
         assert_eq!(fast.evaluation, plain.evaluation, "{moves} moves");
@@ -125,20 +126,59 @@ fn the_repetition_shortcut_changes_nothing() {
     }
 }
 
+/// Every test model with its 100-move optimum and the interim gaits offered on the way: solved
+/// once for the tests that read them (each solve takes seconds in a debug build).
+struct Solved {
+    name: &'static str,
+    model: Model,
+    horizon: HorizonOptimum,
+    interims: Vec<Interim>,
+}
+
+fn solved_test_models() -> &'static [Solved] {
+    static SOLVED: std::sync::OnceLock<Vec<Solved>> = std::sync::OnceLock::new();
+    SOLVED.get_or_init(|| {
+        test_models()
+            .into_iter()
+            .map(|(name, model)| {
+                let mut interims = Vec::new();
+                let horizon = solve_horizon_unless(
+                    &model,
+                    MOVES_PER_EVALUATION,
+                    &limits(2),
+                    &|| false,
+                    Some(&mut |interim| interims.push(interim)),
+                )
+                .unwrap()
+                .expect("within the limits");
+                Solved {
+                    name,
+                    model,
+                    horizon,
+                    interims,
+                }
+            })
+            .collect()
+    })
+}
+
 #[test]
 fn the_long_run_optimum_read_off_the_repetition_is_policy_iterations() {
     let mut read_off = 0;
-    for (name, m) in test_models() {
-        let h = horizon(&m, MOVES_PER_EVALUATION, 2);
-        let Some(long_run) = &h.long_run else {
-            assert!(
-                h.repetition.is_none(),
-                "{name}: a repetition gives the long run"
-            );
+    for Solved {
+        name,
+        model: m,
+        horizon: h,
+        ..
+    } in solved_test_models()
+    {
+        let long_run = &h.long_run;
+        if h.repetition.is_none() {
+            assert_ne!(long_run.iterations, 0, "{name}: found by policy iteration");
             continue;
-        };
+        }
         read_off += 1;
-        let howard = solve_exact(&m, &limits(2)).unwrap().unwrap();
+        let howard = solve_exact(m, &limits(2)).unwrap().unwrap();
         assert_eq!(
             long_run.gain.cmp_exact(&howard.gain),
             std::cmp::Ordering::Equal,
@@ -147,7 +187,7 @@ fn the_long_run_optimum_read_off_the_repetition_is_policy_iterations() {
             howard.gain
         );
         let witness = &long_run.witness;
-        let played = long_run_gain(&m, witness.start(), witness.iterative(), 0);
+        let played = long_run_gain(m, witness.start(), witness.iterative(), 0);
         assert_eq!(
             played.cmp_exact(&long_run.gain),
             std::cmp::Ordering::Equal,
@@ -282,13 +322,62 @@ fn horizon_agrees_with_brute_force_on_small_models() {
 }
 
 #[test]
-fn shortest_sections_reproduce_the_sequence() {
-    let a = |c: u16| Activation(c);
-    let sequence = [a(5), a(1), a(2), a(3), a(1), a(2), a(3), a(1)];
-    let (start, period) = shortest_sections(&sequence);
-    assert_eq!(start, vec![a(5)]);
-    assert_eq!(period, vec![a(1), a(2), a(3)]);
-    let (start, period) = shortest_sections(&[a(4)]);
-    assert!(start.is_empty());
-    assert_eq!(period, vec![a(4)]);
+fn the_witness_plays_the_horizon_optimum_and_then_the_long_run_optimum() {
+    // Before, the witness repeated the end of the horizon: at the version 2 defaults 6.75 over
+    // 100 moves, then 6.0075 per move over 10,000 against the long-run optimum's 6.667.
+    for Solved {
+        name,
+        model: m,
+        horizon: h,
+        ..
+    } in solved_test_models()
+    {
+        assert_eq!(witness_total(m, h), h.evaluation.total_ticks, "{name}");
+        let played = long_run_gain(m, h.witness.start(), h.witness.iterative(), 0);
+        assert_eq!(
+            played.cmp_exact(&h.long_run.gain),
+            std::cmp::Ordering::Equal,
+            "{name}: the witness's cycle plays {played:?}, not the long-run optimum {:?}",
+            h.long_run.gain
+        );
+    }
+}
+
+#[test]
+fn interim_gaits_improve_stay_below_the_optimum_and_score_what_they_say() {
+    let mut offered_before_the_end = 0;
+    for Solved {
+        name,
+        model: m,
+        horizon: h,
+        interims,
+    } in solved_test_models()
+    {
+        for pair in interims.windows(2) {
+            assert!(
+                pair[0].evaluation.total_ticks < pair[1].evaluation.total_ticks,
+                "{name}"
+            );
+            assert!(pair[0].layers < pair[1].layers, "{name}");
+        }
+        for interim in interims {
+            let gait = &interim.gait;
+            let scored =
+                m.evaluate_sections(gait.start(), gait.iterative(), MOVES_PER_EVALUATION, 0);
+            assert_eq!(scored, interim.evaluation, "{name}");
+            assert!(
+                interim.evaluation.total_ticks <= h.evaluation.total_ticks,
+                "{name}"
+            );
+            assert!(
+                interim.layers < h.layers,
+                "{name}: an interim comes before the answer"
+            );
+        }
+        offered_before_the_end += usize::from(!interims.is_empty());
+    }
+    assert!(
+        offered_before_the_end >= 6,
+        "{offered_before_the_end} models had interim gaits"
+    );
 }
