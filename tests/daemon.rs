@@ -504,6 +504,32 @@ fn the_solver_certifies_the_gait_the_learner_idles_and_a_damage_is_certified_aga
     );
 }
 
+/// The learner's pacing sleep used to end at every command: a checkpoint every 0.5 s made any
+/// `max_generations_per_second` below 2 into 2 a second (tests/instances.rs failed on it).
+#[test]
+fn the_generation_cap_holds_while_checkpoints_arrive() {
+    let daemon = Daemon::start(
+        "cap",
+        "max_generations_per_second = 0.5\n[solver]\nenabled = false\n",
+    );
+    daemon.wait_json(&["gait"], Duration::from_secs(20));
+    let generation = |status: &Value| status["generation"].as_u64().expect("a generation");
+    let first = generation(&daemon.wait_json(&["status"], Duration::from_secs(5)));
+    let window = Duration::from_secs(8);
+    std::thread::sleep(window);
+    let last = generation(&daemon.wait_json(&["status"], Duration::from_secs(5)));
+    // 0.5 a second over 8 s, and one more for the window's edges; 16 checkpoints were taken.
+    assert!(
+        last - first <= 5,
+        "{} generations in {window:?} at 0.5 a second",
+        last - first
+    );
+    let checkpoint = daemon
+        .state_dir()
+        .join(gaitd::state::checkpoint::CHECKPOINT_FILE);
+    assert!(checkpoint.exists(), "no {}", checkpoint.display());
+}
+
 #[test]
 fn without_the_solver_the_status_says_off_and_the_learner_never_idles() {
     let daemon = Daemon::start("nosolver", "[solver]\nenabled = false\n");

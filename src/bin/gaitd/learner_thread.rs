@@ -49,6 +49,18 @@ pub enum ToLearner {
     Stop,
 }
 
+impl ToLearner {
+    /// Whether the command ends the learner's pacing sleep: a new model version and a reload
+    /// bring the full budget back at once (and a stop ends everything); the others are handled
+    /// within the sleep.
+    fn ends_sleep(&self) -> bool {
+        matches!(
+            self,
+            ToLearner::NewModel { .. } | ToLearner::Wake | ToLearner::Stop
+        )
+    }
+}
+
 /// The learner's CPU budget: its full share, and the idle share it drops to while the active gait
 /// is certified optimal (`None`: `learner.idle = "never"`).
 #[derive(Copy, Clone, Debug)]
@@ -341,15 +353,31 @@ impl LearnerThread {
                         window_generations = 0;
                     }
                     if let Some(sleep) = worker.pacer.after_step(took) {
-                        // Sleep on the inbox, so a command cuts the sleep short.
-                        match inbox.recv_timeout(sleep) {
-                            Ok(command) => {
-                                if !worker.handle(command) {
-                                    break 'run;
-                                }
+                        // Sleep on the inbox. A model change or a reload ends the sleep (the
+                        // full budget returns at once); any other command is handled and the
+                        // sleep goes on to its end, so the CPU share and the generation cap hold
+                        // however often checkpoints, certificates and interim gaits arrive (a
+                        // checkpoint every 0.5 s used to make a 0.05/s cap 2 generations a
+                        // second).
+                        let until = Instant::now() + sleep;
+                        loop {
+                            let left = until.saturating_duration_since(Instant::now());
+                            if left.is_zero() {
+                                break;
                             }
-                            Err(RecvTimeoutError::Timeout) => {}
-                            Err(RecvTimeoutError::Disconnected) => break 'run,
+                            match inbox.recv_timeout(left) {
+                                Ok(command) => {
+                                    let wakes = command.ends_sleep();
+                                    if !worker.handle(command) {
+                                        break 'run;
+                                    }
+                                    if wakes {
+                                        break;
+                                    }
+                                }
+                                Err(RecvTimeoutError::Timeout) => break,
+                                Err(RecvTimeoutError::Disconnected) => break 'run,
+                            }
                         }
                     }
                 }
