@@ -231,6 +231,23 @@ fn policy_iteration(
     Ok(graph.optimum(model, &start, &codes, cycle_units, iterations)?)
 }
 
+/// A start that ends as the cycle does is the cycle entered one move earlier: shortens `start`
+/// and turns `cycle` back as long as that holds (the same moves are played).
+fn enter_cycle_early(start: &mut Vec<u16>, cycle: &mut [u16]) {
+    while start.last().is_some_and(|&a| Some(&a) == cycle.last()) {
+        start.pop();
+        cycle.rotate_right(1);
+    }
+}
+
+/// The gait playing `start` (activation codes), then `cycle` over and over, its start as short
+/// as [`enter_cycle_early`] makes it.
+fn gait_of(model: &Model, mut start: Vec<u16>, mut cycle: Vec<u16>) -> Result<Gait, GaitError> {
+    enter_cycle_early(&mut start, &mut cycle);
+    let to_activations = |codes: &[u16]| codes.iter().map(|&c| Activation(c)).collect::<Vec<_>>();
+    Gait::new(model.plan(), to_activations(&start), to_activations(&cycle))
+}
+
 /// The long-run average of a gait: the mean of the cycle its pass-boundary states fall into.
 pub fn long_run_gain(
     model: &Model,
@@ -963,18 +980,9 @@ impl Graph {
         }
         let end = self.played_from(0, played);
         let (path, entry) = self.shortest_path(end, |s| phase_of.contains_key(&s));
-        let mut start: Vec<u16> = played.iter().copied().chain(path).collect();
         let mut cycle = looped.to_vec();
         cycle.rotate_left(phase_of[&entry]);
-        // A start that ends as the cycle does is the cycle entered one move earlier: the same
-        // moves played.
-        while start.last().is_some_and(|&a| Some(&a) == cycle.last()) {
-            start.pop();
-            cycle.rotate_right(1);
-        }
-        let to_activations =
-            |codes: &[u16]| codes.iter().map(|&c| Activation(c)).collect::<Vec<_>>();
-        Gait::new(model.plan(), to_activations(&start), to_activations(&cycle))
+        gait_of(model, played.iter().copied().chain(path).collect(), cycle)
     }
 
     /// The score of a move in solver units.

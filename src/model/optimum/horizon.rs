@@ -46,7 +46,7 @@ pub struct HorizonOptimum {
 
 /// A gait the 100-move solver offers before it is done: after `layers` value functions, layer
 /// `layers`'s best moves until `layers` moves are left, then the exact last layers' best moves,
-/// then the cycle layer `layers`'s best moves settle into. Not optimal, but usually within a
+/// then layer `layers`'s best moves again, until and around the loop they settle into. Not optimal, but usually within a
 /// percent of it after a few layers (docs/optimum.md, "Interim gaits").
 #[derive(Clone, Debug)]
 pub struct Interim {
@@ -194,10 +194,11 @@ fn interim_gait(
             .next_state(state, action)
             .expect("a best move is one of the state's moves");
     }
+    // The walk itself enters its loop: no shortest path (a breadth-first search costs about a
+    // layer, and there is one interim per layer at most).
     let looped = settling.split_off(seen[&state]);
-    graph
-        .play_then_loop(model, &played, state, &looped)
-        .map(Some)
+    played.extend(settling);
+    super::gait_of(model, played, looped).map(Some)
 }
 
 /// [`solve_horizon`], with the repetition shortcut optional (tests compare both).
@@ -393,11 +394,7 @@ fn long_run_from_repetition(
         .unwrap_or(len);
     let cycle_units: i64 = looped[..shortest].iter().map(|&(_, _, units)| units).sum();
     let mut cycle: Vec<u16> = looped[..shortest].iter().map(|&(_, a, _)| a).collect();
-    // A start that ends as the cycle does is the cycle entered one move earlier.
-    while start.last().is_some_and(|&a| Some(&a) == cycle.last()) {
-        start.pop();
-        cycle.rotate_right(1);
-    }
+    super::enter_cycle_early(&mut start, &mut cycle);
     graph.optimum(model, &start, &cycle, cycle_units, 0)
 }
 
