@@ -439,7 +439,7 @@ fn an_adopted_gait_scores_as_itself_and_draws_no_random_number() {
         let settings = config.check().unwrap();
         for gait in [&long_run, &horizon] {
             let Some(chromosome) = chromosome_playing(&settings, gait) else {
-                // Only the 100-move witness may not fit (it alternates for 96 moves).
+                // Only the 100-move witness may not fit (its start holds its first 100 moves).
                 assert_eq!(gait, &horizon);
                 continue;
             };
