@@ -8,8 +8,9 @@ use crate::gait::Gait;
 use crate::model::optimum::{
     Gain, InterimHook, OptimumError, OptimumLimits, StopHook, solve_horizon_unless, upper_bound,
 };
-use crate::model::{Evaluation, Model, TICKS_PER_UNIT};
+use crate::model::{Evaluation, Model, ScoringTables, TICKS_PER_UNIT};
 use crate::setting;
+use std::collections::VecDeque;
 
 crate::float_range!(
     /// From 1 %: the solver sleeps between slices of work to keep its share.
@@ -164,6 +165,67 @@ pub fn certify(
     })
 }
 
+/// Certificates a [`CertificateCache`] keeps by default: one per model a robot goes back and forth
+/// between (healthy, a leg that comes and goes); a few kilobytes each.
+pub const CACHED_CERTIFICATES: usize = 8;
+
+/// The certificates of the models most recently certified, by their scoring tables and horizon:
+/// a certificate depends on nothing else (for fixed limits), so a model that scores as one seen
+/// before (a repaired leg, a fault that comes and goes, a re-measurement within a quantum) is
+/// certified at once instead of by a new solve. The caller keeps one per set of limits.
+#[derive(Debug)]
+pub struct CertificateCache {
+    capacity: usize,
+    /// Most recently used first.
+    entries: VecDeque<(ScoringTables, u32, Certificate)>,
+}
+
+impl CertificateCache {
+    /// A cache of at most `capacity` certificates (0 keeps none).
+    pub fn new(capacity: usize) -> CertificateCache {
+        CertificateCache {
+            capacity,
+            entries: VecDeque::with_capacity(capacity),
+        }
+    }
+
+    /// The certificate of a model scoring as `model` over `moves` moves, if one is kept; it
+    /// becomes the most recently used.
+    pub fn get(&mut self, model: &Model, moves: u32) -> Option<Certificate> {
+        let tables = model.scoring_tables();
+        let at = self
+            .entries
+            .iter()
+            .position(|(kept, kept_moves, _)| *kept_moves == moves && *kept == tables)?;
+        let entry = self.entries.remove(at)?;
+        let certificate = entry.2.clone();
+        self.entries.push_front(entry);
+        Some(certificate)
+    }
+
+    /// Keeps `certificate` as that of `model` over `moves` moves, dropping the least recently
+    /// used one beyond the capacity.
+    pub fn insert(&mut self, model: &Model, moves: u32, certificate: Certificate) {
+        if self.capacity == 0 {
+            return;
+        }
+        let tables = model.scoring_tables();
+        self.entries
+            .retain(|(kept, kept_moves, _)| !(*kept_moves == moves && *kept == tables));
+        self.entries.push_front((tables, moves, certificate));
+        self.entries.truncate(self.capacity);
+    }
+
+    /// Certificates kept.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -227,6 +289,76 @@ mod tests {
         .unwrap();
         assert!(certificate.horizon_fitness() >= exact.horizon_fitness());
         assert!(certificate.long_run_fitness() >= exact.long_run_fitness());
+    }
+
+    fn with_leg_zero(patch: crate::capabilities::LegPatch) -> Model {
+        let caps = Capabilities::defaults(BodyPlan::Six)
+            .patched(crate::capabilities::LegSelector::One(0), &patch)
+            .unwrap();
+        Model::new(&caps).unwrap()
+    }
+
+    fn bound_of(model: &Model) -> Certificate {
+        let tiny = OptimumLimits {
+            max_pass_moves: 1,
+            ..OptimumLimits::default()
+        };
+        certify(model, MOVES_PER_EVALUATION, &tiny, &|| false, None).unwrap()
+    }
+
+    #[test]
+    fn the_cache_answers_for_a_model_that_scores_alike_and_only_for_it() {
+        use crate::capabilities::LegPatch;
+        let healthy = Model::new(&Capabilities::defaults(BodyPlan::Six)).unwrap();
+        // Below a quantum (0.001 u) the capability differs but the automata do not.
+        let remeasured = with_leg_zero(LegPatch {
+            max_back: Some(20.0004),
+            ..Default::default()
+        });
+        assert_ne!(healthy.capabilities(), remeasured.capabilities());
+        let short = with_leg_zero(LegPatch {
+            max_back: Some(10.0),
+            ..Default::default()
+        });
+        let mut cache = CertificateCache::new(2);
+        assert!(cache.is_empty());
+        cache.insert(&healthy, MOVES_PER_EVALUATION, bound_of(&healthy));
+        assert_eq!(
+            cache.get(&remeasured, MOVES_PER_EVALUATION),
+            Some(bound_of(&healthy))
+        );
+        assert_eq!(cache.get(&short, MOVES_PER_EVALUATION), None);
+        assert_eq!(cache.get(&healthy, 50), None, "another horizon");
+        // A second insert of the same model replaces its entry.
+        cache.insert(&remeasured, MOVES_PER_EVALUATION, bound_of(&healthy));
+        assert_eq!(cache.len(), 1);
+    }
+
+    #[test]
+    fn the_cache_drops_the_least_recently_used_certificate() {
+        use crate::capabilities::LegPatch;
+        let models: Vec<Model> = [20.0, 15.0, 10.0]
+            .into_iter()
+            .map(|max_back| {
+                with_leg_zero(LegPatch {
+                    max_back: Some(max_back),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        let mut cache = CertificateCache::new(2);
+        cache.insert(&models[0], MOVES_PER_EVALUATION, bound_of(&models[0]));
+        cache.insert(&models[1], MOVES_PER_EVALUATION, bound_of(&models[1]));
+        // Using the first makes the second the least recently used.
+        assert!(cache.get(&models[0], MOVES_PER_EVALUATION).is_some());
+        cache.insert(&models[2], MOVES_PER_EVALUATION, bound_of(&models[2]));
+        assert_eq!(cache.len(), 2);
+        assert!(cache.get(&models[1], MOVES_PER_EVALUATION).is_none());
+        assert!(cache.get(&models[0], MOVES_PER_EVALUATION).is_some());
+        assert!(cache.get(&models[2], MOVES_PER_EVALUATION).is_some());
+        let mut none = CertificateCache::new(0);
+        none.insert(&models[0], MOVES_PER_EVALUATION, bound_of(&models[0]));
+        assert!(none.get(&models[0], MOVES_PER_EVALUATION).is_none());
     }
 
     #[test]

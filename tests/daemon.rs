@@ -465,7 +465,7 @@ fn wait_status(daemon: &Daemon, within: Duration, ready: impl Fn(&Value) -> bool
 const PAPER_MODEL: &str = "[robot]\nmodel = \"paper\"\n";
 
 #[test]
-fn the_solver_certifies_the_gait_the_learner_idles_and_a_damage_is_certified_again() {
+fn the_solver_certifies_the_gait_the_learner_idles_a_damage_is_certified_and_a_repair_at_once() {
     let daemon = Daemon::start("certify", PAPER_MODEL);
     let certified = |version: u64| {
         move |s: &Value| {
@@ -500,6 +500,18 @@ fn the_solver_certifies_the_gait_the_learner_idles_and_a_damage_is_certified_aga
     let log = std::fs::read_to_string(daemon.log_path()).unwrap();
     assert!(
         log.contains("certificate taken by the learner model_version=2"),
+        "{log}"
+    );
+    assert!(!log.contains("from the cache"), "{log}");
+
+    // The leg repaired: version 3 scores as version 1, whose certificate the solver kept.
+    let reply = daemon.gaitctl_json(&["measure", "--leg", "0", "--max-down", "0"]);
+    assert_eq!(reply["model_version"], 3, "{reply}");
+    let status = wait_status(&daemon, Duration::from_secs(90), certified(3));
+    assert_eq!(status["optimum"]["horizon_fitness"], 9.515, "{status}");
+    let log = std::fs::read_to_string(daemon.log_path()).unwrap();
+    assert!(
+        log.contains("from the cache (a model certified before) model_version=3 exact=true"),
         "{log}"
     );
 }

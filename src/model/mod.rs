@@ -201,7 +201,7 @@ struct Transition {
 const GROUNDED_BIT: u32 = 1 << 31;
 
 /// Per-stance numbers the hot loop needs; zero multipliers for an unstable stance give it score 0.
-#[derive(Copy, Clone, Debug, Default)]
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
 pub(crate) struct StanceScore {
     forward_multiplier: i64,
     right_multiplier: i64,
@@ -274,6 +274,25 @@ pub struct Model {
     has_early: bool,
     /// The fast kernel of `evaluate_sections`, when its tables are small enough.
     kernel: Option<kernel::Kernel>,
+    initial: RobotState,
+    initial_stance: u16,
+}
+
+/// Everything that decides a model's scores: its tables, not the capability values they were
+/// built from. Positions are held in quanta (milli-units), so capability values that differ by
+/// less than that, or that reach the same positions, build the same automata; two models with
+/// equal tables score every activation sequence alike, so whatever is computed from the scores
+/// alone (a certificate, docs/anytime.md) holds for both.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScoringTables {
+    plan: BodyPlan,
+    vertical: Vec<Axis>,
+    horizontal: Vec<Axis>,
+    leg_base_row: [u32; MAX_LEGS],
+    transitions: Vec<Transition>,
+    stances: Vec<StanceInfo>,
+    stance_scores: Vec<StanceScore>,
+    early_scores: Vec<StanceScore>,
     initial: RobotState,
     initial_stance: u16,
 }
@@ -555,6 +574,23 @@ impl Model {
 
     pub fn capabilities(&self) -> &Capabilities {
         &self.capabilities
+    }
+
+    /// A copy of the tables that decide every score (without the fast kernel, which is derived
+    /// from them): equal for two models exactly when they score alike by construction.
+    pub fn scoring_tables(&self) -> ScoringTables {
+        ScoringTables {
+            plan: self.plan,
+            vertical: self.vertical.clone(),
+            horizontal: self.horizontal.clone(),
+            leg_base_row: self.leg_base_row,
+            transitions: self.transitions.clone(),
+            stances: self.stances.clone(),
+            stance_scores: self.stance_scores.clone(),
+            early_scores: self.early_scores.clone(),
+            initial: self.initial,
+            initial_stance: self.initial_stance,
+        }
     }
 
     pub fn weights(&self) -> Weights {

@@ -179,6 +179,9 @@ struct Recovery {
     solve_ms: Option<u64>,
     /// The best fraction of the optimum a published gait reached within the case's time.
     best_fraction: f64,
+    /// Milliseconds from the measurement that repairs the damage (the healthy robot again) until
+    /// a status said `certified_optimal`: the solver's cache answers for a model certified before.
+    repaired_certified_ms: Option<f64>,
 }
 
 fn optimum_of(caps: &Capabilities) -> Result<Option<i64>> {
@@ -337,7 +340,7 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
             continue;
         }
         let target = healthy.patched_legs(&damage.patches)?;
-        let recovery = measure(
+        let mut recovery = measure(
             &mut client,
             plan,
             &damage.name,
@@ -346,19 +349,8 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
             solver,
             limit,
         )?;
-        if !args.json {
-            eprintln!(
-                "{}: 95% {} ms, 99% {} ms, 100% {} ms, certified {} ms",
-                recovery.name,
-                cell(recovery.to_95_ms),
-                cell(recovery.to_99_ms),
-                cell(recovery.to_100_ms),
-                cell(recovery.certified_ms)
-            );
-        }
-        results.push(recovery);
         // Back to the healthy robot, converged, before the next damage.
-        measure(
+        let repaired = measure(
             &mut client,
             plan,
             "healthy",
@@ -367,6 +359,19 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
             solver,
             limit,
         )?;
+        recovery.repaired_certified_ms = repaired.certified_ms;
+        if !args.json {
+            eprintln!(
+                "{}: 95% {} ms, 99% {} ms, 100% {} ms, certified {} ms; repaired: certified {} ms",
+                recovery.name,
+                cell(recovery.to_95_ms),
+                cell(recovery.to_99_ms),
+                cell(recovery.to_100_ms),
+                cell(recovery.certified_ms),
+                cell(recovery.repaired_certified_ms)
+            );
+        }
+        results.push(recovery);
     }
     let solver_cpu = solver_cpu_time(pid)?;
     let peak_rss = peak_rss_kib(pid);
@@ -410,16 +415,16 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
         )),
     );
     println!(
-        "| damage | 100-move optimum | to 95 % (ms) | to 99 % | to 100 % | certified | 100 % from | solver |"
+        "| damage | 100-move optimum | to 95 % (ms) | to 99 % | to 100 % | certified | 100 % from | solver | repaired: certified |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---|---|");
+    println!("|---|---:|---:|---:|---:|---:|---|---|---:|");
     for r in &results {
         let reported = match (&r.solver_state, r.solver_figure, r.solve_ms) {
             (Some(state), Some(figure), Some(ms)) => format!("{state} {figure:.6} in {ms} ms"),
             _ => "-".to_string(),
         };
         println!(
-            "| {} | {} | {} | {} | {} | {} | {} | {reported} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {reported} | {} |",
             r.name,
             r.optimum
                 .map_or("bound only".to_string(), |o| format!("{o:.6}")),
@@ -428,6 +433,7 @@ pub fn run(args: RecoveryArgs) -> Result<ExitCode> {
             cell(r.to_100_ms),
             cell(r.certified_ms),
             r.source_at_100.as_deref().unwrap_or("-"),
+            cell(r.repaired_certified_ms),
         );
     }
     Ok(ExitCode::SUCCESS)

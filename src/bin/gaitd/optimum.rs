@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use gaitd::body::BodyPlan;
 use gaitd::gait::{Gait, classify};
 use gaitd::model::optimum::{
-    Gain, HorizonOptimum, OptimumLimits, Solution, UpperBound, solve, solve_horizon_unless,
+    Gain, HorizonOptimum, OptimumLimits, Solution, UpperBound, solve, solve_horizon_given_long_run,
     upper_bound,
 };
 use gaitd::model::{
@@ -139,7 +139,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let started = Instant::now();
     let mut interims = Vec::new();
     let horizon = match &solution {
-        Solution::Exact(_) => solve_horizon_unless(
+        // Without repeating layers the horizon takes this policy iteration's long-run optimum.
+        Solution::Exact(optimum) => solve_horizon_given_long_run(
             &model,
             args.moves,
             &limits,
@@ -151,6 +152,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
                     seconds: started.elapsed().as_secs_f64(),
                 })
             }),
+            optimum,
         )
         .context("solving for the finite-horizon optimum")?
         .map_err(|reason| reason.to_string()),

@@ -1,12 +1,13 @@
 //! The certified solver's own thread: for each model version the learner hands it, computes the
 //! certificate (`gaitd::anytime::certify`: the exact 100-move and long-run optima with witnesses,
-//! or bounds) and hands it back to the learner's inbox, with the interim gaits before it. A newer version cancels the computation
-//! under way at its next stop-hook call (about a millisecond of work); the hook also keeps the
-//! thread's CPU share, and the thread runs at a lower scheduling priority than the rest of the
-//! daemon, so the streamer and the IPC thread always come first.
+//! or bounds) and hands it back to the learner's inbox, with the interim gaits before it. A model
+//! that scores as one certified before is answered from a cache at once. A newer version cancels
+//! the computation under way at its next stop-hook call (about a millisecond of work); the hook
+//! also keeps the thread's CPU share, and the thread runs at a lower scheduling priority than the
+//! rest of the daemon, so the streamer and the IPC thread always come first.
 
 use crate::learner_thread::ToLearner;
-use gaitd::anytime::{SolverSettings, certify};
+use gaitd::anytime::{CACHED_CERTIFICATES, CertificateCache, SolverSettings, certify};
 use gaitd::model::Model;
 use gaitd::model::optimum::{Interim, OptimumError, OptimumLimits};
 use std::cell::Cell;
@@ -108,6 +109,7 @@ impl SolverThread {
             .name("gaitd-solver".into())
             .spawn(move || {
                 lower_priority("solver");
+                let mut cache = CertificateCache::new(CACHED_CERTIFICATES);
                 while let Ok(mut request) = inbox.recv() {
                     // Only the newest request matters.
                     while let Ok(newer) = inbox.try_recv() {
@@ -119,6 +121,20 @@ impl SolverThread {
                             || latest_in.load(Ordering::Relaxed) != version
                     };
                     if cancelled() {
+                        continue;
+                    }
+                    if let Some(certificate) = cache.get(&request.model, moves) {
+                        info!(
+                            model_version = version,
+                            exact = certificate.exact(),
+                            optimum = certificate.horizon_fitness(),
+                            "certified optimum from the cache (a model certified before)"
+                        );
+                        let _ = learner.send(ToLearner::Certified {
+                            certificate: Box::new(certificate),
+                            version,
+                            solve_ms: 0,
+                        });
                         continue;
                     }
                     WORKED.with(|cell| cell.set((None, Duration::ZERO)));
@@ -158,6 +174,7 @@ impl SolverThread {
                                 solve_ms,
                                 "certified optimum computed"
                             );
+                            cache.insert(&request.model, moves, certificate.clone());
                             let _ = learner.send(ToLearner::Certified {
                                 certificate: Box::new(certificate),
                                 version,

@@ -79,7 +79,7 @@ pub fn solve_horizon(
     moves: u32,
     limits: &OptimumLimits,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
-    solve_horizon_with(model, moves, limits, true, &|| false, None)
+    solve_horizon_with(model, moves, limits, true, &|| false, None, None)
 }
 
 /// [`solve_horizon`], abandoned with [`OptimumError::Stopped`] as soon as `stop` says so, handing
@@ -91,7 +91,22 @@ pub fn solve_horizon_unless(
     stop: StopHook,
     interim: Option<InterimHook>,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
-    solve_horizon_with(model, moves, limits, true, stop, interim)
+    solve_horizon_with(model, moves, limits, true, stop, interim, None)
+}
+
+/// [`solve_horizon_unless`] for a caller that has the model's long-run optimum already (`gaitd
+/// optimum` runs policy iteration for its own figure): when the layers do not repeat within the
+/// horizon, `long_run` is the answer's long-run optimum instead of a second policy iteration on
+/// the same graph, which would find the same one.
+pub fn solve_horizon_given_long_run(
+    model: &Model,
+    moves: u32,
+    limits: &OptimumLimits,
+    stop: StopHook,
+    interim: Option<InterimHook>,
+    long_run: &super::Optimum,
+) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
+    solve_horizon_with(model, moves, limits, true, stop, interim, Some(long_run))
 }
 
 fn layer_with<R: Rewards>(
@@ -209,6 +224,7 @@ fn solve_horizon_with(
     shortcut: bool,
     stop: StopHook,
     mut interim: Option<InterimHook>,
+    known_long_run: Option<&super::Optimum>,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
     let graph = match Graph::build(model, limits) {
         Ok(graph) => graph,
@@ -299,9 +315,10 @@ fn solve_horizon_with(
         check, total_units,
         "the best moves add up to the best total"
     );
-    let long_run = match repeat {
-        Some((p, _)) => long_run_from_repetition(model, &graph, &values, &choices, p)?,
-        None => super::policy_iteration(model, &graph, limits, stop)?,
+    let long_run = match (repeat, known_long_run) {
+        (Some((p, _)), _) => long_run_from_repetition(model, &graph, &values, &choices, p)?,
+        (None, Some(known)) => known.clone(),
+        (None, None) => super::policy_iteration(model, &graph, limits, stop)?,
     };
     let witness = graph.play_then_cycle(model, &sequence, &long_run.witness)?;
     Ok(Ok(HorizonOptimum {

@@ -114,10 +114,10 @@ fn horizon_optimum_beats_random_gaits_and_its_witness_scores_it() {
 fn the_repetition_shortcut_changes_nothing() {
     let m = model(&patched(BodyPlan::Six, &[(0, disabled())]));
     for moves in [0, 1, 2, 37, 100] {
-        let fast = solve_horizon_with(&m, moves, &limits(1), true, &|| false, None)
+        let fast = solve_horizon_with(&m, moves, &limits(1), true, &|| false, None, None)
             .unwrap()
             .unwrap();
-        let plain = solve_horizon_with(&m, moves, &limits(1), false, &|| false, None)
+        let plain = solve_horizon_with(&m, moves, &limits(1), false, &|| false, None, None)
             .unwrap()
             .unwrap();
         assert_eq!(fast.evaluation, plain.evaluation, "{moves} moves");
@@ -205,6 +205,33 @@ fn the_long_run_optimum_read_off_the_repetition_is_policy_iterations() {
         read_off >= 6,
         "only {read_off} models repeated within the horizon"
     );
+}
+
+/// A horizon shorter than the transient has no repetition: given policy iteration's optimum, the
+/// solve answers exactly as when it runs policy iteration itself.
+#[test]
+fn a_given_long_run_optimum_stands_in_for_a_second_policy_iteration() {
+    let mut compared = 0;
+    for (name, m) in test_models() {
+        let own = solve_horizon(&m, 2, &limits(2)).unwrap().unwrap();
+        if own.repetition.is_some() {
+            continue;
+        }
+        compared += 1;
+        let howard = solve_exact(&m, &limits(2)).unwrap().unwrap();
+        let given = solve_horizon_given_long_run(&m, 2, &limits(2), &|| false, None, &howard)
+            .unwrap()
+            .unwrap();
+        assert_eq!(given.evaluation, own.evaluation, "{name}");
+        assert_eq!(given.witness, own.witness, "{name}");
+        assert_eq!(given.long_run.witness, own.long_run.witness, "{name}");
+        assert_eq!(
+            given.long_run.gain.cmp_exact(&own.long_run.gain),
+            std::cmp::Ordering::Equal,
+            "{name}"
+        );
+    }
+    assert!(compared >= 4, "only {compared} models without a repetition");
 }
 
 /// Two moving legs, the other four posts (grounded, immovable): few states, 16 activations.
