@@ -6,7 +6,7 @@
 
 use crate::gait::Gait;
 use crate::model::optimum::{
-    Gain, InterimHook, OptimumError, OptimumLimits, StopHook, solve_horizon_unless, upper_bound,
+    Gain, OptimumError, OptimumLimits, ProgressHook, StopHook, solve_horizon_unless, upper_bound,
 };
 use crate::model::{Evaluation, Model, ScoringTables, TICKS_PER_UNIT};
 use crate::setting;
@@ -126,15 +126,15 @@ impl Certificate {
 /// functions when they repeat within the horizon (policy iteration otherwise). Where either has
 /// no exact solution within `limits` (or does not converge), both are replaced by upper bounds:
 /// per move, the largest one-move score (valid over any horizon), and the duty-factor bound for
-/// the long run. While the 100-move optimum is computed, `interim` gets each interim gait that
-/// beats the ones before it. Only `Err(OptimumError::Stopped)` (from `stop`) or an invalid
+/// the long run. While the 100-move optimum is computed, `progress` gets each interim gait that
+/// beats the ones before it and each tighter bound. Only `Err(OptimumError::Stopped)` (from `stop`) or an invalid
 /// witness is an error.
 pub fn certify(
     model: &Model,
     moves: u32,
     limits: &OptimumLimits,
     stop: StopHook,
-    interim: Option<InterimHook>,
+    progress: Option<ProgressHook>,
 ) -> Result<Certificate, OptimumError> {
     let bounded = || {
         let bound = upper_bound(model);
@@ -148,7 +148,7 @@ pub fn certify(
             },
         }
     };
-    let horizon = match solve_horizon_unless(model, moves, limits, stop, interim) {
+    let horizon = match solve_horizon_unless(model, moves, limits, stop, progress) {
         Ok(Ok(horizon)) => horizon,
         Ok(Err(_)) | Err(OptimumError::NotConverged { .. }) => return Ok(bounded()),
         Err(error) => return Err(error),

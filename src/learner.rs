@@ -412,7 +412,11 @@ mod tests {
             MOVES_PER_EVALUATION,
             &OptimumLimits::default(),
             &|| false,
-            Some(&mut |interim| best = Some(interim.gait)),
+            Some(&mut |progress| {
+                if let crate::model::optimum::Progress::Interim(interim) = progress {
+                    best = Some(interim.gait)
+                }
+            }),
         )
         .unwrap()
         .unwrap();

@@ -516,6 +516,35 @@ fn the_solver_certifies_the_gait_the_learner_idles_a_damage_is_certified_and_a_r
     );
 }
 
+/// Model version 2 at the six-legged defaults takes minutes to certify in a debug build (46,656
+/// states): long enough to read the bounds the status carries while the solver works.
+#[test]
+fn while_solving_the_status_carries_bounds_from_the_layers_so_far() {
+    let daemon = Daemon::start("bounds", "");
+    let status = wait_status(&daemon, Duration::from_secs(120), |s| {
+        s["optimum"]["state"] == "solving" && s["optimum"]["model_version"] == 1
+    });
+    let optimum = &status["optimum"];
+    let (horizon, long_run) = (
+        optimum["horizon_fitness"].as_f64().unwrap(),
+        optimum["long_run_fitness"].as_f64().unwrap(),
+    );
+    // docs/optimum.md: the optima are 6.75 and 6.666667; no bound is below them, and none above
+    // the largest one-move score.
+    assert!((6.75..=10.0).contains(&horizon), "{status}");
+    assert!((6.666..=10.0).contains(&long_run), "{status}");
+    let active = status["active_gait_fitness"].as_f64().unwrap();
+    let gap = optimum["gap"].as_f64().unwrap();
+    assert!((gap - (horizon - active)).abs() < 1e-9, "{status}");
+    assert_eq!(optimum["certified_optimal"], false, "{status}");
+    let text = String::from_utf8_lossy(&daemon.gaitctl(&["status"]).stdout).to_string();
+    assert!(text.contains("optimum (100 moves) at most"), "{text}");
+    assert!(
+        text.contains("solving: a bound from the layers so far"),
+        "{text}"
+    );
+}
+
 /// The learner's pacing sleep used to end at every command: a checkpoint every 0.5 s made any
 /// `max_generations_per_second` below 2 into 2 a second (tests/instances.rs failed on it).
 #[test]

@@ -19,7 +19,7 @@ use std::collections::HashMap;
 
 pub use bound::{Bounded, UpperBound, best_known, upper_bound};
 pub use horizon::{
-    HorizonOptimum, Interim, InterimHook, MAX_HORIZON_CELLS, solve_horizon,
+    HorizonOptimum, Interim, MAX_HORIZON_CELLS, Progress, ProgressHook, SolveBound, solve_horizon,
     solve_horizon_given_long_run, solve_horizon_unless,
 };
 

@@ -21,11 +21,20 @@ fn optimum(status: &DaemonStatus) -> String {
 "
             .into();
         }
-        OptimumState::Solving => {
+        OptimumState::Solving if o.model_version == 0 => {
             return format!(
                 "optimum             solving model version {}
 ",
                 status.model_version
+            );
+        }
+        OptimumState::Solving => {
+            return format!(
+                "optimum (100 moves) at most {:.6}, model version {} (solving: a bound from the \
+                 layers so far)\n\
+                 long-run optimum    at most {:.6}\n\
+                 gap to bound        {:.6}\n",
+                o.horizon_fitness, o.model_version, o.long_run_fitness, o.gap,
             );
         }
         OptimumState::Exact => ("exact", "gap"),

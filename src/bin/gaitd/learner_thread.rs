@@ -44,6 +44,14 @@ pub enum ToLearner {
         layers: u32,
         fitness: f64,
     },
+    /// Upper bounds on model version `version`'s optima from the solver's layers so far, before
+    /// its certificate (docs/anytime.md, "Bounds while solving"), u per move.
+    Bounds {
+        version: u64,
+        layers: u32,
+        horizon_fitness: f64,
+        long_run_fitness: f64,
+    },
     /// A config reload: back to the full CPU budget at once.
     Wake,
     Stop,
@@ -134,6 +142,18 @@ struct Anytime {
     idle: bool,
     /// After a reload the learner keeps its full budget at least until then.
     busy_until: Option<Instant>,
+    /// The solver's bounds so far on the current version (version, horizon, long run), shown
+    /// while it solves.
+    bounds: Option<(u64, f64, f64)>,
+}
+
+/// How far the active gait is below `figure` (the optimum or a bound on it), u per move.
+fn gap(figure: f64, learner: &Learner) -> f64 {
+    if learner.active_fitness().is_finite() {
+        figure - learner.active_fitness()
+    } else {
+        figure
+    }
 }
 
 impl Anytime {
@@ -147,6 +167,14 @@ impl Anytime {
         }
         let Some(certificate) = learner.certificate() else {
             status.state = OptimumState::Solving;
+            if let Some((version, horizon, long_run)) = self.bounds
+                && version == learner.model_version()
+            {
+                status.model_version = version;
+                status.horizon_fitness = horizon;
+                status.long_run_fitness = long_run;
+                status.gap = gap(horizon, learner);
+            }
             return status;
         };
         status.state = if certificate.exact() {
@@ -157,11 +185,7 @@ impl Anytime {
         status.model_version = learner.model_version();
         status.horizon_fitness = certificate.horizon_fitness();
         status.long_run_fitness = certificate.long_run_fitness();
-        status.gap = if learner.active_fitness().is_finite() {
-            status.horizon_fitness - learner.active_fitness()
-        } else {
-            status.horizon_fitness
-        };
+        status.gap = gap(status.horizon_fitness, learner);
         status.certified_optimal = learner.certified_optimal();
         status.solve_ms = self.solve_ms;
         status
@@ -171,6 +195,7 @@ impl Anytime {
     fn request(&mut self, learner: &Learner) {
         if let Some(solver) = &self.solver {
             self.solve_ms = 0;
+            self.bounds = None;
             solver.solve(learner.engine().model().clone(), learner.model_version());
         }
     }
@@ -262,6 +287,7 @@ impl LearnerThread {
             budget,
             idle: false,
             busy_until: None,
+            bounds: None,
         };
         let pacer = Pacer::new(budget.cpu_share, budget.max_generations_per_second);
         anytime.request(&learner);
@@ -508,6 +534,24 @@ fn handle(
             if let Some(gait) = offered.publication {
                 refresh(progress, learner, anytime);
                 publish(events, gait);
+            }
+        }
+        ToLearner::Bounds {
+            version,
+            layers,
+            horizon_fitness,
+            long_run_fitness,
+        } => {
+            if version == learner.model_version() && learner.certificate().is_none() {
+                tracing::debug!(
+                    model_version = version,
+                    layers,
+                    horizon_fitness,
+                    long_run_fitness,
+                    "bounds while solving"
+                );
+                anytime.bounds = Some((version, horizon_fitness, long_run_fitness));
+                refresh(progress, learner, anytime);
             }
         }
         ToLearner::NewModel {

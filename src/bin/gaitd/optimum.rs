@@ -6,8 +6,8 @@ use anyhow::{Context, Result};
 use gaitd::body::BodyPlan;
 use gaitd::gait::{Gait, classify};
 use gaitd::model::optimum::{
-    Gain, HorizonOptimum, OptimumLimits, Solution, UpperBound, solve, solve_horizon_given_long_run,
-    upper_bound,
+    Gain, HorizonOptimum, OptimumLimits, Progress, Solution, UpperBound, solve,
+    solve_horizon_given_long_run, upper_bound,
 };
 use gaitd::model::{
     MOVES_PER_EVALUATION, Model, ModelVersion, StabilityReading, TICKS_PER_UNIT, Weights,
@@ -79,10 +79,19 @@ struct InterimSeen {
     seconds: f64,
 }
 
+/// A tighter bound during the 100-move solve, as `gaitd optimum` reports it.
+struct BoundSeen {
+    layers: u32,
+    horizon_fitness: f64,
+    long_run_fitness: f64,
+    seconds: f64,
+}
+
 fn horizon_json(
     horizon: &HorizonOptimum,
     seconds: f64,
     interims: &[InterimSeen],
+    bounds: &[BoundSeen],
 ) -> Result<serde_json::Value> {
     Ok(serde_json::json!({
         "moves": horizon.evaluation.moves,
@@ -99,6 +108,15 @@ fn horizon_json(
                 "layers": interim.layers,
                 "fitness": interim.fitness,
                 "seconds": interim.seconds,
+            }))
+            .collect::<Vec<_>>(),
+        "bounds": bounds
+            .iter()
+            .map(|bound| serde_json::json!({
+                "layers": bound.layers,
+                "fitness": bound.horizon_fitness,
+                "long_run_fitness": bound.long_run_fitness,
+                "seconds": bound.seconds,
             }))
             .collect::<Vec<_>>(),
     }))
@@ -137,7 +155,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             .fitness()
     };
     let started = Instant::now();
-    let mut interims = Vec::new();
+    let (mut interims, mut bounds) = (Vec::new(), Vec::new());
     let horizon = match &solution {
         // Without repeating layers the horizon takes this policy iteration's long-run optimum.
         Solution::Exact(optimum) => solve_horizon_given_long_run(
@@ -145,12 +163,18 @@ pub fn run(args: Args) -> Result<ExitCode> {
             args.moves,
             &limits,
             &|| false,
-            Some(&mut |interim| {
-                interims.push(InterimSeen {
+            Some(&mut |progress| match progress {
+                Progress::Interim(interim) => interims.push(InterimSeen {
                     layers: interim.layers,
                     fitness: interim.evaluation.fitness(),
                     seconds: started.elapsed().as_secs_f64(),
-                })
+                }),
+                Progress::Bound(bound) => bounds.push(BoundSeen {
+                    layers: bound.layers,
+                    horizon_fitness: bound.horizon_fitness(),
+                    long_run_fitness: bound.long_run_fitness(),
+                    seconds: started.elapsed().as_secs_f64(),
+                }),
             }),
             optimum,
         )
@@ -180,7 +204,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
                     "seconds": seconds,
                     "bound": bound_json(&bound),
                     "horizon": match &horizon {
-                        Ok(h) => horizon_json(h, horizon_seconds, &interims)?,
+                        Ok(h) => horizon_json(h, horizon_seconds, &interims, &bounds)?,
                         Err(reason) => serde_json::json!({ "moves": args.moves, "reason": reason }),
                     },
                 });
@@ -232,6 +256,17 @@ pub fn run(args: Args) -> Result<ExitCode> {
                         horizon_seconds,
                     );
                     print!("{}", h.witness.to_text());
+                    for bound in &bounds {
+                        println!(
+                            "bound after {} layers: at most {:.6} over {} moves, {:.6} in the long \
+                             run ({:.3} s)",
+                            bound.layers,
+                            bound.horizon_fitness,
+                            args.moves,
+                            bound.long_run_fitness,
+                            bound.seconds
+                        );
+                    }
                     for interim in &interims {
                         println!(
                             "interim gait after {} layers: {:.6} ({:.1} % of the optimum, {:.3} s)",

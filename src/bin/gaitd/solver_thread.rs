@@ -9,7 +9,7 @@
 use crate::learner_thread::ToLearner;
 use gaitd::anytime::{CACHED_CERTIFICATES, CertificateCache, SolverSettings, certify};
 use gaitd::model::Model;
-use gaitd::model::optimum::{Interim, OptimumError, OptimumLimits};
+use gaitd::model::optimum::{OptimumError, OptimumLimits, Progress};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, mpsc};
@@ -143,27 +143,38 @@ impl SolverThread {
                         cancelled()
                     };
                     let started = Instant::now();
-                    // Each interim gait goes to the learner at once: it is all the robot has
-                    // from the solver until the certificate, seconds later on large graphs.
-                    let mut interim = |interim: Interim| {
+                    // Each interim gait and each tighter bound go to the learner at once: they are
+                    // all the robot and the status have from the solver until the certificate,
+                    // seconds later on large graphs.
+                    let mut progress = |progress: Progress| {
                         if cancelled() {
                             return;
                         }
-                        debug!(
-                            model_version = version,
-                            layers = interim.layers,
-                            fitness = interim.evaluation.fitness(),
-                            after_ms = started.elapsed().as_millis() as u64,
-                            "interim gait"
-                        );
-                        let _ = learner.send(ToLearner::Interim {
-                            gait: Box::new(interim.gait),
-                            version,
-                            layers: interim.layers,
-                            fitness: interim.evaluation.fitness(),
+                        let _ = learner.send(match progress {
+                            Progress::Interim(interim) => {
+                                debug!(
+                                    model_version = version,
+                                    layers = interim.layers,
+                                    fitness = interim.evaluation.fitness(),
+                                    after_ms = started.elapsed().as_millis() as u64,
+                                    "interim gait"
+                                );
+                                ToLearner::Interim {
+                                    gait: Box::new(interim.gait),
+                                    version,
+                                    layers: interim.layers,
+                                    fitness: interim.evaluation.fitness(),
+                                }
+                            }
+                            Progress::Bound(bound) => ToLearner::Bounds {
+                                version,
+                                layers: bound.layers,
+                                horizon_fitness: bound.horizon_fitness(),
+                                long_run_fitness: bound.long_run_fitness(),
+                            },
                         });
                     };
-                    match certify(&request.model, moves, &limits, &stop, Some(&mut interim)) {
+                    match certify(&request.model, moves, &limits, &stop, Some(&mut progress)) {
                         Ok(certificate) => {
                             let solve_ms = started.elapsed().as_millis() as u64;
                             info!(

@@ -56,8 +56,61 @@ pub struct Interim {
     pub evaluation: Evaluation,
 }
 
-/// Called with each interim gait that beats the ones before it.
-pub type InterimHook<'a> = &'a mut dyn FnMut(Interim);
+/// Upper bounds on the answer from the layers computed so far (docs/optimum.md, "Bounds during the
+/// solve"): no gait scores more than `horizon_total_ticks` over the horizon, and none averages
+/// more than `long_run_cycle_ticks / long_run_cycle_moves` ticks per move in the long run.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct SolveBound {
+    pub layers: u32,
+    pub horizon: Evaluation,
+    pub long_run_cycle_ticks: i64,
+    pub long_run_cycle_moves: u32,
+}
+
+impl SolveBound {
+    /// Each figure the lower of the two (both hold), at the later layer count.
+    fn tightest(&self, other: &SolveBound) -> SolveBound {
+        let mut best = *self;
+        best.layers = self.layers.max(other.layers);
+        if other.horizon.total_ticks < best.horizon.total_ticks {
+            best.horizon = other.horizon;
+        }
+        if (other.long_run_cycle_ticks as i128) * (best.long_run_cycle_moves as i128)
+            < (best.long_run_cycle_ticks as i128) * (other.long_run_cycle_moves as i128)
+        {
+            best.long_run_cycle_ticks = other.long_run_cycle_ticks;
+            best.long_run_cycle_moves = other.long_run_cycle_moves;
+        }
+        best
+    }
+
+    /// The bound on the 100-move optimum (or whatever horizon), u per move.
+    pub fn horizon_fitness(&self) -> f64 {
+        self.horizon.fitness()
+    }
+
+    /// The bound on the long-run optimum, u per move.
+    pub fn long_run_fitness(&self) -> f64 {
+        self.long_run_cycle_ticks as f64
+            / (self.long_run_cycle_moves as f64 * crate::model::TICKS_PER_UNIT as f64)
+    }
+}
+
+/// What the 100-move solver reports before its answer.
+#[derive(Clone, Debug)]
+pub enum Progress {
+    /// An interim gait that beats every one before it.
+    Interim(Interim),
+    /// Bounds tighter than the ones before (each figure the lowest so far; at least one lower).
+    Bound(SolveBound),
+}
+
+/// Called with the solver's progress: each interim gait that beats the ones before it, and each
+/// tighter bound.
+pub type ProgressHook<'a> = &'a mut dyn FnMut(Progress);
+
+/// Periods the bounds during the solve try: the catalogue's values repeat with periods up to 18.
+const MAX_BOUND_PERIOD: usize = 32;
 
 /// Most moves an interim gait's settling walk takes before the interim is skipped: loops of a
 /// layer's best moves are short (at most 18 moves on the catalogue's models), and each step scans
@@ -83,15 +136,15 @@ pub fn solve_horizon(
 }
 
 /// [`solve_horizon`], abandoned with [`OptimumError::Stopped`] as soon as `stop` says so, handing
-/// `interim` each interim gait that beats the ones before it.
+/// `progress` each interim gait that beats the ones before it and each tighter bound.
 pub fn solve_horizon_unless(
     model: &Model,
     moves: u32,
     limits: &OptimumLimits,
     stop: StopHook,
-    interim: Option<InterimHook>,
+    progress: Option<ProgressHook>,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
-    solve_horizon_with(model, moves, limits, true, stop, interim, None)
+    solve_horizon_with(model, moves, limits, true, stop, progress, None)
 }
 
 /// [`solve_horizon_unless`] for a caller that has the model's long-run optimum already (`gaitd
@@ -103,10 +156,10 @@ pub fn solve_horizon_given_long_run(
     moves: u32,
     limits: &OptimumLimits,
     stop: StopHook,
-    interim: Option<InterimHook>,
+    progress: Option<ProgressHook>,
     long_run: &super::Optimum,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
-    solve_horizon_with(model, moves, limits, true, stop, interim, Some(long_run))
+    solve_horizon_with(model, moves, limits, true, stop, progress, Some(long_run))
 }
 
 fn layer_with<R: Rewards>(
@@ -178,6 +231,47 @@ fn repetition(values: &[Vec<i64>], k: usize) -> Option<(usize, i64)> {
     })
 }
 
+/// The bounds the layers computed so far prove. The layer operator is monotone and commutes with
+/// adding a constant, so `max_s (value_n(s) - value_{n-p}(s))` never grows with `n`: with `K` the
+/// last layer and `D_p` that maximum at `K`, `value_{j + m p} <= value_j + m D_p` for any `j` in
+/// `(K - p, K]`, which bounds the horizon's total (take `j + m p = moves`) and the long-run mean
+/// (`D_p / p`). The smallest over the periods up to [`MAX_BOUND_PERIOD`]; `None` when the total
+/// does not fit the ticks' range.
+fn bound_after(values: &[Vec<i64>], moves: u32, score_unit: i64) -> Option<SolveBound> {
+    let last = values.len() - 1;
+    let moves_total = moves as usize;
+    let mut horizon: Option<i128> = None;
+    let mut long_run: Option<(i128, usize)> = None;
+    for period in 1..=last.min(MAX_BOUND_PERIOD) {
+        let most = values[last]
+            .iter()
+            .zip(&values[last - period])
+            .map(|(now, before)| now - before)
+            .max()?;
+        let behind = (last as i64 - moves_total as i64).rem_euclid(period as i64) as usize;
+        let from = last - behind;
+        let repeats = (moves_total - from) / period;
+        let total = values[from][0] as i128 + repeats as i128 * most as i128;
+        horizon = Some(horizon.map_or(total, |best| best.min(total)));
+        // most / period against best_most / best_period, exactly.
+        if long_run.is_none_or(|(best, best_period)| {
+            most as i128 * (best_period as i128) < best * period as i128
+        }) {
+            long_run = Some((most as i128, period));
+        }
+    }
+    let (cycle_units, cycle_moves) = long_run?;
+    Some(SolveBound {
+        layers: last as u32,
+        horizon: Evaluation {
+            moves,
+            total_ticks: i64::try_from(horizon? * score_unit as i128).ok()?,
+        },
+        long_run_cycle_ticks: i64::try_from(cycle_units * score_unit as i128).ok()?,
+        long_run_cycle_moves: cycle_moves as u32,
+    })
+}
+
 /// The interim gait after the last of `choices` (see [`Interim`]); `None` when the settling walk
 /// does not loop within [`MAX_SETTLING_MOVES`].
 fn interim_gait(
@@ -223,7 +317,7 @@ fn solve_horizon_with(
     limits: &OptimumLimits,
     shortcut: bool,
     stop: StopHook,
-    mut interim: Option<InterimHook>,
+    mut progress: Option<ProgressHook>,
     known_long_run: Option<&super::Optimum>,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
     let graph = match Graph::build(model, limits) {
@@ -237,6 +331,7 @@ fn solve_horizon_with(
     let mut choices: Vec<Vec<u16>> = vec![Vec::new()];
     let mut repeat: Option<(usize, i64)> = None;
     let mut best_interim: Option<i64> = None;
+    let mut best_bound: Option<SolveBound> = None;
     for k in 1..=moves as usize {
         let kept = (k as u64 + 1) * n as u64;
         if kept > MAX_HORIZON_CELLS {
@@ -258,18 +353,30 @@ fn solve_horizon_with(
                 break;
             }
         }
-        if let Some(hook) = interim.as_mut()
-            && k < moves as usize
-            && let Some(gait) = interim_gait(model, &graph, &choices, moves as usize)?
-        {
+        let Some(hook) = progress.as_mut() else {
+            continue;
+        };
+        if k == moves as usize {
+            continue;
+        }
+        if let Some(gait) = interim_gait(model, &graph, &choices, moves as usize)? {
             let evaluation = model.evaluate_sections(gait.start(), gait.iterative(), moves, 0);
             if best_interim.is_none_or(|ticks| evaluation.total_ticks > ticks) {
                 best_interim = Some(evaluation.total_ticks);
-                hook(Interim {
+                hook(Progress::Interim(Interim {
                     layers: k as u32,
                     gait,
                     evaluation,
-                });
+                }));
+            }
+        }
+        if let Some(bound) = bound_after(&values, moves, graph.score_unit) {
+            let merged = best_bound.map_or(bound, |best| best.tightest(&bound));
+            let figures =
+                |b: &SolveBound| (b.horizon, b.long_run_cycle_ticks, b.long_run_cycle_moves);
+            if best_bound.is_none_or(|best| figures(&best) != figures(&merged)) {
+                best_bound = Some(merged);
+                hook(Progress::Bound(merged));
             }
         }
     }

@@ -133,6 +133,7 @@ struct Solved {
     model: Model,
     horizon: HorizonOptimum,
     interims: Vec<Interim>,
+    bounds: Vec<SolveBound>,
 }
 
 fn solved_test_models() -> &'static [Solved] {
@@ -141,13 +142,16 @@ fn solved_test_models() -> &'static [Solved] {
         test_models()
             .into_iter()
             .map(|(name, model)| {
-                let mut interims = Vec::new();
+                let (mut interims, mut bounds) = (Vec::new(), Vec::new());
                 let horizon = solve_horizon_unless(
                     &model,
                     MOVES_PER_EVALUATION,
                     &limits(2),
                     &|| false,
-                    Some(&mut |interim| interims.push(interim)),
+                    Some(&mut |progress| match progress {
+                        Progress::Interim(interim) => interims.push(interim),
+                        Progress::Bound(bound) => bounds.push(bound),
+                    }),
                 )
                 .unwrap()
                 .expect("within the limits");
@@ -156,6 +160,7 @@ fn solved_test_models() -> &'static [Solved] {
                     model,
                     horizon,
                     interims,
+                    bounds,
                 }
             })
             .collect()
@@ -371,6 +376,58 @@ fn the_witness_plays_the_horizon_optimum_and_then_the_long_run_optimum() {
 }
 
 #[test]
+fn bounds_during_the_solve_tighten_and_hold() {
+    let mut bounded = 0;
+    for Solved {
+        name,
+        horizon: h,
+        bounds,
+        ..
+    } in solved_test_models()
+    {
+        let long_run = |b: &SolveBound| crate::model::optimum::Gain {
+            cycle_ticks: b.long_run_cycle_ticks,
+            cycle_moves: b.long_run_cycle_moves as u64,
+        };
+        for pair in bounds.windows(2) {
+            let (before, after) = (&pair[0], &pair[1]);
+            assert!(before.layers < after.layers, "{name}");
+            assert!(
+                after.horizon.total_ticks <= before.horizon.total_ticks,
+                "{name}"
+            );
+            assert_ne!(
+                long_run(after).cmp_exact(&long_run(before)),
+                std::cmp::Ordering::Greater,
+                "{name}"
+            );
+            assert!(
+                after.horizon != before.horizon
+                    || long_run(after).cmp_exact(&long_run(before)) != std::cmp::Ordering::Equal,
+                "{name}: a bound is sent only when it tightens"
+            );
+        }
+        for bound in bounds {
+            assert_eq!(bound.horizon.moves, MOVES_PER_EVALUATION);
+            assert!(
+                bound.horizon.total_ticks >= h.evaluation.total_ticks,
+                "{name}: {bound:?} below the optimum {:?}",
+                h.evaluation
+            );
+            assert_ne!(
+                long_run(bound).cmp_exact(&h.long_run.gain),
+                std::cmp::Ordering::Less,
+                "{name}: {bound:?} below the long-run optimum {:?}",
+                h.long_run.gain
+            );
+            assert!(bound.layers < h.layers, "{name}");
+        }
+        bounded += usize::from(bounds.len() >= 2);
+    }
+    assert!(bounded >= 6, "{bounded} models had tightening bounds");
+}
+
+#[test]
 fn interim_gaits_improve_stay_below_the_optimum_and_score_what_they_say() {
     let mut offered_before_the_end = 0;
     for Solved {
@@ -378,6 +435,7 @@ fn interim_gaits_improve_stay_below_the_optimum_and_score_what_they_say() {
         model: m,
         horizon: h,
         interims,
+        ..
     } in solved_test_models()
     {
         for pair in interims.windows(2) {
