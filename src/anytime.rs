@@ -127,8 +127,8 @@ impl Certificate {
 /// no exact solution within `limits` (or does not converge), both are replaced by upper bounds:
 /// per move, the largest one-move score (valid over any horizon), and the duty-factor bound for
 /// the long run. While the 100-move optimum is computed, `progress` gets each interim gait that
-/// beats the ones before it and each tighter bound. Only `Err(OptimumError::Stopped)` (from `stop`) or an invalid
-/// witness is an error.
+/// beats the ones before it and each tighter bound. Only `Err(OptimumError::Stopped)` (from
+/// `stop`) or an invalid witness is an error.
 pub fn certify(
     model: &Model,
     moves: u32,

@@ -46,8 +46,9 @@ pub struct HorizonOptimum {
 
 /// A gait the 100-move solver offers before it is done: after `layers` value functions, layer
 /// `layers`'s best moves until `layers` moves are left, then the exact last layers' best moves,
-/// then layer `layers`'s best moves again, until and around the loop they settle into. Not optimal, but usually within a
-/// percent of it after a few layers (docs/optimum.md, "Interim gaits").
+/// then layer `layers`'s best moves again, until and around the loop they settle into. Not
+/// optimal, but usually within a percent of it after a few layers (docs/optimum.md, "Interim
+/// gaits").
 #[derive(Clone, Debug)]
 pub struct Interim {
     pub layers: u32,
