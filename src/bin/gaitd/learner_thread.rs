@@ -142,8 +142,8 @@ struct Anytime {
     idle: bool,
     /// After a reload the learner keeps its full budget at least until then.
     busy_until: Option<Instant>,
-    /// The solver's bounds so far on the current version (version, horizon, long run), shown
-    /// while it solves.
+    /// The solver's bounds so far (version, horizon, long run), shown while it solves. Kept with
+    /// their version: a model change refreshes the status before it asks for a new solve.
     bounds: Option<(u64, f64, f64)>,
 }
 

@@ -171,8 +171,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 }),
                 Progress::Bound(bound) => bounds.push(BoundSeen {
                     layers: bound.layers,
-                    horizon_fitness: bound.horizon_fitness(),
-                    long_run_fitness: bound.long_run_fitness(),
+                    horizon_fitness: bound.horizon.fitness(),
+                    long_run_fitness: bound.long_run.fitness(),
                     seconds: started.elapsed().as_secs_f64(),
                 }),
             }),

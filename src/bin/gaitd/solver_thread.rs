@@ -169,8 +169,8 @@ impl SolverThread {
                             Progress::Bound(bound) => ToLearner::Bounds {
                                 version,
                                 layers: bound.layers,
-                                horizon_fitness: bound.horizon_fitness(),
-                                long_run_fitness: bound.long_run_fitness(),
+                                horizon_fitness: bound.horizon.fitness(),
+                                long_run_fitness: bound.long_run.fitness(),
                             },
                         });
                     };

@@ -7,8 +7,8 @@
 //! that repetition.
 
 use super::{
-    Graph, NotExact, OptimumError, OptimumLimits, RewardArithmetic, RewardTable, Rewards, StopHook,
-    split_states,
+    Gain, Graph, NotExact, OptimumError, OptimumLimits, RewardArithmetic, RewardTable, Rewards,
+    StopHook, split_states,
 };
 use crate::gait::Gait;
 use crate::model::{Evaluation, Model};
@@ -58,42 +58,28 @@ pub struct Interim {
 }
 
 /// Upper bounds on the answer from the layers computed so far (docs/optimum.md, "Bounds during the
-/// solve"): no gait scores more than `horizon_total_ticks` over the horizon, and none averages
-/// more than `long_run_cycle_ticks / long_run_cycle_moves` ticks per move in the long run.
+/// solve"): no gait scores more than `horizon` over the horizon, and none averages more than
+/// `long_run` in the long run.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub struct SolveBound {
     pub layers: u32,
     pub horizon: Evaluation,
-    pub long_run_cycle_ticks: i64,
-    pub long_run_cycle_moves: u32,
+    pub long_run: Gain,
 }
 
 impl SolveBound {
     /// Each figure the lower of the two (both hold), at the later layer count.
     fn tightest(&self, other: &SolveBound) -> SolveBound {
-        let mut best = *self;
-        best.layers = self.layers.max(other.layers);
-        if other.horizon.total_ticks < best.horizon.total_ticks {
-            best.horizon = other.horizon;
+        SolveBound {
+            layers: self.layers.max(other.layers),
+            horizon: std::cmp::min_by_key(self.horizon, other.horizon, |e| e.total_ticks),
+            long_run: std::cmp::min_by(self.long_run, other.long_run, Gain::cmp_exact),
         }
-        if (other.long_run_cycle_ticks as i128) * (best.long_run_cycle_moves as i128)
-            < (best.long_run_cycle_ticks as i128) * (other.long_run_cycle_moves as i128)
-        {
-            best.long_run_cycle_ticks = other.long_run_cycle_ticks;
-            best.long_run_cycle_moves = other.long_run_cycle_moves;
-        }
-        best
     }
 
-    /// The bound on the 100-move optimum (or whatever horizon), u per move.
-    pub fn horizon_fitness(&self) -> f64 {
-        self.horizon.fitness()
-    }
-
-    /// The bound on the long-run optimum, u per move.
-    pub fn long_run_fitness(&self) -> f64 {
-        self.long_run_cycle_ticks as f64
-            / (self.long_run_cycle_moves as f64 * crate::model::TICKS_PER_UNIT as f64)
+    /// The same figures as `other` (whatever the layer count).
+    fn same_figures(&self, other: &SolveBound) -> bool {
+        (self.horizon, self.long_run) == (other.horizon, other.long_run)
     }
 }
 
@@ -242,7 +228,7 @@ fn bound_after(values: &[Vec<i64>], moves: u32, score_unit: i64) -> Option<Solve
     let last = values.len() - 1;
     let moves_total = moves as usize;
     let mut horizon: Option<i128> = None;
-    let mut long_run: Option<(i128, usize)> = None;
+    let mut long_run: Option<Gain> = None;
     for period in 1..=last.min(MAX_BOUND_PERIOD) {
         let most = values[last]
             .iter()
@@ -254,22 +240,20 @@ fn bound_after(values: &[Vec<i64>], moves: u32, score_unit: i64) -> Option<Solve
         let repeats = (moves_total - from) / period;
         let total = values[from][0] as i128 + repeats as i128 * most as i128;
         horizon = Some(horizon.map_or(total, |best| best.min(total)));
-        // most / period against best_most / best_period, exactly.
-        if long_run.is_none_or(|(best, best_period)| {
-            most as i128 * (best_period as i128) < best * period as i128
-        }) {
-            long_run = Some((most as i128, period));
-        }
+        let gain = Gain {
+            cycle_ticks: most.checked_mul(score_unit)?,
+            cycle_moves: period as u64,
+        };
+        long_run =
+            Some(long_run.map_or(gain, |best| std::cmp::min_by(best, gain, Gain::cmp_exact)));
     }
-    let (cycle_units, cycle_moves) = long_run?;
     Some(SolveBound {
         layers: last as u32,
         horizon: Evaluation {
             moves,
             total_ticks: i64::try_from(horizon? * score_unit as i128).ok()?,
         },
-        long_run_cycle_ticks: i64::try_from(cycle_units * score_unit as i128).ok()?,
-        long_run_cycle_moves: cycle_moves as u32,
+        long_run: long_run?,
     })
 }
 
@@ -373,9 +357,7 @@ fn solve_horizon_with(
         }
         if let Some(bound) = bound_after(&values, moves, graph.score_unit) {
             let merged = best_bound.map_or(bound, |best| best.tightest(&bound));
-            let figures =
-                |b: &SolveBound| (b.horizon, b.long_run_cycle_ticks, b.long_run_cycle_moves);
-            if best_bound.is_none_or(|best| figures(&best) != figures(&merged)) {
+            if best_bound.is_none_or(|best| !best.same_figures(&merged)) {
                 best_bound = Some(merged);
                 hook(Progress::Bound(merged));
             }

@@ -385,10 +385,6 @@ fn bounds_during_the_solve_tighten_and_hold() {
         ..
     } in solved_test_models()
     {
-        let long_run = |b: &SolveBound| crate::model::optimum::Gain {
-            cycle_ticks: b.long_run_cycle_ticks,
-            cycle_moves: b.long_run_cycle_moves as u64,
-        };
         for pair in bounds.windows(2) {
             let (before, after) = (&pair[0], &pair[1]);
             assert!(before.layers < after.layers, "{name}");
@@ -397,13 +393,13 @@ fn bounds_during_the_solve_tighten_and_hold() {
                 "{name}"
             );
             assert_ne!(
-                long_run(after).cmp_exact(&long_run(before)),
+                after.long_run.cmp_exact(&before.long_run),
                 std::cmp::Ordering::Greater,
                 "{name}"
             );
             assert!(
                 after.horizon != before.horizon
-                    || long_run(after).cmp_exact(&long_run(before)) != std::cmp::Ordering::Equal,
+                    || after.long_run.cmp_exact(&before.long_run) != std::cmp::Ordering::Equal,
                 "{name}: a bound is sent only when it tightens"
             );
         }
@@ -415,7 +411,7 @@ fn bounds_during_the_solve_tighten_and_hold() {
                 h.evaluation
             );
             assert_ne!(
-                long_run(bound).cmp_exact(&h.long_run.gain),
+                bound.long_run.cmp_exact(&h.long_run.gain),
                 std::cmp::Ordering::Less,
                 "{name}: {bound:?} below the long-run optimum {:?}",
                 h.long_run.gain
