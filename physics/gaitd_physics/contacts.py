@@ -1,7 +1,7 @@
 """Which feet carry the physics robot, move by move, and how much of the ranking gap that explains.
 
 docs/reality.md section 5 ("What the contacts explain"): the physics robot is traced a tenth of a
-move at a time (which feet touch the floor), and three walking rules are scored against its
+move at a time (which feet touch the floor), and four walking rules are scored against its
 distance on the gaits of section 1:
 
 - *v2*: model version 2 as gaitd computes it (tests/reference_model/model.py);
@@ -12,7 +12,10 @@ distance on the gaits of section 1:
   feet that is highest under the centre of mass (lifted feet are `1` above grounded ones): a
   stance that does not hold the centre tips onto lifted feet, and a balanced edge through the
   centre carries the body alone. `inter` takes the feet common to every such plane, `avg` averages
-  over the planes.
+  over the planes;
+- *transit plane* (`transit_walk`): the lowest plane again, with each foot where its wires have
+  carried it a tenth of a move at a time, so a foot that is lifting or lowering is part way up;
+  from the model's state and capabilities alone, no physics in it.
 """
 
 from __future__ import annotations
@@ -21,13 +24,16 @@ import itertools
 import json
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from fractions import Fraction
 from functools import cache
 from pathlib import Path
 from typing import Any
 
+from .calibrate import LegCapabilities
 from .evaluate import SETTLE_SECONDS
 from .gait import Gait, parse_json
+from .params import NOMINAL_CAPABILITIES
 from .robot import Robot
 from .stats import spearman
 
@@ -117,9 +123,15 @@ def observed_walk(moves: Trace, legs: int) -> float:
 
 
 @cache
-def plane_contacts(stance: int, legs: int, rule: str) -> tuple[frozenset[int], ...]:
-    """The contact sets of the lowest-plane rule for a stance (grounded legs' bits)."""
-    points = [(*foot(leg, legs), 0 if stance >> leg & 1 else 1) for leg in range(legs)]
+def supporting_planes(heights: tuple[Fraction, ...]) -> tuple[frozenset[int], ...]:
+    """The feet on each highest supporting plane, for feet at these heights (u above the plane of
+    the grounded feet; any unit, only their ratios matter): the planes `z = p x + q y + r` through
+    three feet (or the level plane of height 0) with every foot on or above them, highest at the
+    centre of mass `(0, 0)`. Where the body rests when it is rigid and nothing else touches the
+    floor; several planes when the centre lies on an edge they share. Exact (rational arithmetic),
+    so ties are ties."""
+    legs = len(heights)
+    points = [(*foot(leg, legs), heights[leg]) for leg in range(legs)]
     planes: list[tuple[Fraction, Fraction, Fraction]] = [(Fraction(0), Fraction(0), Fraction(0))]
     for a, b, c in itertools.combinations(points, 3):
         # Solve z = p x + q y + r through three points (Cramer's rule, exact).
@@ -142,9 +154,17 @@ def plane_contacts(stance: int, legs: int, rule: str) -> tuple[frozenset[int], .
         for r, p, q in below
         if r == height
     }
+    return tuple(sorted(tight, key=sorted))
+
+
+def plane_contacts(stance: int, legs: int, rule: str) -> tuple[frozenset[int], ...]:
+    """The contact sets of the lowest-plane rule for a stance (grounded legs' bits): lifted feet
+    `1` above grounded ones."""
+    heights = tuple(Fraction(0 if stance >> leg & 1 else 1) for leg in range(legs))
+    tight = supporting_planes(heights)
     if rule == "inter":
         return (frozenset.intersection(*tight),)
-    return tuple(sorted(tight, key=sorted))
+    return tight
 
 
 def plane_walk(gait: Gait, rule: str) -> float:
@@ -165,6 +185,106 @@ def plane_walk(gait: Gait, rule: str) -> float:
     return total / MOVES
 
 
+def quanta(value: float) -> Fraction:
+    """A capability as gaitd's model holds it: whole thousandths of a unit, rounded half away
+    from zero (docs/model.md section 3)."""
+    whole = math.floor(abs(value) * 1000 + 0.5)
+    return Fraction(whole if value >= 0 else -whole, 1000)
+
+
+def _toward(position: Fraction, target: Fraction, reach: Fraction) -> Fraction:
+    """`position` moved at most `reach` towards `target`."""
+    if target >= position:
+        return min(target, position + reach)
+    return max(target, position - reach)
+
+
+@dataclass(frozen=True)
+class Axes:
+    """One leg's capabilities in u, exact (as gaitd's model holds them)."""
+
+    max_up: Fraction
+    max_down: Fraction
+    max_back: Fraction
+    vertical_rate: Fraction
+    horizontal_rate: Fraction
+    lift_time: Fraction
+
+
+@cache
+def _transit_move(
+    q: tuple[Axes, ...],
+    up: tuple[Fraction, ...],
+    new_up: tuple[Fraction, ...],
+    back: tuple[Fraction, ...],
+    new_back: tuple[Fraction, ...],
+    samples: int,
+) -> Fraction:
+    """The body's travel in one move under the transit-plane rule (see `transit_walk`)."""
+    total = Fraction(0)
+    for part in range(samples):
+        start, end = Fraction(part, samples), Fraction(part + 1, samples)
+        middle = (start + end) / 2
+        heights = []
+        for leg, c in enumerate(q):
+            if c.lift_time == 0:
+                heights.append(new_up[leg])
+                continue
+            speed = c.vertical_rate / min(Fraction(1), c.lift_time)
+            heights.append(_toward(up[leg], new_up[leg], speed * middle))
+        carrying = frozenset.intersection(*supporting_planes(tuple(heights)))
+        travel = [
+            _toward(back[leg], new_back[leg], q[leg].horizontal_rate * end)
+            - _toward(back[leg], new_back[leg], q[leg].horizontal_rate * start)
+            for leg in sorted(carrying)
+        ]
+        if travel:
+            total += sum(travel) / len(travel)
+    return total
+
+
+def transit_walk(
+    words: Sequence[int], caps: Sequence[LegCapabilities], samples: int = SAMPLES_PER_MOVE
+) -> float:
+    """Mean u per move under the *transit plane* rule: each move is cut into `samples` equal
+    parts; in each, every foot is where its wires have carried it at the part's middle (a lift or
+    lowering travels at `vertical_rate / min(1, lift_time)` u per move until it is done, so a
+    foot in transit is part way up), the body rests on the feet common to the highest supporting
+    planes of those feet (`supporting_planes`), and it moves with their mean backward travel in
+    that part (a foot travels at its `horizontal_rate` until it arrives). The legs' positions
+    between moves follow gaitd's automata (docs/model.md section 3) from the relaxed state."""
+    q = tuple(
+        Axes(
+            quanta(c.max_up),
+            quanta(c.max_down),
+            quanta(c.max_back),
+            quanta(c.vertical_rate),
+            quanta(c.horizontal_rate),
+            quanta(c.lift_time),
+        )
+        for c in caps
+    )
+    up = tuple(c.max_down for c in q)
+    back = tuple(Fraction(0) for _ in q)
+    total = Fraction(0)
+    for word in words:
+        new_up = tuple(
+            min(up[leg] + c.vertical_rate, c.max_up)
+            if word >> (2 * leg) & 1
+            else max(up[leg] - c.vertical_rate, c.max_down)
+            for leg, c in enumerate(q)
+        )
+        new_back = tuple(
+            min(back[leg] + c.horizontal_rate, c.max_back)
+            if word >> (2 * leg + 1) & 1
+            else max(back[leg] - c.horizontal_rate, Fraction(0))
+            for leg, c in enumerate(q)
+        )
+        total += _transit_move(q, up, new_up, back, new_back, samples)
+        up, back = new_up, new_back
+    return float(total / len(words)) if words else 0.0
+
+
 def report(repo: Path) -> dict[str, Any]:
     """Section 1's distinct gaits: traced in physics, scored by each rule."""
     from .judge import load_reference_model
@@ -175,6 +295,7 @@ def report(repo: Path) -> dict[str, Any]:
     for legs in (6, 8):
         robot = Robot(legs)
         caps = reference.default_capabilities(legs)
+        defaults = [LegCapabilities(**NOMINAL_CAPABILITIES) for _ in range(legs)]
         seen: set[str] = set()
         rows = []
         hits = {"inter": 0, "stance": 0}
@@ -201,6 +322,7 @@ def report(repo: Path) -> dict[str, Any]:
                     "observed": observed_walk(moves, legs),
                     "inter": plane_walk(gait, "inter"),
                     "avg": plane_walk(gait, "avg"),
+                    "transit": transit_walk(list(gait.activations(MOVES)), defaults),
                 }
             )
         physics = [r["physics_m"] for r in rows]
@@ -208,7 +330,7 @@ def report(repo: Path) -> dict[str, Any]:
             "gaits": len(rows),
             "rho": {
                 rule: spearman([r[rule] for r in rows], physics)
-                for rule in ("v2", "observed", "inter", "avg")
+                for rule in ("v2", "observed", "inter", "avg", "transit")
             },
             "end_of_move_contacts_equal": {k: v / moves_seen for k, v in hits.items()},
             "rows": rows,

@@ -323,6 +323,7 @@ def reference_ranking(repo: Path) -> dict[str, Any]:
                 "turn": float(v2["turn"]),
                 "mm_s": float(p["speed_m_s"]) * 1000.0,
                 "heading_deg": float(p["heading_deg"]),
+                "gait": p["gait"],
             }
         points = list(seen.values())
         top = _top_tenth(points)
@@ -338,6 +339,80 @@ def reference_ranking(repo: Path) -> dict[str, Any]:
             "points": points,
         }
     return result
+
+
+def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, Any]:
+    """The transit-plane rule (contacts.transit_walk) against version 2, first on section 1's
+    distinct gaits (the sample the rule was chosen on; physics saved in docs/reality/points.json),
+    then held out: robots and gaits it was not chosen on. Each robot of the robustness variants
+    (healthy and with leg 0 disabled) and of the damage catalogue, plus the nominal eight-legged
+    one, is calibrated; both rules score new random gaits (another seed than section 1's) and the
+    references on that measurement, and physics walks them."""
+    from .contacts import transit_walk
+
+    reference = load_reference_model(repo)
+    saved = reference_ranking(repo)
+    in_sample: dict[str, Any] = {}
+    for legs in (6, 8):
+        defaults = calibrate_defaults(legs)
+        rows = saved[str(legs)]["points"]
+        for row in rows:
+            gait = parse_json(json.dumps(row["gait"]))
+            row["transit"] = transit_walk(list(gait.activations(MOVES)), defaults)
+        in_sample[str(legs)] = _rule_figures(rows)
+        log(f"in sample, {legs} legs: {in_sample[str(legs)]}")
+    robots: list[tuple[int, str, list[str], dict[str, float]]] = [
+        (6, f"{label}, {'leg 0 disabled' if damage else 'healthy'}", damage, changes)
+        for label, changes in VARIANTS
+        for damage in ([], ["leg=0,lift=frozen"])
+    ]
+    robots += [(legs, label, damage, {}) for legs, label, damage in CATALOGUE]
+    robots.append((8, "eight legs, nominal", [], {}))
+    held_out = []
+    for index, (legs, label, damage, changes) in enumerate(robots):
+        use_variant(changes)
+        measured = calibrate(legs, parse_damages(damage, legs))
+        caps = reference.parse_capabilities(capability_toml(legs, measured), legs)
+        gaits = random_gaits(legs, n_random, RANDOM_SEED + 1000 * (index + 1))
+        gaits += list(reference_gaits(legs).values())
+        outcomes = physics.run(legs, gaits, damage, changes)
+        rows = []
+        for gait, outcome in zip(gaits, outcomes, strict=True):
+            model_gait = reference.Gait(legs, list(gait.start), list(gait.iterative))
+            rows.append(
+                {
+                    "model": float(
+                        reference.evaluate(model_gait, caps, MOVES, model="v2")["fitness"]
+                    ),
+                    "transit": transit_walk(list(gait.activations(MOVES)), measured),
+                    "mm_s": mm_s(outcome),
+                }
+            )
+        figures = {"legs": legs, "robot": label, "damage": damage, "changes": changes}
+        figures.update(_rule_figures(rows))
+        log(f"held out: {figures}")
+        held_out.append(figures)
+    use_variant({})
+    return {"in_sample": in_sample, "held_out": held_out}
+
+
+def calibrate_defaults(legs: int) -> list[Any]:
+    """gaitd's default capabilities (docs/model.md section 3) for every leg."""
+    from .calibrate import LegCapabilities
+    from .params import NOMINAL_CAPABILITIES
+
+    return [LegCapabilities(**NOMINAL_CAPABILITIES) for _ in range(legs)]
+
+
+def _rule_figures(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Spearman of each rule against physics, over all gaits and over each rule's own top tenth."""
+    out: dict[str, Any] = {"gaits": len(rows)}
+    for rule in ("model", "transit"):
+        top = sorted(rows, key=lambda r: -r[rule])[: max(5, math.ceil(len(rows) / 10))]
+        name = "v2" if rule == "model" else rule
+        out[f"{name}_all"] = _rho(rows, rule, "mm_s")
+        out[f"{name}_top"] = _rho(top, rule, "mm_s")
+    return out
 
 
 def _phase_rows(bins: Binaries, physics: Physics) -> list[list[float]]:
@@ -363,7 +438,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m gaitd_physics.judge", description=__doc__)
     parser.add_argument(
         "--part",
-        choices=["ranking", "reference-ranking", "contacts", "damages", "robustness", "phases"],
+        choices=[
+            "ranking",
+            "reference-ranking",
+            "contacts",
+            "transit",
+            "damages",
+            "robustness",
+            "phases",
+        ],
         required=True,
     )
     parser.add_argument("--repo", default=".")
@@ -397,6 +480,8 @@ def main(argv: list[str] | None = None) -> int:
             value = damages(bins, physics, args.random, args.generations, log)
         elif args.part == "robustness":
             value = robustness(bins, physics, args.random, args.generations, log)
+        elif args.part == "transit":
+            value = transit(repo, physics, args.random, log)
         else:
             value = _phase_rows(bins, physics)
         physics.close()

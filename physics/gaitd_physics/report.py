@@ -160,8 +160,8 @@ class Binaries:
         return json.loads(self.run(self.gaitd, "optimum", "--legs", str(legs), "--json"))
 
 
-def random_gaits(legs: int, count: int) -> list[Gait]:
-    rng = np.random.default_rng(RANDOM_SEED + legs)
+def random_gaits(legs: int, count: int, seed: int = RANDOM_SEED) -> list[Gait]:
+    rng = np.random.default_rng(seed + legs)
     gaits = []
     for _ in range(count):
         start_len = int(rng.integers(0, 3))

@@ -2,7 +2,17 @@
 
 from __future__ import annotations
 
-from gaitd_physics.contacts import observed_walk, plane_contacts, plane_walk
+from dataclasses import replace
+from fractions import Fraction
+
+from gaitd_physics.calibrate import LegCapabilities
+from gaitd_physics.contacts import (
+    observed_walk,
+    plane_contacts,
+    plane_walk,
+    supporting_planes,
+    transit_walk,
+)
 from gaitd_physics.gait import Gait
 
 
@@ -43,3 +53,58 @@ def test_the_tripod_walks_under_the_plane_rule() -> None:
     tripod = Gait(6, (), (a, a, b, b))
     one_move_phases = Gait(6, (), (a, b))
     assert plane_walk(tripod, "inter") > plane_walk(one_move_phases, "inter")
+
+
+DEFAULTS = LegCapabilities(
+    max_up=10.0,
+    max_down=0.0,
+    max_back=20.0,
+    vertical_rate=10.0,
+    horizontal_rate=10.0,
+    lift_time=1.0,
+)
+# The tripod's two words: legs 0, 3, 4 lift and swing forward while 1, 2, 5 stay down and pull
+# back, and the other way round.
+TRIPOD_A, TRIPOD_B = 0b100101101001, 0b011010010110
+
+
+def test_all_feet_down_move_the_body_with_their_stroke() -> None:
+    all_back = sum(1 << (2 * leg + 1) for leg in range(6))
+    assert transit_walk([all_back, all_back], [DEFAULTS] * 6) == 10.0
+    # The stroke is spent: a third move adds nothing.
+    assert transit_walk([all_back] * 3, [DEFAULTS] * 6) == 20.0 / 3
+
+
+def test_a_switch_hands_the_body_over_when_the_feet_cross() -> None:
+    # Steady moves push 10 u; at a switch the old group carries until the feet cross halfway
+    # (dragging 5 u back as it swings forward) and the new one pushes 5 u after that.
+    legs = [DEFAULTS] * 6
+    assert transit_walk([TRIPOD_A, TRIPOD_A, TRIPOD_B, TRIPOD_B], legs) == 7.5
+    # Switching every move leaves only the first move's push.
+    assert transit_walk([TRIPOD_A, TRIPOD_B, TRIPOD_A, TRIPOD_B], legs) == 2.5
+
+
+def test_quick_lifts_hand_over_early() -> None:
+    # Lifts of a quarter move cross at an eighth: the middle of the first tenth is before it
+    # (the old group drags 1 u), every later tenth after it (the new group pushes 9 u).
+    quick = [replace(DEFAULTS, lift_time=0.25)] * 6
+    assert transit_walk([TRIPOD_A, TRIPOD_A, TRIPOD_B, TRIPOD_B], quick) == 9.5
+
+
+def test_the_body_tips_onto_feet_held_up() -> None:
+    # Only the front pair down: the body pitches back onto the rear feet, whatever holds them up
+    # (a lift, or a jammed lift wire as in gaitd's disabled leg).
+    up, down = Fraction(10), Fraction(0)
+    carried = frozenset.intersection(*supporting_planes((down, down, up, up, up, up)))
+    assert carried == frozenset({0, 1, 4, 5})
+    # A leg that never reaches the ground still pushes when the body rests on it: legs 2, 3, 5
+    # lift and stay up, leg 4 is jammed up and pulls back, the front pair stays down. In the
+    # first move the body rests on the front pair and leg 5, still rising; in the second it rests
+    # on the front pair and both rear feet, and moves with the mean of those four: leg 4's 10 u
+    # over four feet.
+    jammed = replace(DEFAULTS, max_down=10.0)
+    legs = [DEFAULTS] * 4 + [jammed, DEFAULTS]
+    lift_2_3_5 = sum(1 << (2 * leg) for leg in (2, 3, 5))
+    pull_4 = 1 << (2 * 4 + 1)
+    assert transit_walk([lift_2_3_5 | pull_4] * 2, legs) == (0 + 10 / 4) / 2
+    assert transit_walk([lift_2_3_5] * 2, legs) == 0.0
