@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import random
 import sys
 import tempfile
 from collections.abc import Callable
@@ -396,6 +397,193 @@ def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, 
     return {"in_sample": in_sample, "held_out": held_out}
 
 
+# The search under the transit-plane rule: population, children per generation, generations per
+# body plan (eight legs cost about three times as much per evaluation).
+TRANSIT_POPULATION = 24
+TRANSIT_GENERATIONS = {6: 60, 8: 40}
+
+
+def _transit_search(
+    caps: list[Any], seeds: list[Gait], generations: int, rng: random.Random
+) -> tuple[float, Gait]:
+    """A plain evolutionary search with the transit-plane rule as fitness: truncation to the best
+    `TRANSIT_POPULATION` distinct gaits, children by one-point crossover of the iterative sections
+    (30 %) and mutation (bit flips, a word repeated, dropped or added to the start section)."""
+    from .contacts import transit_walk
+
+    legs = seeds[0].legs
+    bits = 2 * legs
+
+    def fitness(gait: Gait) -> float:
+        return transit_walk(list(gait.activations(MOVES)), caps)
+
+    def mutate(gait: Gait) -> Gait:
+        start, iterative = list(gait.start), list(gait.iterative)
+        roll = rng.random()
+        if roll < 0.6:
+            for _ in range(rng.randint(1, 3)):
+                section = iterative if (not start or rng.random() < 0.8) else start
+                i = rng.randrange(len(section))
+                section[i] ^= 1 << rng.randrange(bits)
+        elif roll < 0.75 and len(iterative) < 8:
+            i = rng.randrange(len(iterative))
+            iterative.insert(i, iterative[i])
+        elif roll < 0.85 and len(iterative) > 1:
+            del iterative[rng.randrange(len(iterative))]
+        elif roll < 0.93 and len(start) < 2:
+            start.append(rng.randrange(1 << bits))
+        elif start:
+            del start[rng.randrange(len(start))]
+        else:
+            i = rng.randrange(len(iterative))
+            iterative[i] ^= 1 << rng.randrange(bits)
+        return Gait(legs, tuple(start), tuple(iterative))
+
+    def cross(a: Gait, b: Gait) -> Gait:
+        i, j = rng.randint(0, len(a.iterative)), rng.randint(0, len(b.iterative))
+        iterative = (a.iterative[:i] + b.iterative[j:])[:8] or a.iterative
+        return Gait(legs, a.start, iterative)
+
+    population = sorted(((fitness(g), g) for g in seeds), key=lambda t: -t[0])
+    population = population[:TRANSIT_POPULATION]
+    half = TRANSIT_POPULATION // 2
+    for _ in range(generations):
+        children = []
+        for _ in range(TRANSIT_POPULATION):
+            parent = rng.choice(population[:half])[1]
+            if rng.random() < 0.3:
+                parent = cross(parent, rng.choice(population[:half])[1])
+            children.append(mutate(parent))
+        population += [(fitness(c), c) for c in children]
+        population.sort(key=lambda t: -t[0])
+        distinct: dict[tuple[Any, Any], tuple[float, Gait]] = {}
+        for f, g in population:
+            distinct.setdefault((g.start, g.iterative), (f, g))
+        population = list(distinct.values())[:TRANSIT_POPULATION]
+    return population[0]
+
+
+def transit_adaptation(repo: Path, log: Log) -> list[dict[str, Any]]:
+    """Would a model with the transit-plane rule adapt? Per body plan: search the healthy robot's
+    nominal model (the *unadapted* gait, what the daemon would stream before a measurement), then
+    per damage of the catalogue the damaged robot's calibrated model (*adapted*), seeded from the
+    references, random gaits, version 2's witnesses and the unadapted gait; physics walks both on
+    the damaged robot. Version 2's figures from docs/reality/judge-damages.json stand beside."""
+    from .contacts import transit_walk
+    from .evaluate import Evaluator
+
+    saved = json.loads((repo / "docs/reality/judge-damages.json").read_text())
+    rows: list[dict[str, Any]] = []
+    for legs in (6, 8):
+        rng = random.Random(legs)
+        generations = TRANSIT_GENERATIONS[legs]
+        seeds = list(reference_gaits(legs).values()) + random_gaits(legs, 40, RANDOM_SEED + 5000)
+        seeds += [
+            parse_json(json.dumps(w["gait"]))
+            for case in saved
+            if case["legs"] == legs
+            for w in case["witnesses"]
+        ]
+        healthy_fit, unadapted = _transit_search(calibrate_defaults(legs), seeds, generations, rng)
+        healthy = Evaluator(legs).run(unadapted)
+        rows.append(
+            {
+                "legs": legs,
+                "label": "healthy",
+                "transit": healthy_fit,
+                "gait": json.loads(unadapted.to_json()),
+                "mm_s": healthy.speed_m_s * 1000,
+                "heading_deg": healthy.heading_deg,
+            }
+        )
+        log(f"{legs} legs healthy: {rows[-1]}")
+        for plan, label, damage in CATALOGUE:
+            if plan != legs:
+                continue
+            damages = parse_damages(damage, legs)
+            measured = calibrate(legs, damages)
+            case = next(c for c in saved if c["label"] == label)
+            witnesses = [parse_json(json.dumps(w["gait"])) for w in case["witnesses"]]
+            fit, adapted = _transit_search(
+                measured, seeds + witnesses + [unadapted], generations, rng
+            )
+            robot = Evaluator(legs, damages)
+            walked, before = robot.run(adapted), robot.run(unadapted)
+            rows.append(
+                {
+                    "legs": legs,
+                    "label": label,
+                    "damage": damage,
+                    "transit": fit,
+                    "unadapted_transit": transit_walk(list(unadapted.activations(MOVES)), measured),
+                    "gait": json.loads(adapted.to_json()),
+                    "adapted_mm_s": walked.speed_m_s * 1000,
+                    "adapted_heading_deg": walked.heading_deg,
+                    "unadapted_mm_s": before.speed_m_s * 1000,
+                    "unadapted_heading_deg": before.heading_deg,
+                    "v2_adapted_mm_s": max(w["mm_s"] for w in case["witnesses"]),
+                    "v2_unadapted_mm_s": case["unadapted_mm_s"],
+                }
+            )
+            log(f"{legs} legs, {label}: {rows[-1]}")
+    return rows
+
+
+def transit_robustness(repo: Path, log: Log) -> list[dict[str, Any]]:
+    """`transit_adaptation` over the robustness table's robots: the unadapted gait is the
+    transit rule's best on the nominal six-legged model (the same search as there), the adapted
+    one its best on each variant's calibrated model, healthy and with leg 0 disabled; physics
+    walks both on the variant. Version 2's figures from docs/reality/judge-robustness.json stand
+    beside."""
+    from .evaluate import Evaluator
+
+    saved = json.loads((repo / "docs/reality/judge-robustness.json").read_text())
+    damages_saved = json.loads((repo / "docs/reality/judge-damages.json").read_text())
+    legs = 6
+    rng = random.Random(legs)
+    generations = TRANSIT_GENERATIONS[legs]
+    seeds = list(reference_gaits(legs).values()) + random_gaits(legs, 40, RANDOM_SEED + 5000)
+    seeds += [
+        parse_json(json.dumps(w["gait"]))
+        for case in damages_saved
+        if case["legs"] == legs
+        for w in case["witnesses"]
+    ]
+    _, unadapted = _transit_search(calibrate_defaults(legs), seeds, generations, rng)
+    rows: list[dict[str, Any]] = []
+    for label, changes in VARIANTS:
+        for damage in ([], ["leg=0,lift=frozen"]):
+            use_variant(changes)
+            damages = parse_damages(damage, legs)
+            measured = calibrate(legs, damages)
+            case = next(c for c in saved if c["label"] == label and c["damage"] == damage)
+            witnesses = [parse_json(json.dumps(w["gait"])) for w in case["witnesses"]]
+            fit, adapted = _transit_search(
+                measured, seeds + witnesses + [unadapted], generations, rng
+            )
+            robot = Evaluator(legs, damages)
+            walked, before = robot.run(adapted), robot.run(unadapted)
+            rows.append(
+                {
+                    "label": label,
+                    "damage": damage,
+                    "changes": changes,
+                    "transit": fit,
+                    "gait": json.loads(adapted.to_json()),
+                    "adapted_mm_s": walked.speed_m_s * 1000,
+                    "adapted_heading_deg": walked.heading_deg,
+                    "unadapted_mm_s": before.speed_m_s * 1000,
+                    "unadapted_heading_deg": before.heading_deg,
+                    "v2_adapted_mm_s": max(w["mm_s"] for w in case["witnesses"]),
+                    "v2_unadapted_mm_s": case["unadapted_mm_s"],
+                    "v2_search_best_mm_s": case["search_best_mm_s"],
+                }
+            )
+            log(f"{label}, {damage or 'healthy'}: {rows[-1]}")
+    use_variant({})
+    return rows
+
+
 def calibrate_defaults(legs: int) -> list[Any]:
     """gaitd's default capabilities (docs/model.md section 3) for every leg."""
     from .calibrate import LegCapabilities
@@ -443,6 +631,8 @@ def main(argv: list[str] | None = None) -> int:
             "reference-ranking",
             "contacts",
             "transit",
+            "transit-adaptation",
+            "transit-robustness",
             "damages",
             "robustness",
             "phases",
@@ -459,6 +649,14 @@ def main(argv: list[str] | None = None) -> int:
     repo = Path(args.repo).resolve()
     if args.part == "reference-ranking":
         Path(args.out).write_text(json.dumps(reference_ranking(repo), indent=1))
+        return 0
+    if args.part in ("transit-adaptation", "transit-robustness"):
+
+        def progress(message: str) -> None:
+            print(message, file=sys.stderr, flush=True)
+
+        part = transit_adaptation if args.part == "transit-adaptation" else transit_robustness
+        Path(args.out).write_text(json.dumps(part(repo, progress), indent=1))
         return 0
     if args.part == "contacts":
         from .contacts import report as contacts_report
