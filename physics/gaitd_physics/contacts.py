@@ -219,9 +219,12 @@ def _transit_move(
     back: tuple[Fraction, ...],
     new_back: tuple[Fraction, ...],
     samples: int,
-) -> Fraction:
-    """The body's travel in one move under the transit-plane rule (see `transit_walk`)."""
+) -> tuple[Fraction, Fraction]:
+    """One move under the transit-plane rule (see `transit_walk`): the body's travel, and its
+    turning push (the carrying right feet's mean travel minus the carrying left feet's, summed
+    over the parts; a side with no carrying foot counts 0)."""
     total = Fraction(0)
+    turn = Fraction(0)
     for part in range(samples):
         start, end = Fraction(part, samples), Fraction(part + 1, samples)
         middle = (start + end) / 2
@@ -233,26 +236,47 @@ def _transit_move(
             speed = c.vertical_rate / min(Fraction(1), c.lift_time)
             heights.append(_toward(up[leg], new_up[leg], speed * middle))
         carrying = frozenset.intersection(*supporting_planes(tuple(heights)))
-        travel = [
-            _toward(back[leg], new_back[leg], q[leg].horizontal_rate * end)
+        travel = {
+            leg: _toward(back[leg], new_back[leg], q[leg].horizontal_rate * end)
             - _toward(back[leg], new_back[leg], q[leg].horizontal_rate * start)
-            for leg in sorted(carrying)
-        ]
+            for leg in carrying
+        }
         if travel:
-            total += sum(travel) / len(travel)
-    return total
+            total += sum(travel.values()) / len(travel)
+        sides = [[t for leg, t in travel.items() if leg % 2 == side] for side in (0, 1)]
+        right, left = (sum(side) / len(side) if side else Fraction(0) for side in sides)
+        turn += right - left
+    return total, turn
 
 
-def transit_walk(
+@dataclass(frozen=True)
+class TransitWalk:
+    """A walk under the transit-plane rule: mean travel per move (u) and the summed turning push
+    (u; positive = the right side pushes more, which turns the robot left)."""
+
+    forward: float
+    turn: float
+
+    def straight_forward(self, moves: int, track_u: float) -> float:
+        """The mean travel per move along the initial heading, for a robot whose feet sit
+        `track_u` apart across the body: the push difference turns it by `turn / track_u`
+        radians over the walk, and a steady turn by `θ` keeps `sin θ / θ` of the distance."""
+        if moves == 0:
+            return 0.0
+        angle = self.turn / track_u
+        return self.forward * (math.sin(angle) / angle if angle else 1.0)
+
+
+def transit_trace(
     words: Sequence[int], caps: Sequence[LegCapabilities], samples: int = SAMPLES_PER_MOVE
-) -> float:
-    """Mean u per move under the *transit plane* rule: each move is cut into `samples` equal
-    parts; in each, every foot is where its wires have carried it at the part's middle (a lift or
-    lowering travels at `vertical_rate / min(1, lift_time)` u per move until it is done, so a
-    foot in transit is part way up), the body rests on the feet common to the highest supporting
-    planes of those feet (`supporting_planes`), and it moves with their mean backward travel in
-    that part (a foot travels at its `horizontal_rate` until it arrives). The legs' positions
-    between moves follow gaitd's automata (docs/model.md section 3) from the relaxed state."""
+) -> TransitWalk:
+    """The walk under the *transit plane* rule: each move is cut into `samples` equal parts; in
+    each, every foot is where its wires have carried it at the part's middle (a lift or lowering
+    travels at `vertical_rate / min(1, lift_time)` u per move until it is done, so a foot in
+    transit is part way up), the body rests on the feet common to the highest supporting planes of
+    those feet (`supporting_planes`), and it moves with their mean backward travel in that part (a
+    foot travels at its `horizontal_rate` until it arrives). The legs' positions between moves
+    follow gaitd's automata (docs/model.md section 3) from the relaxed state."""
     q = tuple(
         Axes(
             quanta(c.max_up),
@@ -267,6 +291,7 @@ def transit_walk(
     up = tuple(c.max_down for c in q)
     back = tuple(Fraction(0) for _ in q)
     total = Fraction(0)
+    turn = Fraction(0)
     for word in words:
         new_up = tuple(
             min(up[leg] + c.vertical_rate, c.max_up)
@@ -280,9 +305,19 @@ def transit_walk(
             else max(back[leg] - c.horizontal_rate, Fraction(0))
             for leg, c in enumerate(q)
         )
-        total += _transit_move(q, up, new_up, back, new_back, samples)
+        travel, push = _transit_move(q, up, new_up, back, new_back, samples)
+        total += travel
+        turn += push
         up, back = new_up, new_back
-    return float(total / len(words)) if words else 0.0
+    forward = float(total / len(words)) if words else 0.0
+    return TransitWalk(forward=forward, turn=float(turn))
+
+
+def transit_walk(
+    words: Sequence[int], caps: Sequence[LegCapabilities], samples: int = SAMPLES_PER_MOVE
+) -> float:
+    """Mean u per move under the transit-plane rule (`transit_trace`)."""
+    return transit_trace(words, caps, samples).forward
 
 
 def report(repo: Path) -> dict[str, Any]:

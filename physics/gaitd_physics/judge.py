@@ -23,6 +23,7 @@ import numpy as np
 from .calibrate import calibrate, capability_toml
 from .damage import parse_damages
 from .gait import Gait, alternating, parse_json, reference_gaits
+from .params import METRES_PER_UNIT, parameters
 from .report import (
     CATALOGUE,
     MOVES,
@@ -349,7 +350,7 @@ def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, 
     (healthy and with leg 0 disabled) and of the damage catalogue, plus the nominal eight-legged
     one, is calibrated; both rules score new random gaits (another seed than section 1's) and the
     references on that measurement, and physics walks them."""
-    from .contacts import transit_walk
+    from .contacts import transit_trace
 
     reference = load_reference_model(repo)
     saved = reference_ranking(repo)
@@ -359,7 +360,8 @@ def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, 
         rows = saved[str(legs)]["points"]
         for row in rows:
             gait = parse_json(json.dumps(row["gait"]))
-            row["transit"] = transit_walk(list(gait.activations(MOVES)), defaults)
+            walk = transit_trace(list(gait.activations(MOVES)), defaults)
+            row["transit"], row["transit_turn"] = walk.forward, walk.turn
         in_sample[str(legs)] = _rule_figures(rows)
         log(f"in sample, {legs} legs: {in_sample[str(legs)]}")
     robots: list[tuple[int, str, list[str], dict[str, float]]] = [
@@ -380,13 +382,16 @@ def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, 
         rows = []
         for gait, outcome in zip(gaits, outcomes, strict=True):
             model_gait = reference.Gait(legs, list(gait.start), list(gait.iterative))
+            v2 = reference.evaluate(model_gait, caps, MOVES, model="v2")
+            walk = transit_trace(list(gait.activations(MOVES)), measured)
             rows.append(
                 {
-                    "model": float(
-                        reference.evaluate(model_gait, caps, MOVES, model="v2")["fitness"]
-                    ),
-                    "transit": transit_walk(list(gait.activations(MOVES)), measured),
+                    "model": float(v2["fitness"]),
+                    "turn": float(v2["turn"]),
+                    "transit": walk.forward,
+                    "transit_turn": walk.turn,
                     "mm_s": mm_s(outcome),
+                    "heading_deg": float(outcome["heading_deg"]),
                 }
             )
         figures = {"legs": legs, "robot": label, "damage": damage, "changes": changes}
@@ -404,18 +409,25 @@ TRANSIT_GENERATIONS = {6: 60, 8: 40}
 
 
 def _transit_search(
-    caps: list[Any], seeds: list[Gait], generations: int, rng: random.Random
+    caps: list[Any],
+    seeds: list[Gait],
+    generations: int,
+    rng: random.Random,
+    track_u: float | None = None,
 ) -> tuple[float, Gait]:
-    """A plain evolutionary search with the transit-plane rule as fitness: truncation to the best
-    `TRANSIT_POPULATION` distinct gaits, children by one-point crossover of the iterative sections
-    (30 %) and mutation (bit flips, a word repeated, dropped or added to the start section)."""
-    from .contacts import transit_walk
+    """A plain evolutionary search with the transit-plane rule as fitness (its travel per move,
+    or with `track_u` its travel along the initial heading, `TransitWalk.straight_forward`):
+    truncation to the best `TRANSIT_POPULATION` distinct gaits, children by one-point crossover of
+    the iterative sections (30 %) and mutation (bit flips, a word repeated, dropped or added to the
+    start section)."""
+    from .contacts import transit_trace
 
     legs = seeds[0].legs
     bits = 2 * legs
 
     def fitness(gait: Gait) -> float:
-        return transit_walk(list(gait.activations(MOVES)), caps)
+        walk = transit_trace(list(gait.activations(MOVES)), caps)
+        return walk.forward if track_u is None else walk.straight_forward(MOVES, track_u)
 
     def mutate(gait: Gait) -> Gait:
         start, iterative = list(gait.start), list(gait.iterative)
@@ -463,13 +475,22 @@ def _transit_search(
     return population[0]
 
 
-def transit_adaptation(repo: Path, log: Log) -> list[dict[str, Any]]:
+def track_width_u(legs: int) -> float:
+    """How far apart across the body the feet sit, in model units: the robot's geometry, as a
+    tape measure would give it (docs/reality.md's parameter table)."""
+    p = parameters(legs)
+    return (p.body_width + 2 * p.hip_to_foot_lateral) / METRES_PER_UNIT
+
+
+def transit_adaptation(repo: Path, log: Log, straight: bool = False) -> list[dict[str, Any]]:
     """Would a model with the transit-plane rule adapt? Per body plan: search the healthy robot's
     nominal model (the *unadapted* gait, what the daemon would stream before a measurement), then
     per damage of the catalogue the damaged robot's calibrated model (*adapted*), seeded from the
     references, random gaits, version 2's witnesses and the unadapted gait; physics walks both on
-    the damaged robot. Version 2's figures from docs/reality/judge-damages.json stand beside."""
-    from .contacts import transit_walk
+    the damaged robot. Version 2's figures from docs/reality/judge-damages.json stand beside.
+    With `straight`, every search scores the travel along the initial heading instead (the
+    turning push turning the robot by `turn / track_width_u` radians)."""
+    from .contacts import transit_trace
     from .evaluate import Evaluator
 
     saved = json.loads((repo / "docs/reality/judge-damages.json").read_text())
@@ -477,6 +498,12 @@ def transit_adaptation(repo: Path, log: Log) -> list[dict[str, Any]]:
     for legs in (6, 8):
         rng = random.Random(legs)
         generations = TRANSIT_GENERATIONS[legs]
+        track = track_width_u(legs) if straight else None
+
+        def predicted_heading_deg(gait: Gait, caps: list[Any]) -> float:
+            walk = transit_trace(list(gait.activations(MOVES)), caps)
+            return math.degrees(walk.turn / track_width_u(gait.legs))
+
         seeds = list(reference_gaits(legs).values()) + random_gaits(legs, 40, RANDOM_SEED + 5000)
         seeds += [
             parse_json(json.dumps(w["gait"]))
@@ -484,7 +511,9 @@ def transit_adaptation(repo: Path, log: Log) -> list[dict[str, Any]]:
             if case["legs"] == legs
             for w in case["witnesses"]
         ]
-        healthy_fit, unadapted = _transit_search(calibrate_defaults(legs), seeds, generations, rng)
+        healthy_fit, unadapted = _transit_search(
+            calibrate_defaults(legs), seeds, generations, rng, track
+        )
         healthy = Evaluator(legs).run(unadapted)
         rows.append(
             {
@@ -494,6 +523,7 @@ def transit_adaptation(repo: Path, log: Log) -> list[dict[str, Any]]:
                 "gait": json.loads(unadapted.to_json()),
                 "mm_s": healthy.speed_m_s * 1000,
                 "heading_deg": healthy.heading_deg,
+                "predicted_heading_deg": predicted_heading_deg(unadapted, calibrate_defaults(legs)),
             }
         )
         log(f"{legs} legs healthy: {rows[-1]}")
@@ -505,7 +535,7 @@ def transit_adaptation(repo: Path, log: Log) -> list[dict[str, Any]]:
             case = next(c for c in saved if c["label"] == label)
             witnesses = [parse_json(json.dumps(w["gait"])) for w in case["witnesses"]]
             fit, adapted = _transit_search(
-                measured, seeds + witnesses + [unadapted], generations, rng
+                measured, seeds + witnesses + [unadapted], generations, rng, track
             )
             robot = Evaluator(legs, damages)
             walked, before = robot.run(adapted), robot.run(unadapted)
@@ -515,10 +545,13 @@ def transit_adaptation(repo: Path, log: Log) -> list[dict[str, Any]]:
                     "label": label,
                     "damage": damage,
                     "transit": fit,
-                    "unadapted_transit": transit_walk(list(unadapted.activations(MOVES)), measured),
+                    "unadapted_transit": transit_trace(
+                        list(unadapted.activations(MOVES)), measured
+                    ).forward,
                     "gait": json.loads(adapted.to_json()),
                     "adapted_mm_s": walked.speed_m_s * 1000,
                     "adapted_heading_deg": walked.heading_deg,
+                    "adapted_predicted_heading_deg": predicted_heading_deg(adapted, measured),
                     "unadapted_mm_s": before.speed_m_s * 1000,
                     "unadapted_heading_deg": before.heading_deg,
                     "v2_adapted_mm_s": max(w["mm_s"] for w in case["witnesses"]),
@@ -600,6 +633,9 @@ def _rule_figures(rows: list[dict[str, Any]]) -> dict[str, Any]:
         name = "v2" if rule == "model" else rule
         out[f"{name}_all"] = _rho(rows, rule, "mm_s")
         out[f"{name}_top"] = _rho(top, rule, "mm_s")
+    # The turning pushes against the heading physics measured.
+    out["v2_heading"] = _rho(rows, "turn", "heading_deg")
+    out["transit_heading"] = _rho(rows, "transit_turn", "heading_deg")
     return out
 
 
@@ -632,6 +668,7 @@ def main(argv: list[str] | None = None) -> int:
             "contacts",
             "transit",
             "transit-adaptation",
+            "transit-adaptation-straight",
             "transit-robustness",
             "damages",
             "robustness",
@@ -650,13 +687,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.part == "reference-ranking":
         Path(args.out).write_text(json.dumps(reference_ranking(repo), indent=1))
         return 0
-    if args.part in ("transit-adaptation", "transit-robustness"):
+    if args.part in ("transit-adaptation", "transit-adaptation-straight", "transit-robustness"):
 
         def progress(message: str) -> None:
             print(message, file=sys.stderr, flush=True)
 
-        part = transit_adaptation if args.part == "transit-adaptation" else transit_robustness
-        Path(args.out).write_text(json.dumps(part(repo, progress), indent=1))
+        if args.part == "transit-robustness":
+            rows = transit_robustness(repo, progress)
+        else:
+            rows = transit_adaptation(repo, progress, args.part.endswith("straight"))
+        Path(args.out).write_text(json.dumps(rows, indent=1))
         return 0
     if args.part == "contacts":
         from .contacts import report as contacts_report
