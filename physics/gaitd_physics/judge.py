@@ -475,6 +475,49 @@ def _transit_search(
     return population[0]
 
 
+def _transit_seeds(saved_damages: list[dict[str, Any]], legs: int) -> list[Gait]:
+    """The searches' seeds: the references, 40 random gaits (not section 1's) and version 2's
+    witnesses on every robot of the damage table."""
+    seeds = list(reference_gaits(legs).values()) + random_gaits(legs, 40, RANDOM_SEED + 5000)
+    seeds += [
+        parse_json(json.dumps(w["gait"]))
+        for case in saved_damages
+        if case["legs"] == legs
+        for w in case["witnesses"]
+    ]
+    return seeds
+
+
+def _adapt(
+    legs: int,
+    damage: list[str],
+    measured: list[Any],
+    seeds: list[Gait],
+    unadapted: Gait,
+    saved_case: dict[str, Any],
+    search: Callable[[list[Any], list[Gait]], tuple[float, Gait]],
+) -> tuple[Gait, dict[str, Any]]:
+    """One robot: the search on its measured model (seeded also with version 2's witnesses on it
+    and the unadapted gait), and both gaits walked on it, with version 2's figures beside."""
+    from .evaluate import Evaluator
+
+    witnesses = [parse_json(json.dumps(w["gait"])) for w in saved_case["witnesses"]]
+    fit, adapted = search(measured, seeds + witnesses + [unadapted])
+    robot = Evaluator(legs, parse_damages(damage, legs))
+    walked, before = robot.run(adapted), robot.run(unadapted)
+    return adapted, {
+        "damage": damage,
+        "transit": fit,
+        "gait": json.loads(adapted.to_json()),
+        "adapted_mm_s": walked.speed_m_s * 1000,
+        "adapted_heading_deg": walked.heading_deg,
+        "unadapted_mm_s": before.speed_m_s * 1000,
+        "unadapted_heading_deg": before.heading_deg,
+        "v2_adapted_mm_s": max(w["mm_s"] for w in saved_case["witnesses"]),
+        "v2_unadapted_mm_s": saved_case["unadapted_mm_s"],
+    }
+
+
 def track_width_u(legs: int) -> float:
     """How far apart across the body the feet sit, in model units: the robot's geometry, as a
     tape measure would give it (docs/reality.md's parameter table)."""
@@ -500,20 +543,15 @@ def transit_adaptation(repo: Path, log: Log, straight: bool = False) -> list[dic
         generations = TRANSIT_GENERATIONS[legs]
         track = track_width_u(legs) if straight else None
 
+        def search(caps: list[Any], seeds: list[Gait]) -> tuple[float, Gait]:
+            return _transit_search(caps, seeds, generations, rng, track)  # noqa: B023
+
         def predicted_heading_deg(gait: Gait, caps: list[Any]) -> float:
             walk = transit_trace(list(gait.activations(MOVES)), caps)
             return math.degrees(walk.turn / track_width_u(gait.legs))
 
-        seeds = list(reference_gaits(legs).values()) + random_gaits(legs, 40, RANDOM_SEED + 5000)
-        seeds += [
-            parse_json(json.dumps(w["gait"]))
-            for case in saved
-            if case["legs"] == legs
-            for w in case["witnesses"]
-        ]
-        healthy_fit, unadapted = _transit_search(
-            calibrate_defaults(legs), seeds, generations, rng, track
-        )
+        seeds = _transit_seeds(saved, legs)
+        healthy_fit, unadapted = search(calibrate_defaults(legs), seeds)
         healthy = Evaluator(legs).run(unadapted)
         rows.append(
             {
@@ -530,34 +568,18 @@ def transit_adaptation(repo: Path, log: Log, straight: bool = False) -> list[dic
         for plan, label, damage in CATALOGUE:
             if plan != legs:
                 continue
-            damages = parse_damages(damage, legs)
-            measured = calibrate(legs, damages)
+            measured = calibrate(legs, parse_damages(damage, legs))
             case = next(c for c in saved if c["label"] == label)
-            witnesses = [parse_json(json.dumps(w["gait"])) for w in case["witnesses"]]
-            fit, adapted = _transit_search(
-                measured, seeds + witnesses + [unadapted], generations, rng, track
+            adapted, row = _adapt(legs, damage, measured, seeds, unadapted, case, search)
+            row.update(
+                legs=legs,
+                label=label,
+                unadapted_transit=transit_trace(
+                    list(unadapted.activations(MOVES)), measured
+                ).forward,
+                adapted_predicted_heading_deg=predicted_heading_deg(adapted, measured),
             )
-            robot = Evaluator(legs, damages)
-            walked, before = robot.run(adapted), robot.run(unadapted)
-            rows.append(
-                {
-                    "legs": legs,
-                    "label": label,
-                    "damage": damage,
-                    "transit": fit,
-                    "unadapted_transit": transit_trace(
-                        list(unadapted.activations(MOVES)), measured
-                    ).forward,
-                    "gait": json.loads(adapted.to_json()),
-                    "adapted_mm_s": walked.speed_m_s * 1000,
-                    "adapted_heading_deg": walked.heading_deg,
-                    "adapted_predicted_heading_deg": predicted_heading_deg(adapted, measured),
-                    "unadapted_mm_s": before.speed_m_s * 1000,
-                    "unadapted_heading_deg": before.heading_deg,
-                    "v2_adapted_mm_s": max(w["mm_s"] for w in case["witnesses"]),
-                    "v2_unadapted_mm_s": case["unadapted_mm_s"],
-                }
-            )
+            rows.append(row)
             log(f"{legs} legs, {label}: {rows[-1]}")
     return rows
 
@@ -568,50 +590,30 @@ def transit_robustness(repo: Path, log: Log) -> list[dict[str, Any]]:
     one its best on each variant's calibrated model, healthy and with leg 0 disabled; physics
     walks both on the variant. Version 2's figures from docs/reality/judge-robustness.json stand
     beside."""
-    from .evaluate import Evaluator
-
     saved = json.loads((repo / "docs/reality/judge-robustness.json").read_text())
-    damages_saved = json.loads((repo / "docs/reality/judge-damages.json").read_text())
     legs = 6
     rng = random.Random(legs)
     generations = TRANSIT_GENERATIONS[legs]
-    seeds = list(reference_gaits(legs).values()) + random_gaits(legs, 40, RANDOM_SEED + 5000)
-    seeds += [
-        parse_json(json.dumps(w["gait"]))
-        for case in damages_saved
-        if case["legs"] == legs
-        for w in case["witnesses"]
-    ]
-    _, unadapted = _transit_search(calibrate_defaults(legs), seeds, generations, rng)
+
+    def search(caps: list[Any], seeds: list[Gait]) -> tuple[float, Gait]:
+        return _transit_search(caps, seeds, generations, rng)
+
+    damages_saved = json.loads((repo / "docs/reality/judge-damages.json").read_text())
+    seeds = _transit_seeds(damages_saved, legs)
+    _, unadapted = search(calibrate_defaults(legs), seeds)
     rows: list[dict[str, Any]] = []
     for label, changes in VARIANTS:
         for damage in ([], ["leg=0,lift=frozen"]):
             use_variant(changes)
-            damages = parse_damages(damage, legs)
-            measured = calibrate(legs, damages)
+            measured = calibrate(legs, parse_damages(damage, legs))
             case = next(c for c in saved if c["label"] == label and c["damage"] == damage)
-            witnesses = [parse_json(json.dumps(w["gait"])) for w in case["witnesses"]]
-            fit, adapted = _transit_search(
-                measured, seeds + witnesses + [unadapted], generations, rng
+            _, row = _adapt(legs, damage, measured, seeds, unadapted, case, search)
+            row.update(
+                label=label,
+                changes=changes,
+                v2_search_best_mm_s=case["search_best_mm_s"],
             )
-            robot = Evaluator(legs, damages)
-            walked, before = robot.run(adapted), robot.run(unadapted)
-            rows.append(
-                {
-                    "label": label,
-                    "damage": damage,
-                    "changes": changes,
-                    "transit": fit,
-                    "gait": json.loads(adapted.to_json()),
-                    "adapted_mm_s": walked.speed_m_s * 1000,
-                    "adapted_heading_deg": walked.heading_deg,
-                    "unadapted_mm_s": before.speed_m_s * 1000,
-                    "unadapted_heading_deg": before.heading_deg,
-                    "v2_adapted_mm_s": max(w["mm_s"] for w in case["witnesses"]),
-                    "v2_unadapted_mm_s": case["unadapted_mm_s"],
-                    "v2_search_best_mm_s": case["search_best_mm_s"],
-                }
-            )
+            rows.append(row)
             log(f"{label}, {damage or 'healthy'}: {rows[-1]}")
     use_variant({})
     return rows
