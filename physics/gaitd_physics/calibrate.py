@@ -48,6 +48,11 @@ class LegCapabilities:
         return any(abs(d) > FLAG_FRACTION for d in self.deviations().values())
 
 
+def nominal_capabilities(legs: int) -> list[LegCapabilities]:
+    """gaitd's default capabilities (docs/model.md section 3) for every leg."""
+    return [LegCapabilities(**NOMINAL_CAPABILITIES) for _ in range(legs)]
+
+
 def _speed_10_90(times: np.ndarray, travel: np.ndarray) -> float:
     """Mean speed between 10 % and 90 % of the final travel (the rise time a scope shows)."""
     final = travel[-1]

@@ -30,10 +30,9 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from .calibrate import LegCapabilities
+from .calibrate import LegCapabilities, nominal_capabilities
 from .evaluate import SETTLE_SECONDS
 from .gait import Gait, parse_json
-from .params import NOMINAL_CAPABILITIES
 from .robot import Robot
 from .stats import spearman
 
@@ -330,7 +329,7 @@ def report(repo: Path) -> dict[str, Any]:
     for legs in (6, 8):
         robot = Robot(legs)
         caps = reference.default_capabilities(legs)
-        defaults = [LegCapabilities(**NOMINAL_CAPABILITIES) for _ in range(legs)]
+        defaults = nominal_capabilities(legs)
         seen: set[str] = set()
         rows = []
         hits = {"inter": 0, "stance": 0}

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .calibrate import calibrate, capability_toml
+from .calibrate import calibrate, capability_toml, nominal_capabilities
 from .damage import parse_damages
 from .gait import Gait, alternating, parse_json, reference_gaits
 from .params import METRES_PER_UNIT, parameters
@@ -356,7 +356,7 @@ def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, 
     saved = reference_ranking(repo)
     in_sample: dict[str, Any] = {}
     for legs in (6, 8):
-        defaults = calibrate_defaults(legs)
+        defaults = nominal_capabilities(legs)
         rows = saved[str(legs)]["points"]
         for row in rows:
             gait = parse_json(json.dumps(row["gait"]))
@@ -551,7 +551,7 @@ def transit_adaptation(repo: Path, log: Log, straight: bool = False) -> list[dic
             return math.degrees(walk.turn / track_width_u(gait.legs))
 
         seeds = _transit_seeds(saved, legs)
-        healthy_fit, unadapted = search(calibrate_defaults(legs), seeds)
+        healthy_fit, unadapted = search(nominal_capabilities(legs), seeds)
         healthy = Evaluator(legs).run(unadapted)
         rows.append(
             {
@@ -561,7 +561,9 @@ def transit_adaptation(repo: Path, log: Log, straight: bool = False) -> list[dic
                 "gait": json.loads(unadapted.to_json()),
                 "mm_s": healthy.speed_m_s * 1000,
                 "heading_deg": healthy.heading_deg,
-                "predicted_heading_deg": predicted_heading_deg(unadapted, calibrate_defaults(legs)),
+                "predicted_heading_deg": predicted_heading_deg(
+                    unadapted, nominal_capabilities(legs)
+                ),
             }
         )
         log(f"{legs} legs healthy: {rows[-1]}")
@@ -600,7 +602,7 @@ def transit_robustness(repo: Path, log: Log) -> list[dict[str, Any]]:
 
     damages_saved = json.loads((repo / "docs/reality/judge-damages.json").read_text())
     seeds = _transit_seeds(damages_saved, legs)
-    _, unadapted = search(calibrate_defaults(legs), seeds)
+    _, unadapted = search(nominal_capabilities(legs), seeds)
     rows: list[dict[str, Any]] = []
     for label, changes in VARIANTS:
         for damage in ([], ["leg=0,lift=frozen"]):
@@ -617,14 +619,6 @@ def transit_robustness(repo: Path, log: Log) -> list[dict[str, Any]]:
             log(f"{label}, {damage or 'healthy'}: {rows[-1]}")
     use_variant({})
     return rows
-
-
-def calibrate_defaults(legs: int) -> list[Any]:
-    """gaitd's default capabilities (docs/model.md section 3) for every leg."""
-    from .calibrate import LegCapabilities
-    from .params import NOMINAL_CAPABILITIES
-
-    return [LegCapabilities(**NOMINAL_CAPABILITIES) for _ in range(legs)]
 
 
 def _rule_figures(rows: list[dict[str, Any]]) -> dict[str, Any]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 from fractions import Fraction
 
-from gaitd_physics.calibrate import LegCapabilities
+from gaitd_physics.calibrate import nominal_capabilities
 from gaitd_physics.contacts import (
     observed_walk,
     plane_contacts,
@@ -55,14 +55,7 @@ def test_the_tripod_walks_under_the_plane_rule() -> None:
     assert plane_walk(tripod, "inter") > plane_walk(one_move_phases, "inter")
 
 
-DEFAULTS = LegCapabilities(
-    max_up=10.0,
-    max_down=0.0,
-    max_back=20.0,
-    vertical_rate=10.0,
-    horizontal_rate=10.0,
-    lift_time=1.0,
-)
+DEFAULTS = nominal_capabilities(1)[0]
 # The tripod's two words: legs 0, 3, 4 lift and swing forward while 1, 2, 5 stay down and pull
 # back, and the other way round.
 TRIPOD_A, TRIPOD_B = 0b100101101001, 0b011010010110

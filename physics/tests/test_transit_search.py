@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import random
 
+from gaitd_physics.calibrate import nominal_capabilities
 from gaitd_physics.contacts import transit_walk
 from gaitd_physics.gait import Gait, reference_gaits
-from gaitd_physics.judge import _transit_search, calibrate_defaults
+from gaitd_physics.judge import _transit_search
 
 
 def test_the_search_keeps_its_best_seed_and_repeats_itself() -> None:
-    caps = calibrate_defaults(6)
+    caps = nominal_capabilities(6)
     references = reference_gaits(6)
     seeds = [references["tripod"], references["wave"], Gait(6, (), (0,))]
     best_seed = max(transit_walk(list(g.activations(100)), caps) for g in seeds)

@@ -102,11 +102,11 @@ fn gcd(a: i64, b: i64) -> i64 {
 impl Kernel {
     /// The kernel for a model, or `None` when its tables would be too large.
     pub(super) fn build(model: &Model) -> Option<Kernel> {
-        let legs = model.plan.legs();
+        let legs = model.tables.plan.legs();
         let pairs = legs / 2;
         let leg_rows = |leg: usize| {
-            let base = model.leg_base_row[leg] as usize * 4;
-            &model.transitions[base..base + model.leg_states(leg) * 4]
+            let base = model.tables.leg_base_row[leg] as usize * 4;
+            &model.tables.transitions[base..base + model.leg_states(leg) * 4]
         };
         let unit = (0..legs)
             .flat_map(|leg| {
@@ -147,9 +147,9 @@ impl Kernel {
         // Dense tables of scores in units of their common divisor, where they are small enough.
         let score_len = 1usize << (stance_shift as usize + legs);
         let scores = if score_len <= MAX_SCORE_ENTRIES {
-            let mut tables = vec![&model.stance_scores[..]];
+            let mut tables = vec![&model.tables.stance_scores[..]];
             if model.has_early {
-                tables.push(&model.early_scores[..]);
+                tables.push(&model.tables.early_scores[..]);
             }
             dense_scores(&tables, &fields, reach, legs, score_len).map(|(mut tables, unit)| {
                 let early = if model.has_early {
@@ -186,8 +186,8 @@ impl Kernel {
         let mut entries: Vec<PairEntry> = Vec::new();
         let mut row_stance: Vec<u8> = Vec::new();
         let grounded_at = |leg: usize, local: usize| {
-            let v = local / model.horizontal[leg].len();
-            (model.vertical[leg].positions[v] <= 0) as u8
+            let v = local / model.tables.horizontal[leg].len();
+            (model.tables.vertical[leg].positions[v] <= 0) as u8
         };
         // Per leg and (state, action): the next state's index within the leg, whether it is
         // grounded, and the move's parts of the key and of the early key.
@@ -196,7 +196,8 @@ impl Kernel {
                 .iter()
                 .enumerate()
                 .map(|(index, t)| {
-                    let next = (t.next_row_grounded & !GROUNDED_BIT) - model.leg_base_row[leg];
+                    let next =
+                        (t.next_row_grounded & !GROUNDED_BIT) - model.tables.leg_base_row[leg];
                     let early = early_key_of(leg, grounded_at(leg, index / 4), t);
                     (
                         next as usize,
@@ -249,12 +250,13 @@ impl Kernel {
             early_scores,
             has_early: model.has_early,
             score_unit,
-            stance_scores: model.stance_scores.clone(),
-            early_stance_scores: model.early_scores.clone(),
+            stance_scores: model.tables.stance_scores.clone(),
+            early_stance_scores: model.tables.early_scores.clone(),
             fields,
             key_base,
             initial,
             blocked_lift_bits: model
+                .tables
                 .stance_scores
                 .iter()
                 .map(|s| s.blocked_lift_bits)

@@ -257,25 +257,14 @@ pub type RobotState = [u32; MAX_LEGS];
 /// The walking model of one robot with one set of capabilities.
 #[derive(Clone, Debug)]
 pub struct Model {
-    plan: BodyPlan,
     capabilities: Capabilities,
     weights: Weights,
-    vertical: Vec<Axis>,
-    horizontal: Vec<Axis>,
-    /// First row of each leg's block in `transitions`.
-    leg_base_row: [u32; MAX_LEGS],
-    transitions: Vec<Transition>,
-    stances: Vec<StanceInfo>,
-    stance_scores: Vec<StanceScore>,
-    /// Per stance before the move, the multipliers of the move's early part (version 2; all zero
-    /// in the paper's model, which has no early part).
-    early_scores: Vec<StanceScore>,
     /// Whether any early multiplier is non-zero (version 2).
     has_early: bool,
     /// The fast kernel of `evaluate_sections`, when its tables are small enough.
     kernel: Option<kernel::Kernel>,
-    initial: RobotState,
-    initial_stance: u16,
+    /// The tables every score comes from (the kernel is derived from them).
+    tables: ScoringTables,
 }
 
 /// Everything that decides a model's scores: its tables, not the capability values they were
@@ -288,10 +277,13 @@ pub struct ScoringTables {
     plan: BodyPlan,
     vertical: Vec<Axis>,
     horizontal: Vec<Axis>,
+    /// First row of each leg's block in `transitions`.
     leg_base_row: [u32; MAX_LEGS],
     transitions: Vec<Transition>,
     stances: Vec<StanceInfo>,
     stance_scores: Vec<StanceScore>,
+    /// Per stance before the move, the multipliers of the move's early part (version 2; all zero
+    /// in the paper's model, which has no early part).
     early_scores: Vec<StanceScore>,
     initial: RobotState,
     initial_stance: u16,
@@ -549,27 +541,29 @@ impl Model {
         }
 
         let mut model = Model {
-            plan,
             capabilities: capabilities.clone(),
             weights,
-            vertical,
-            horizontal,
-            leg_base_row,
-            transitions,
-            stances,
-            stance_scores,
-            early_scores,
             has_early,
             kernel: None,
-            initial,
-            initial_stance,
+            tables: ScoringTables {
+                plan,
+                vertical,
+                horizontal,
+                leg_base_row,
+                transitions,
+                stances,
+                stance_scores,
+                early_scores,
+                initial,
+                initial_stance,
+            },
         };
         model.kernel = kernel::Kernel::build(&model);
         Ok(model)
     }
 
     pub fn plan(&self) -> BodyPlan {
-        self.plan
+        self.tables.plan
     }
 
     pub fn capabilities(&self) -> &Capabilities {
@@ -579,18 +573,7 @@ impl Model {
     /// A copy of the tables that decide every score (without the fast kernel, which is derived
     /// from them): equal for two models exactly when they score alike by construction.
     pub fn scoring_tables(&self) -> ScoringTables {
-        ScoringTables {
-            plan: self.plan,
-            vertical: self.vertical.clone(),
-            horizontal: self.horizontal.clone(),
-            leg_base_row: self.leg_base_row,
-            transitions: self.transitions.clone(),
-            stances: self.stances.clone(),
-            stance_scores: self.stance_scores.clone(),
-            early_scores: self.early_scores.clone(),
-            initial: self.initial,
-            initial_stance: self.initial_stance,
-        }
+        self.tables.clone()
     }
 
     pub fn weights(&self) -> Weights {
@@ -598,38 +581,38 @@ impl Model {
     }
 
     pub fn stance(&self, mask: u16) -> &StanceInfo {
-        &self.stances[mask as usize]
+        &self.tables.stances[mask as usize]
     }
 
     pub fn stances(&self) -> &[StanceInfo] {
-        &self.stances
+        &self.tables.stances
     }
 
     /// The relaxed state every evaluation starts from: legs fully down and fully forward.
     pub fn initial_state(&self) -> RobotState {
-        self.initial
+        self.tables.initial
     }
 
     /// Grounded legs in the relaxed state.
     pub fn initial_stance(&self) -> u16 {
-        self.initial_stance
+        self.tables.initial_stance
     }
 
     /// Number of states of one leg (vertical positions times horizontal positions).
     pub fn leg_states(&self, leg: usize) -> usize {
-        self.vertical[leg].len() * self.horizontal[leg].len()
+        self.tables.vertical[leg].len() * self.tables.horizontal[leg].len()
     }
 
     /// Index of a leg's state within its own automaton (0 = relaxed).
     pub fn leg_state_index(&self, leg: usize, state: &RobotState) -> usize {
-        (state[leg] - self.leg_base_row[leg]) as usize
+        (state[leg] - self.tables.leg_base_row[leg]) as usize
     }
 
     /// Builds a robot state from per-leg state indices.
     pub fn state_from_indices(&self, indices: &[usize]) -> RobotState {
         let mut state = [0u32; MAX_LEGS];
         for (leg, &index) in indices.iter().enumerate() {
-            state[leg] = self.leg_base_row[leg] + index as u32;
+            state[leg] = self.tables.leg_base_row[leg] + index as u32;
         }
         state
     }
@@ -637,20 +620,20 @@ impl Model {
     /// Foot height and back position of a leg in a state, in model units.
     pub fn leg_position(&self, leg: usize, state: &RobotState) -> (f64, f64) {
         let index = self.leg_state_index(leg, state);
-        let h_len = self.horizontal[leg].len();
+        let h_len = self.tables.horizontal[leg].len();
         (
-            self.vertical[leg].units(index / h_len),
-            self.horizontal[leg].units(index % h_len),
+            self.tables.vertical[leg].units(index / h_len),
+            self.tables.horizontal[leg].units(index % h_len),
         )
     }
 
     /// Grounded legs in a state (feet at or below the ground).
     pub fn stance_of(&self, state: &RobotState) -> u16 {
         let mut stance = 0u16;
-        for leg in 0..self.plan.legs() {
+        for leg in 0..self.tables.plan.legs() {
             let index = self.leg_state_index(leg, state);
-            let v = index / self.horizontal[leg].len();
-            if self.vertical[leg].positions[v] <= 0 {
+            let v = index / self.tables.horizontal[leg].len();
+            if self.tables.vertical[leg].positions[v] <= 0 {
                 stance |= 1 << leg;
             }
         }
@@ -660,7 +643,7 @@ impl Model {
     /// Converts a leg mask of neighbour inhibitors to the vertical-actuator bits they inhibit.
     pub fn inhibitor_bits(&self, neighbour_inhibitors: u16) -> u16 {
         let mut bits = 0u16;
-        for leg in 0..self.plan.legs() {
+        for leg in 0..self.tables.plan.legs() {
             if neighbour_inhibitors >> leg & 1 == 1 {
                 bits |= 1 << (2 * leg);
             }
@@ -677,7 +660,7 @@ impl Model {
         stance: u16,
         inhibitor_bits: u16,
     ) -> Activation {
-        let blocked = self.stance_scores[stance as usize].blocked_lift_bits & inhibitor_bits;
+        let blocked = self.tables.stance_scores[stance as usize].blocked_lift_bits & inhibitor_bits;
         Activation(activation.0 & !blocked)
     }
 
@@ -694,8 +677,8 @@ impl Model {
         let mut new_stance = 0u16;
         let (mut right_sum, mut left_sum) = (0i64, 0i64);
         let (mut early_right, mut early_left) = (0i64, 0i64);
-        for (leg, row) in state.iter_mut().enumerate().take(self.plan.legs()) {
-            let entry = self.transitions[*row as usize * 4 + word.leg_action(leg)];
+        for (leg, row) in state.iter_mut().enumerate().take(self.tables.plan.legs()) {
+            let entry = self.tables.transitions[*row as usize * 4 + word.leg_action(leg)];
             *row = entry.next_row_grounded & !GROUNDED_BIT;
             if entry.next_row_grounded & GROUNDED_BIT != 0 {
                 new_stance |= 1 << leg;
@@ -712,10 +695,14 @@ impl Model {
         // The paper's unstable stance has all multipliers zero, so it scores exactly 0; its early
         // part is always 0.
         kernel::score_ticks(
-            &self.stance_scores[new_stance as usize],
+            &self.tables.stance_scores[new_stance as usize],
             right_sum,
             left_sum,
-        ) + kernel::score_ticks(&self.early_scores[before as usize], early_right, early_left)
+        ) + kernel::score_ticks(
+            &self.tables.early_scores[before as usize],
+            early_right,
+            early_left,
+        )
     }
 
     /// Runs a sequence of activations with the reference step, returning the summed score.
@@ -750,11 +737,11 @@ impl Model {
             Some(kernel) => {
                 let mut state = kernel.initial();
                 evaluate_with(start, iterative, moves, &mut state, |state, sequence| {
-                    kernel.run(self.plan, state, sequence, inhibitor_bits)
+                    kernel.run(self.tables.plan, state, sequence, inhibitor_bits)
                 })
             }
             None => {
-                let mut state = (self.initial, self.initial_stance);
+                let mut state = (self.tables.initial, self.tables.initial_stance);
                 evaluate_with(start, iterative, moves, &mut state, |state, sequence| {
                     self.run_reference(&mut state.0, &mut state.1, sequence, inhibitor_bits)
                 })
@@ -771,8 +758,8 @@ impl Model {
         neighbour_inhibitors: u16,
     ) -> Evaluation {
         let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
-        let mut state = self.initial;
-        let mut stance = self.initial_stance;
+        let mut state = self.tables.initial;
+        let mut stance = self.tables.initial_stance;
         let mut total = 0i64;
         let mut done = 0u32;
         for activation in start
@@ -798,8 +785,8 @@ impl Model {
         neighbour_inhibitors: u16,
     ) -> Vec<MoveTrace> {
         let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
-        let mut state = self.initial;
-        let mut stance = self.initial_stance;
+        let mut state = self.tables.initial;
+        let mut stance = self.tables.initial_stance;
         let mut traces = Vec::with_capacity(moves as usize);
         let sequence = start
             .iter()
@@ -809,11 +796,11 @@ impl Model {
             let applied = self.apply_inhibitors(requested, stance, inhibitor_bits);
             let before = state;
             let score = self.step(&mut state, &mut stance, requested, inhibitor_bits);
-            let info = &self.stances[stance as usize];
-            let sc = &self.stance_scores[stance as usize];
+            let info = &self.tables.stances[stance as usize];
+            let sc = &self.tables.stance_scores[stance as usize];
             let (late, early) = self.part_sums(&before, applied);
-            let early_sc = &self.early_scores[self.stance_of(&before) as usize];
-            let (up, back): (Vec<f64>, Vec<f64>) = (0..self.plan.legs())
+            let early_sc = &self.tables.early_scores[self.stance_of(&before) as usize];
+            let (up, back): (Vec<f64>, Vec<f64>) = (0..self.tables.plan.legs())
                 .map(|leg| self.leg_position(leg, &state))
                 .unzip();
             let forward_ticks = (late.0 + late.1) * sc.forward_multiplier
@@ -844,8 +831,8 @@ impl Model {
     /// movement, (right, left) each, of a move from `before` with the applied activation.
     fn part_sums(&self, before: &RobotState, applied: Activation) -> ((i64, i64), (i64, i64)) {
         let (mut late, mut early) = ((0i64, 0i64), (0i64, 0i64));
-        for (leg, &row) in before.iter().enumerate().take(self.plan.legs()) {
-            let entry = self.transitions[row as usize * 4 + applied.leg_action(leg)];
+        for (leg, &row) in before.iter().enumerate().take(self.tables.plan.legs()) {
+            let entry = self.tables.transitions[row as usize * 4 + applied.leg_action(leg)];
             let (late_side, early_side) = if leg.is_multiple_of(2) {
                 (&mut late.0, &mut early.0)
             } else {
@@ -882,12 +869,12 @@ impl Model {
         let before_stance = self.stance_of(before) as usize;
         part(
             late,
-            &self.stances[after_stance as usize],
-            &self.stance_scores[after_stance as usize],
+            &self.tables.stances[after_stance as usize],
+            &self.tables.stance_scores[after_stance as usize],
         ) + part(
             early,
-            &self.stances[before_stance],
-            &self.early_scores[before_stance],
+            &self.tables.stances[before_stance],
+            &self.tables.early_scores[before_stance],
         )
     }
 
@@ -902,8 +889,8 @@ impl Model {
         neighbour_inhibitors: u16,
     ) -> f64 {
         let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
-        let mut state = self.initial;
-        let mut stance = self.initial_stance;
+        let mut state = self.tables.initial;
+        let mut stance = self.tables.initial_stance;
         let mut turn = 0.0;
         for &requested in start
             .iter()
@@ -938,8 +925,8 @@ impl Model {
         if inhibitor_bits == 0 || iterative.is_empty() {
             return (start.to_vec(), iterative.to_vec());
         }
-        let mut state = self.initial;
-        let mut stance = self.initial_stance;
+        let mut state = self.tables.initial;
+        let mut stance = self.tables.initial_stance;
         let mut applied_start = Vec::with_capacity(start.len());
         for &activation in start {
             applied_start.push(self.apply_inhibitors(activation, stance, inhibitor_bits));
@@ -985,11 +972,11 @@ impl Model {
 
     /// The largest value of `of` over every leg's transitions.
     fn largest_displacement(&self, of: impl Fn(&Transition) -> i64) -> i64 {
-        (0..self.plan.legs())
+        (0..self.tables.plan.legs())
             .flat_map(|leg| {
-                let base = self.leg_base_row[leg] as usize * 4;
+                let base = self.tables.leg_base_row[leg] as usize * 4;
                 let rows = self.leg_states(leg) * 4;
-                self.transitions[base..base + rows].iter().map(&of)
+                self.tables.transitions[base..base + rows].iter().map(&of)
             })
             .max()
             .unwrap_or(0)
@@ -1003,6 +990,7 @@ impl Model {
         let late = self.largest_displacement(|t| (t.grounded_displacement as i64).abs());
         let early = self.largest_displacement(|t| (t.early_displacement as i64).abs());
         let balance = self
+            .tables
             .stance_scores
             .iter()
             .map(|s| s.balance_ticks.abs())

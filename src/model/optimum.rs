@@ -421,15 +421,15 @@ type LegMove = (u32, bool, i64, bool, i64);
 
 impl LegQuotient {
     fn of(model: &Model, leg: usize, unit_displacement: i64) -> LegQuotient {
-        let base = model.leg_base_row[leg];
+        let base = model.tables.leg_base_row[leg];
         let count = model.leg_states(leg);
-        let h_len = model.horizontal[leg].len();
+        let h_len = model.tables.horizontal[leg].len();
         let moves: Vec<[LegMove; 4]> = (0..count)
             .map(|local| {
                 let grounded_before =
-                    model.has_early() && model.vertical[leg].positions[local / h_len] <= 0;
+                    model.has_early() && model.tables.vertical[leg].positions[local / h_len] <= 0;
                 std::array::from_fn(|action| {
-                    let t = model.transitions[(base as usize + local) * 4 + action];
+                    let t = model.tables.transitions[(base as usize + local) * 4 + action];
                     (
                         (t.next_row_grounded & !GROUNDED_BIT) - base,
                         t.next_row_grounded & GROUNDED_BIT != 0,
@@ -534,7 +534,7 @@ fn gcd(a: i64, b: i64) -> i64 {
 impl Graph {
     fn build(model: &Model, limits: &OptimumLimits) -> Result<Graph, NotExact> {
         let plan = model.plan();
-        let grounds = |leg: usize| model.vertical[leg].positions.iter().any(|&p| p <= 0);
+        let grounds = |leg: usize| model.tables.vertical[leg].positions.iter().any(|&p| p <= 0);
         let legs: Vec<usize> = (0..plan.legs()).filter(|&leg| grounds(leg)).collect();
         let collapsed_legs = (0..plan.legs())
             .filter(|&leg| !grounds(leg))
@@ -544,17 +544,18 @@ impl Graph {
         let unit_displacement = legs
             .iter()
             .flat_map(|&leg| {
-                let base = model.leg_base_row[leg] as usize * 4;
-                model.transitions[base..base + model.leg_states(leg) * 4]
+                let base = model.tables.leg_base_row[leg] as usize * 4;
+                model.tables.transitions[base..base + model.leg_states(leg) * 4]
                     .iter()
                     .flat_map(|t| [t.grounded_displacement as i64, t.early_displacement as i64])
             })
             .fold(0, gcd)
             .max(1);
         let score_unit = model
+            .tables
             .stance_scores
             .iter()
-            .chain(&model.early_scores)
+            .chain(&model.tables.early_scores)
             .flat_map(|s| {
                 [
                     s.forward_multiplier * unit_displacement,
@@ -576,16 +577,16 @@ impl Graph {
                 })
                 .collect()
         };
-        let scores = solver_scores(&model.stance_scores);
-        let early_scores = solver_scores(&model.early_scores);
+        let scores = solver_scores(&model.tables.stance_scores);
+        let early_scores = solver_scores(&model.tables.early_scores);
         let has_early = model.has_early();
 
         // The dense reward table's index: stance * (right span * left span) + (right + right
         // offset) * left span + (left + left offset), each part added leg by leg.
         let mut reach = [0i64; 2];
         for &leg in &legs {
-            let base = model.leg_base_row[leg] as usize * 4;
-            let most = model.transitions[base..base + model.leg_states(leg) * 4]
+            let base = model.tables.leg_base_row[leg] as usize * 4;
+            let most = model.tables.transitions[base..base + model.leg_states(leg) * 4]
                 .iter()
                 .map(|t| {
                     (t.grounded_displacement as i64 / unit_displacement)

@@ -78,8 +78,8 @@ impl DutyData {
         let legs = model.plan().legs();
         let stroke_rate: Vec<Option<i64>> = (0..legs)
             .map(|leg| {
-                let grounds = model.vertical[leg].positions.iter().any(|&p| p <= 0);
-                let axis = &model.horizontal[leg];
+                let grounds = model.tables.vertical[leg].positions.iter().any(|&p| p <= 0);
+                let axis = &model.tables.horizontal[leg];
                 let most = (0..axis.len())
                     .flat_map(|h| {
                         axis.next[h]
@@ -96,6 +96,7 @@ impl DutyData {
             .fold(0, |mask, leg| mask | 1 << leg);
         let moving = |scores: &[crate::model::StanceScore]| -> Vec<(u16, i64, i64)> {
             model
+                .tables
                 .stances
                 .iter()
                 .zip(scores)
@@ -107,8 +108,8 @@ impl DutyData {
         };
         DutyData {
             stroke_rate,
-            stances: moving(&model.stance_scores),
-            early_stances: moving(&model.early_scores),
+            stances: moving(&model.tables.stance_scores),
+            early_stances: moving(&model.tables.early_scores),
         }
     }
 
