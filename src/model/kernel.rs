@@ -102,6 +102,11 @@ fn gcd(a: i64, b: i64) -> i64 {
 impl Kernel {
     /// The kernel for a model, or `None` when its tables would be too large.
     pub(super) fn build(model: &Model) -> Option<Kernel> {
+        // Version 3's score is not a function of per-side sums: it has no kernel (yet) and
+        // evaluates with the reference step.
+        if model.tables.transit.is_some() {
+            return None;
+        }
         let legs = model.tables.plan.legs();
         let pairs = legs / 2;
         let leg_rows = |leg: usize| {

@@ -11,6 +11,7 @@ pub mod automaton;
 mod kernel;
 pub mod optimum;
 pub mod stance;
+pub(crate) mod transit;
 
 use crate::activation::Activation;
 use crate::body::{BodyPlan, MAX_LEGS};
@@ -41,6 +42,11 @@ pub enum ModelVersion {
     /// turning deduction.
     #[default]
     V2,
+    /// Model version 3: version 2's turning deduction with the transit-plane contacts of
+    /// docs/model.md section 14: each move in tenths, every foot where its wires have carried it
+    /// by the middle of each tenth, the body resting on the highest plane under its feet and moving
+    /// with the mean travel of the feet on it.
+    V3,
     /// The model of Parker et al. as docs/model.md states it for the paper (model version 1):
     /// vertical movement before horizontal, an unstable stance scores exactly 0.
     Paper,
@@ -50,6 +56,7 @@ impl ModelVersion {
     pub const fn name(self) -> &'static str {
         match self {
             ModelVersion::V2 => "v2",
+            ModelVersion::V3 => "v3",
             ModelVersion::Paper => "paper",
         }
     }
@@ -66,8 +73,11 @@ impl std::str::FromStr for ModelVersion {
     fn from_str(text: &str) -> Result<ModelVersion, String> {
         match text {
             "v2" => Ok(ModelVersion::V2),
+            "v3" => Ok(ModelVersion::V3),
             "paper" => Ok(ModelVersion::Paper),
-            other => Err(format!("model {other:?}, expected \"v2\" or \"paper\"")),
+            other => Err(format!(
+                "model {other:?}, expected \"v2\", \"v3\" or \"paper\""
+            )),
         }
     }
 }
@@ -151,8 +161,8 @@ impl Weights {
     pub const fn of(version: ModelVersion, plan: BodyPlan, reading: StabilityReading) -> Weights {
         let mut weights = match version {
             ModelVersion::Paper => Weights::paper(plan),
-            ModelVersion::V2 => Weights {
-                version: ModelVersion::V2,
+            ModelVersion::V2 | ModelVersion::V3 => Weights {
+                version,
                 bank_milli: 0,
                 pitch_milli: 0,
                 missing_pair_milli: 0,
@@ -219,6 +229,8 @@ pub(crate) struct StanceScore {
 fn part_multipliers(weights: Weights, s: &StanceInfo) -> StanceScore {
     let (grounded, right, left) = (s.grounded as i64, s.right as i64, s.left as i64);
     let share = match (s.stable, weights.version) {
+        // Version 3 scores moves from its contact planes (`transit`), not from the stance.
+        (_, ModelVersion::V3) => return StanceScore::default(),
         (true, _) => 1,
         (false, ModelVersion::V2) if grounded > 0 => 2,
         (false, _) => return StanceScore::default(),
@@ -287,6 +299,8 @@ pub struct ScoringTables {
     early_scores: Vec<StanceScore>,
     initial: RobotState,
     initial_stance: u16,
+    /// Version 3's contact planes and per-tenth travel (`None` in the other versions).
+    transit: Option<transit::Transit>,
 }
 
 /// The result of an evaluation: exact total score over a number of moves.
@@ -390,6 +404,9 @@ pub struct MoveTrace {
     /// [`Model::turn_sections`].
     pub turn: f64,
     pub score: f64,
+    /// Version 3: the carrying feet (leg mask) in each tenth of the move; empty otherwise.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub carrying: Vec<u16>,
 }
 
 impl Model {
@@ -540,6 +557,26 @@ impl Model {
             }
         }
 
+        let transit = (weights.version == ModelVersion::V3).then(|| {
+            let rates: Vec<(i64, i64, i64)> = capabilities
+                .legs()
+                .iter()
+                .map(|caps| {
+                    (
+                        to_quanta(caps.vertical_rate),
+                        to_quanta(caps.horizontal_rate),
+                        to_quanta(caps.lift_time),
+                    )
+                })
+                .collect();
+            transit::Transit::build(
+                plan,
+                &vertical,
+                &horizontal,
+                &rates,
+                weights.asymmetry_permille,
+            )
+        });
         let mut model = Model {
             capabilities: capabilities.clone(),
             weights,
@@ -556,6 +593,7 @@ impl Model {
                 early_scores,
                 initial,
                 initial_stance,
+                transit,
             },
         };
         model.kernel = kernel::Kernel::build(&model);
@@ -674,6 +712,15 @@ impl Model {
         inhibitor_bits: u16,
     ) -> i64 {
         let word = self.apply_inhibitors(activation, *stance, inhibitor_bits);
+        if let Some(transit) = &self.tables.transit {
+            let score = self
+                .transit_tenths(transit, state, word)
+                .iter()
+                .map(|tenth| tenth.forward_ticks - tenth.turning_ticks)
+                .sum();
+            self.advance(state, stance, word);
+            return score;
+        }
         let mut new_stance = 0u16;
         let (mut right_sum, mut left_sum) = (0i64, 0i64);
         let (mut early_right, mut early_left) = (0i64, 0i64);
@@ -703,6 +750,44 @@ impl Model {
             early_right,
             early_left,
         )
+    }
+
+    /// Moves every leg by the applied activation, without scoring (version 3 scores from the
+    /// state before the move).
+    fn advance(&self, state: &mut RobotState, stance: &mut u16, applied: Activation) {
+        let mut new_stance = 0u16;
+        for (leg, row) in state.iter_mut().enumerate().take(self.tables.plan.legs()) {
+            let entry = self.tables.transitions[*row as usize * 4 + applied.leg_action(leg)];
+            *row = entry.next_row_grounded & !GROUNDED_BIT;
+            if entry.next_row_grounded & GROUNDED_BIT != 0 {
+                new_stance |= 1 << leg;
+            }
+        }
+        *stance = new_stance;
+    }
+
+    /// Version 3: each tenth of the move from `before` with the applied activation, scored from
+    /// its carrying feet (docs/model.md, section 14).
+    fn transit_tenths(
+        &self,
+        transit: &transit::Transit,
+        before: &RobotState,
+        applied: Activation,
+    ) -> [transit::TenthScore; transit::TENTHS] {
+        let mut combination = 0usize;
+        let mut travel = [[0i32; transit::TENTHS]; MAX_LEGS];
+        for (leg, leg_travel) in travel.iter_mut().enumerate().take(self.tables.plan.legs()) {
+            let local = (before[leg] - self.tables.leg_base_row[leg]) as usize;
+            let h_len = self.tables.horizontal[leg].len();
+            let action = applied.leg_action(leg);
+            combination += transit.combination(leg, local / h_len, action & 1);
+            *leg_travel = *transit.travel(leg, local % h_len, action >> 1);
+        }
+        let carrying = transit.carrying(combination);
+        std::array::from_fn(|tenth| {
+            let per_leg: [i32; MAX_LEGS] = std::array::from_fn(|leg| travel[leg][tenth]);
+            transit.tenth(carrying[tenth], &per_leg)
+        })
     }
 
     /// Runs a sequence of activations with the reference step, returning the summed score.
@@ -803,11 +888,19 @@ impl Model {
             let (up, back): (Vec<f64>, Vec<f64>) = (0..self.tables.plan.legs())
                 .map(|leg| self.leg_position(leg, &state))
                 .unzip();
-            let forward_ticks = (late.0 + late.1) * sc.forward_multiplier
+            let mut forward_ticks = (late.0 + late.1) * sc.forward_multiplier
                 + (early.0 + early.1) * early_sc.forward_multiplier;
-            let asymmetry_ticks = (late.0 * sc.right_multiplier - late.1 * sc.left_multiplier)
+            let mut asymmetry_ticks = (late.0 * sc.right_multiplier
+                - late.1 * sc.left_multiplier)
                 .abs()
                 + (early.0 * early_sc.right_multiplier - early.1 * early_sc.left_multiplier).abs();
+            let mut carrying = Vec::new();
+            if let Some(transit) = &self.tables.transit {
+                let tenths = self.transit_tenths(transit, &before, applied);
+                forward_ticks = tenths.iter().map(|t| t.forward_ticks).sum();
+                asymmetry_ticks = tenths.iter().map(|t| t.turning_ticks).sum();
+                carrying = tenths.iter().map(|t| t.carrying as u16).collect();
+            }
             traces.push(MoveTrace {
                 index: index as u32,
                 requested,
@@ -822,6 +915,7 @@ impl Model {
                 asymmetry_deduction: ticks_to_units(asymmetry_ticks),
                 turn: self.move_turn(&before, applied),
                 score: ticks_to_units(score),
+                carrying,
             });
         }
         traces
@@ -848,6 +942,15 @@ impl Model {
     /// backward movement of its grounded right feet minus that of its left ones (0 for a side with
     /// none), halved like the motion when the part's stance is unstable (version 2).
     fn move_turn(&self, before: &RobotState, applied: Activation) -> f64 {
+        if let Some(transit) = &self.tables.transit {
+            let turn_840: i64 = self
+                .transit_tenths(transit, before, applied)
+                .iter()
+                .map(|t| t.turn_840)
+                .sum();
+            let per_unit = 840 * transit::TENTHS as i64 * QUANTA_PER_UNIT;
+            return turn_840 as f64 / per_unit as f64;
+        }
         let (late, early) = self.part_sums(before, applied);
         let mut after = *before;
         let mut after_stance = self.stance_of(before);
@@ -963,6 +1066,12 @@ impl Model {
 
     /// Upper bound on any move's score: the largest one-move backward movement of any leg.
     pub fn per_move_bound_ticks(&self) -> i64 {
+        if let Some(transit) = &self.tables.transit {
+            // Each tenth moves the body by the mean travel of its carrying feet, so by at most
+            // the largest travel of any foot in that tenth.
+            return transit.largest_push().iter().sum::<i64>() * TICKS_PER_QUANTUM
+                / transit::TENTHS as i64;
+        }
         // Each part of a move moves the body by at most the mean of its grounded feet's movements
         // in that part (half of it when unstable), so by at most the largest of them.
         let late = self.largest_displacement(|t| t.grounded_displacement as i64);
@@ -987,6 +1096,16 @@ impl Model {
     /// ticks) and an asymmetry deduction of at most twice that scaled by the asymmetry weight; and
     /// the largest balance deduction of any stance. The paper's model has one part.
     pub fn max_abs_move_ticks(&self) -> i64 {
+        if let Some(transit) = &self.tables.transit {
+            // Per tenth: forward movement of at most its largest travel T (T x 84000 ticks per
+            // tenth of a quantum) and a turning deduction of at most 2 x T x 84 x permille.
+            let per_tenth = TICKS_PER_QUANTUM / transit::TENTHS as i64;
+            return transit
+                .largest_travel()
+                .iter()
+                .map(|&t| t * per_tenth + 2 * t * (per_tenth / 1000) * self.weights.asymmetry_permille.abs())
+                .sum();
+        }
         let late = self.largest_displacement(|t| (t.grounded_displacement as i64).abs());
         let early = self.largest_displacement(|t| (t.early_displacement as i64).abs());
         let balance = self

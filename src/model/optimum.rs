@@ -113,11 +113,19 @@ pub enum NotExact {
     /// displacements are too fine (found by the daemon's solver on capabilities to the
     /// thousandth, where the keys overflowed).
     ScoreKeys { keys: u64 },
+    /// The model scores a move from its contact planes (version 3), which the solver's additive
+    /// move keys do not express.
+    ContactPlanes,
 }
 
 impl std::fmt::Display for NotExact {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            NotExact::ContactPlanes => write!(
+                f,
+                "model v3 scores a move from the planes its feet rest on, which the exact solver \
+                 does not express"
+            ),
             NotExact::TooManyMoves { moves, limit } => write!(
                 f,
                 "an improvement pass would examine {moves} moves, more than the limit of {limit} \
@@ -533,6 +541,9 @@ fn gcd(a: i64, b: i64) -> i64 {
 
 impl Graph {
     fn build(model: &Model, limits: &OptimumLimits) -> Result<Graph, NotExact> {
+        if model.tables.transit.is_some() {
+            return Err(NotExact::ContactPlanes);
+        }
         let plan = model.plan();
         let grounds = |leg: usize| model.tables.vertical[leg].positions.iter().any(|&p| p <= 0);
         let legs: Vec<usize> = (0..plan.legs()).filter(|&leg| grounds(leg)).collect();

@@ -9,9 +9,9 @@ fn model(plan: BodyPlan) -> Model {
     Model::with_weights(&Capabilities::defaults(plan), Weights::paper(plan)).unwrap()
 }
 
-/// Both model versions on the same capabilities.
+/// Every model version on the same capabilities.
 fn both_versions(caps: &Capabilities) -> Vec<Model> {
-    [ModelVersion::V2, ModelVersion::Paper]
+    [ModelVersion::V2, ModelVersion::V3, ModelVersion::Paper]
         .into_iter()
         .filter_map(|version| {
             let weights = Weights::of(version, caps.plan(), StabilityReading::Standard);
@@ -363,4 +363,96 @@ fn version_2_charges_unstable_stances() {
     // Early part: all six grounded (stable) push 5 each: 30 / 6; late part: legs 0 and 1 push 5
     // each on an unstable stance: 10 / 2 / 2.
     assert_eq!(trace[0].forward, 7.5);
+}
+
+/// Version 3 on these capabilities, and the same with no turning deduction (the physics
+/// package's transit rule, physics/gaitd_physics/contacts.py, which these values come from).
+fn version_3(caps: &Capabilities) -> (Model, Model) {
+    let weights = Weights::of(ModelVersion::V3, caps.plan(), StabilityReading::Standard);
+    let plain = Weights {
+        asymmetry_permille: 0,
+        ..weights
+    };
+    (
+        Model::with_weights(caps, weights).unwrap(),
+        Model::with_weights(caps, plain).unwrap(),
+    )
+}
+
+fn moves_fitness(model: &Model, words: &[u16]) -> f64 {
+    let words: Vec<Activation> = words.iter().copied().map(Activation).collect();
+    model
+        .evaluate_naive(&[], &words, words.len() as u32, 0)
+        .fitness()
+}
+
+/// The hand-computed moves of physics/tests/test_contacts.py, on version 3 (docs/model.md,
+/// section 14).
+#[test]
+fn version_3_moves_with_the_feet_on_its_plane() {
+    let six = Capabilities::defaults(BodyPlan::Six);
+    let (v3, plain) = version_3(&six);
+    let word = |text: &str| Gait::parse(&format!("-1\n{text}\n")).unwrap().iterative()[0].0;
+    let (a, b) = (word("100101101001"), word("011010010110"));
+    let all_back = word("010101010101");
+    // Every foot down pulls back: 10 u per move until the stroke is spent.
+    assert_eq!(moves_fitness(&v3, &[all_back, all_back]), 10.0);
+    assert_eq!(moves_fitness(&v3, &[all_back; 3]), 20.0 / 3.0);
+    // A switch: the old group carries until the feet cross halfway, dragging 5 u back, and the
+    // new one pushes 5 u after that; switching every move leaves only the first push.
+    assert_eq!(moves_fitness(&v3, &[a, a, b, b]), 7.5);
+    assert_eq!(moves_fitness(&v3, &[a, b, a, b]), 2.5);
+    let trace = v3.trace_sections(&[], &[a, a, b, b].map(Activation), 4, 0);
+    assert_eq!(trace[2].forward, 0.0);
+    // Legs 1, 2, 5 carry for the first five tenths, legs 0, 3, 4 for the last five.
+    assert_eq!(trace[2].carrying, [&[0b10_0110u16; 5][..], &[0b01_1001; 5]].concat());
+    // Lifts of a quarter move cross at an eighth: only the first tenth's middle is before it.
+    let quick = six
+        .patched(
+            LegSelector::All,
+            &LegPatch {
+                lift_time: Some(0.25),
+                ..LegPatch::default()
+            },
+        )
+        .unwrap();
+    assert_eq!(moves_fitness(&version_3(&quick).0, &[a, a, b, b]), 9.5);
+    // A jammed-up leg 4 carries once the body tips back onto it: legs 2, 3, 5 lift, the front
+    // pair stays down, leg 4 pulls back. Move 2 rests on legs 0, 1, 4, 5: leg 4's 10 u over
+    // four feet, and on the right side (legs 0 and 4) a mean push of 5 u against 0 on the left.
+    let jammed = six
+        .patched(
+            LegSelector::One(4),
+            &LegPatch {
+                max_down: Some(10.0),
+                ..LegPatch::default()
+            },
+        )
+        .unwrap();
+    let (v3_jammed, plain_jammed) = version_3(&jammed);
+    let lift_2_3_5_pull_4 = word("000010100110");
+    assert_eq!(moves_fitness(&plain, &[a, a, b, b]), 7.5);
+    assert_eq!(moves_fitness(&plain_jammed, &[lift_2_3_5_pull_4; 2]), (0.0 + 2.5) / 2.0);
+    let trace = v3_jammed.trace_sections(&[], &[Activation(lift_2_3_5_pull_4)], 2, 0);
+    assert_eq!(trace[1].forward, 2.5);
+    assert_eq!(trace[1].turn, 5.0);
+    // 0.062 of the 5 u push difference in each tenth: 0.031 per tenth, 0.31 per move.
+    assert!((trace[1].asymmetry_deduction - 0.31).abs() < 1e-12);
+    assert!((trace[1].score - 2.19).abs() < 1e-12);
+}
+
+/// Version 3 has no exact solution: the solver says why and bounds the optimum by the largest
+/// travel of any foot (10 u per move at the defaults), which the tripod's steady moves reach.
+#[test]
+fn version_3_is_bounded_not_solved() {
+    use crate::model::optimum::{NotExact, OptimumLimits, Solution, solve};
+    let model = version_3(&Capabilities::defaults(BodyPlan::Six)).0;
+    assert_eq!(model.per_move_bound_ticks(), 10 * TICKS_PER_UNIT);
+    match solve(&model, &OptimumLimits::default()).unwrap() {
+        Solution::Bounded(bounded) => {
+            assert_eq!(bounded.reason, NotExact::ContactPlanes);
+            assert_eq!(bounded.bound.ticks(), 10 * TICKS_PER_UNIT);
+        }
+        Solution::Exact(_) => panic!("version 3 has no exact solver"),
+    }
 }

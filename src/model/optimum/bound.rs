@@ -193,6 +193,16 @@ impl DutyData {
 /// Both bounds. The duty-factor bound falls back to prices of zero (the best single stance) if the
 /// linear programme fails, which keeps it valid.
 pub fn upper_bound(model: &Model) -> UpperBound {
+    if model.weights().version == crate::model::ModelVersion::V3 {
+        // Version 3's stances carry no multipliers (its contacts decide each tenth), so only the
+        // per-move bound holds.
+        let per_move_ticks = model.per_move_bound_ticks();
+        return UpperBound {
+            per_move_ticks,
+            duty_ticks: per_move_ticks,
+            duty_prices: vec![0; model.plan().legs()],
+        };
+    }
     let duty = DutyData::of(model);
     let zero = vec![0i64; model.plan().legs()];
     let mut duty_prices = duty.prices().unwrap_or_else(|| zero.clone());

@@ -1,0 +1,657 @@
+//! Model version 3's contacts (docs/model.md, section 14): which feet carry the body in each tenth
+//! of a move, from where every foot's wires have carried it by the middle of that tenth, in exact
+//! integer geometry; and the move's score from them.
+//!
+//! The body is rigid and rests on the highest plane under its feet at the centre of gravity (the
+//! "transit plane"): a lifting or lowering foot is part way up, so it carries while it is the
+//! lowest. The supporting planes that are highest at the centre are the planes of the lower convex
+//! hull of the feet over the centre, so the candidates are the planes through three feet whose
+//! footprint triangle contains the centre and that no foot lies below (the floor under the belly,
+//! the level plane of height 0, never changes the result). Every test is the sign of an integer
+//! combination of heights, in 64 bits over a common denominator or in 128 bits with the
+//! denominators multiplied out, so ties are ties.
+
+use std::sync::OnceLock;
+
+use super::automaton::Axis;
+use crate::body::{BodyPlan, MAX_LEGS};
+
+/// Parts of a move: feet are placed at each part's middle and travel in each part.
+pub const TENTHS: usize = 10;
+
+/// Largest number of vertical combinations (every leg's height before the move and its vertical
+/// command) whose carrying sets are computed when the model is built; beyond it they are computed
+/// move by move, to the same result.
+pub const MAX_TABLED_COMBINATIONS: usize = 1 << 16;
+
+/// A foot height in quanta as an exact fraction (`den > 0`).
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub(crate) struct Height {
+    num: i64,
+    den: i64,
+}
+
+/// A triangle of feet whose footprint contains the centre of gravity, with the integer weights
+/// that place any other foot against its plane.
+#[derive(Clone, Debug)]
+struct Triangle {
+    corners: [usize; 3],
+    /// Per foot `k`: `(A, A_a, A_b, A_c)` with `A` twice the triangle's area (positive) and `A_a`
+    /// twice the signed area of the triangle with corner `a` replaced by `k`, so the plane's height
+    /// under `k` is `(A_a z_a + A_b z_b + A_c z_c) / A`.
+    weights: Vec<[i64; 4]>,
+}
+
+/// Twice the signed area of the triangle `p q r`.
+fn area2(p: (i64, i64), q: (i64, i64), r: (i64, i64)) -> i64 {
+    (q.0 - p.0) * (r.1 - p.1) - (q.1 - p.1) * (r.0 - p.0)
+}
+
+/// The plane weights of a point against the (positively oriented) triangle `a b c`.
+fn plane_weights(a: (i64, i64), b: (i64, i64), c: (i64, i64), point: (i64, i64)) -> [i64; 4] {
+    [
+        area2(a, b, c),
+        area2(point, b, c),
+        area2(a, point, c),
+        area2(a, b, point),
+    ]
+}
+
+/// The triangles of a body plan that can carry the body.
+#[derive(Clone, Debug)]
+pub(crate) struct Geometry {
+    legs: usize,
+    triangles: Vec<Triangle>,
+}
+
+impl Geometry {
+    pub(crate) fn of(plan: BodyPlan) -> Geometry {
+        let legs = plan.legs();
+        let feet: Vec<(i64, i64)> = (0..legs).map(|leg| plan.foot_half_units(leg)).collect();
+        let centre = (0, 0);
+        let mut triangles = Vec::new();
+        for a in 0..legs {
+            for b in a + 1..legs {
+                for c in b + 1..legs {
+                    let (mut pa, mut pb, pc) = (feet[a], feet[b], feet[c]);
+                    let mut corners = [a, b, c];
+                    let mut area = area2(pa, pb, pc);
+                    if area == 0 {
+                        continue;
+                    }
+                    if area < 0 {
+                        (pa, pb) = (pb, pa);
+                        corners.swap(0, 1);
+                        area = -area;
+                    }
+                    let inside = [area2(centre, pb, pc), area2(pa, centre, pc)];
+                    let third = area - inside[0] - inside[1];
+                    if inside[0] < 0 || inside[1] < 0 || third < 0 {
+                        continue;
+                    }
+                    triangles.push(Triangle {
+                        corners,
+                        weights: feet.iter().map(|&k| plane_weights(pa, pb, pc, k)).collect(),
+                    });
+                }
+            }
+        }
+        Geometry { legs, triangles }
+    }
+
+    /// Sign of `A z_k - (A_a z_a + A_b z_b + A_c z_c)`: the height of `z_k` above the plane, times
+    /// `A` and every denominator involved.
+    fn above(weights: &[i64; 4], corners: [Height; 3], point: Height) -> std::cmp::Ordering {
+        let [a, b, c] = corners;
+        let scale_of = |skip: usize| -> i128 {
+            [point, a, b, c]
+                .iter()
+                .enumerate()
+                .filter(|&(i, _)| i != skip)
+                .map(|(_, h)| h.den as i128)
+                .product()
+        };
+        let total = weights[0] as i128 * point.num as i128 * scale_of(0)
+            - weights[1] as i128 * a.num as i128 * scale_of(1)
+            - weights[2] as i128 * b.num as i128 * scale_of(2)
+            - weights[3] as i128 * c.num as i128 * scale_of(3);
+        total.cmp(&0)
+    }
+
+    /// The feet that carry the body with its feet at these heights: those common to every highest
+    /// supporting plane (docs/model.md, section 14); 0 when no foot is common to all of them.
+    pub(crate) fn carrying(&self, heights: &[Height]) -> u8 {
+        debug_assert_eq!(heights.len(), self.legs);
+        // Over a common denominator every test is a few 64-bit products (heights are at most
+        // 10^6 quanta, the weights at most 64); the general path multiplies the denominators out.
+        let common = heights
+            .iter()
+            .try_fold(1i64, |lcm, h| {
+                let lcm = lcm / gcd(lcm, h.den) * h.den;
+                (lcm <= 1 << 24).then_some(lcm)
+            });
+        if let Some(common) = common {
+            let mut scaled = [Height { num: 0, den: 1 }; MAX_LEGS];
+            for (leg, h) in heights.iter().enumerate() {
+                scaled[leg] = Height {
+                    num: h.num * (common / h.den),
+                    den: 1,
+                };
+            }
+            return self.carrying_with(&scaled[..self.legs], |weights, corners, point| {
+                let [a, b, c] = corners;
+                (weights[0] * point.num
+                    - weights[1] * a.num
+                    - weights[2] * b.num
+                    - weights[3] * c.num)
+                    .cmp(&0)
+            });
+        }
+        self.carrying_with(heights, Geometry::above)
+    }
+
+    fn carrying_with(
+        &self,
+        heights: &[Height],
+        above: impl Fn(&[i64; 4], [Height; 3], Height) -> std::cmp::Ordering,
+    ) -> u8 {
+        let mut carrying = u8::MAX;
+        let mut found = false;
+        for triangle in &self.triangles {
+            let corners = triangle.corners.map(|leg| heights[leg]);
+            let mut tight = 0u8;
+            let supporting = heights.iter().enumerate().all(|(leg, &height)| {
+                match above(&triangle.weights[leg], corners, height) {
+                    std::cmp::Ordering::Less => false,
+                    std::cmp::Ordering::Equal => {
+                        tight |= 1 << leg;
+                        true
+                    }
+                    std::cmp::Ordering::Greater => true,
+                }
+            });
+            if !supporting {
+                continue;
+            }
+            carrying &= tight;
+            found = true;
+        }
+        debug_assert!(found, "the centre of gravity lies within the feet's footprint");
+        // The floor under the belly (the level plane of height 0) needs no test of its own: when
+        // it is as high as the planes over the centre, the feet common to those are on it too
+        // (the literal definition in the tests includes it, to the same result).
+        if found { carrying } else { 0 }
+    }
+}
+
+fn gcd(a: i64, b: i64) -> i64 {
+    let (mut a, mut b) = (a.abs(), b.abs());
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
+}
+
+/// `position` moved at most `reach` towards `target`.
+fn toward(position: i64, target: i64, reach: i64) -> i64 {
+    if target >= position {
+        target.min(position + reach)
+    } else {
+        target.max(position - reach)
+    }
+}
+
+/// One leg's vertical transitions in tenths: per (vertical position index, command), its height
+/// at the middle of each tenth.
+pub(crate) fn leg_heights(
+    axis: &Axis,
+    vertical_rate_quanta: i64,
+    lift_time_milli: i64,
+) -> Vec<[Height; TENTHS]> {
+    let mut heights = Vec::with_capacity(axis.len() * 2);
+    for (index, &up) in axis.positions.iter().enumerate() {
+        for command in 0..2 {
+            let new_up = axis.positions[axis.next[index][command] as usize];
+            heights.push(std::array::from_fn(|tenth| {
+                if lift_time_milli <= 0 {
+                    return Height { num: new_up, den: 1 };
+                }
+                // Speed vertical_rate / min(1, lift_time) per move, at the tenth's middle
+                // (2 tenth + 1) / 20 of a move: over the denominator 20 min(1000, lift_time).
+                let den = 20 * lift_time_milli.min(1000);
+                let reach = vertical_rate_quanta * 1000 * (2 * tenth as i64 + 1);
+                Height {
+                    num: toward(up * den, new_up * den, reach),
+                    den,
+                }
+            }));
+        }
+    }
+    heights
+}
+
+/// One leg's horizontal transitions in tenths: per (horizontal position index, command), the
+/// foot's backward travel in each tenth, in tenths of a quantum (it travels at its rate from the
+/// start of the move until it arrives).
+pub(crate) fn leg_travel(axis: &Axis, horizontal_rate_quanta: i64) -> Vec<[i32; TENTHS]> {
+    let mut travel = Vec::with_capacity(axis.len() * 2);
+    for (index, &back) in axis.positions.iter().enumerate() {
+        for command in 0..2 {
+            let new_back = axis.positions[axis.next[index][command] as usize];
+            let at = |tenths: i64| toward(10 * back, 10 * new_back, horizontal_rate_quanta * tenths);
+            travel.push(std::array::from_fn(|tenth| {
+                (at(tenth as i64 + 1) - at(tenth as i64)) as i32
+            }));
+        }
+    }
+    travel
+}
+
+/// Everything version 3 needs to score a move, built once per model.
+#[derive(Clone, Debug)]
+pub(crate) struct Transit {
+    legs: usize,
+    /// Per leg, by `vertical index * 2 + command`.
+    heights: Vec<Vec<[Height; TENTHS]>>,
+    /// Per leg, by `horizontal index * 2 + command`.
+    travel: Vec<Vec<[i32; TENTHS]>>,
+    /// Per leg, the stride of its digit (`vertical index * 2 + command`) in a combination's index.
+    stride: [usize; MAX_LEGS],
+    /// Carrying sets per combination and tenth, each computed when a move first needs it, when
+    /// there are at most [`MAX_TABLED_COMBINATIONS`] combinations (the values are a function of
+    /// the rest of the tables, so when they are computed changes nothing).
+    table: Option<Vec<OnceLock<[u8; TENTHS]>>>,
+    /// Only for combinations beyond the table.
+    geometry: Geometry,
+    /// Ticks per tenth of a quantum of summed travel, by the number of carrying feet.
+    forward_per_tenth_quantum: [i64; MAX_LEGS + 1],
+    /// Turning-deduction ticks per tenth of a quantum of one side's summed travel, by the number
+    /// of that side's carrying feet.
+    side_per_tenth_quantum: [i64; MAX_LEGS + 1],
+}
+
+/// Two transit tables score alike when their heights, travel and weights are equal: the geometry
+/// follows from the body plan and the carrying sets from all of these.
+impl PartialEq for Transit {
+    fn eq(&self, other: &Transit) -> bool {
+        self.legs == other.legs
+            && self.heights == other.heights
+            && self.travel == other.travel
+            && self.forward_per_tenth_quantum == other.forward_per_tenth_quantum
+            && self.side_per_tenth_quantum == other.side_per_tenth_quantum
+    }
+}
+
+/// Ticks per tenth of a quantum: the model's 840 000 per quantum over ten.
+const TICKS_PER_TENTH_QUANTUM: i64 = super::TICKS_PER_QUANTUM / TENTHS as i64;
+
+/// One tenth's part of a move's score, and its turning push in tenths of a quantum over
+/// `840` (exact: the side means' difference times 840).
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+pub(crate) struct TenthScore {
+    pub forward_ticks: i64,
+    pub turning_ticks: i64,
+    pub turn_840: i64,
+    pub carrying: u8,
+}
+
+impl Transit {
+    pub(crate) fn build(
+        plan: BodyPlan,
+        vertical: &[Axis],
+        horizontal: &[Axis],
+        rates: &[(i64, i64, i64)],
+        turning_permille: i64,
+    ) -> Transit {
+        let legs = plan.legs();
+        let heights: Vec<_> = (0..legs)
+            .map(|leg| leg_heights(&vertical[leg], rates[leg].0, rates[leg].2))
+            .collect();
+        let travel: Vec<_> = (0..legs)
+            .map(|leg| leg_travel(&horizontal[leg], rates[leg].1))
+            .collect();
+        let mut stride = [0usize; MAX_LEGS];
+        let mut combinations = 1usize;
+        for leg in 0..legs {
+            stride[leg] = combinations;
+            combinations = combinations.saturating_mul(heights[leg].len());
+        }
+        let geometry = Geometry::of(plan);
+        let mut forward_per_tenth_quantum = [0i64; MAX_LEGS + 1];
+        let mut side_per_tenth_quantum = [0i64; MAX_LEGS + 1];
+        for count in 1..=MAX_LEGS {
+            forward_per_tenth_quantum[count] = TICKS_PER_TENTH_QUANTUM / count as i64;
+            // 0.001 x permille of a side mean: 84 x permille / count ticks per tenth-quantum,
+            // whole for every side of up to four feet.
+            side_per_tenth_quantum[count] = if count <= MAX_LEGS / 2 {
+                turning_permille * (TICKS_PER_TENTH_QUANTUM / 1000) / count as i64
+            } else {
+                0
+            };
+        }
+        let table = (combinations <= MAX_TABLED_COMBINATIONS)
+            .then(|| (0..combinations).map(|_| OnceLock::new()).collect());
+        Transit {
+            legs,
+            heights,
+            travel,
+            stride,
+            table,
+            geometry,
+            forward_per_tenth_quantum,
+            side_per_tenth_quantum,
+        }
+    }
+
+    /// The carrying sets of every tenth for one combination, from the geometry.
+    fn compute_carrying(&self, combination: usize) -> [u8; TENTHS] {
+        let mut digits = [0usize; MAX_LEGS];
+        for leg in 0..self.legs {
+            digits[leg] = combination / self.stride[leg] % self.heights[leg].len();
+        }
+        std::array::from_fn(|tenth| {
+            let mut heights = [Height { num: 0, den: 1 }; MAX_LEGS];
+            for leg in 0..self.legs {
+                heights[leg] = self.heights[leg][digits[leg]][tenth];
+            }
+            self.geometry.carrying(&heights[..self.legs])
+        })
+    }
+
+    /// The combination's index from each leg's (vertical index, command).
+    #[inline(always)]
+    pub(crate) fn combination(&self, leg: usize, vertical_index: usize, command: usize) -> usize {
+        (vertical_index * 2 + command) * self.stride[leg]
+    }
+
+    /// Carrying sets of a combination's tenths.
+    #[inline(always)]
+    pub(crate) fn carrying(&self, combination: usize) -> [u8; TENTHS] {
+        match &self.table {
+            Some(table) => *table[combination].get_or_init(|| self.compute_carrying(combination)),
+            None => self.compute_carrying(combination),
+        }
+    }
+
+    /// A leg's travel in each tenth, by (horizontal index, command).
+    #[inline(always)]
+    pub(crate) fn travel(&self, leg: usize, horizontal_index: usize, command: usize) -> &[i32; 10] {
+        &self.travel[leg][horizontal_index * 2 + command]
+    }
+
+    /// One tenth's score from its carrying set and every leg's travel in it.
+    #[inline(always)]
+    pub(crate) fn tenth(&self, carrying: u8, travel: &[i32; MAX_LEGS]) -> TenthScore {
+        let (mut right_sum, mut left_sum) = (0i64, 0i64);
+        let (mut right, mut left) = (0usize, 0usize);
+        for (leg, &leg_travel) in travel.iter().enumerate().take(self.legs) {
+            if carrying >> leg & 1 == 0 {
+                continue;
+            }
+            if leg.is_multiple_of(2) {
+                right_sum += leg_travel as i64;
+                right += 1;
+            } else {
+                left_sum += leg_travel as i64;
+                left += 1;
+            }
+        }
+        let carriers = right + left;
+        if carriers == 0 {
+            return TenthScore::default();
+        }
+        let mean_840 = |sum: i64, count: usize| {
+            if count == 0 {
+                0
+            } else {
+                sum * (840 / count as i64)
+            }
+        };
+        TenthScore {
+            forward_ticks: (right_sum + left_sum) * self.forward_per_tenth_quantum[carriers],
+            turning_ticks: (right_sum * self.side_per_tenth_quantum[right]
+                - left_sum * self.side_per_tenth_quantum[left])
+                .abs(),
+            turn_840: mean_840(right_sum, right) - mean_840(left_sum, left),
+            carrying,
+        }
+    }
+
+    /// The largest travel of any leg in each tenth (tenths of a quantum; for bounds).
+    pub(crate) fn largest_travel(&self) -> [i64; TENTHS] {
+        std::array::from_fn(|tenth| {
+            self.travel
+                .iter()
+                .flatten()
+                .map(|t| (t[tenth] as i64).abs())
+                .max()
+                .unwrap_or(0)
+        })
+    }
+
+    /// The largest positive travel of any leg in each tenth (tenths of a quantum).
+    pub(crate) fn largest_push(&self) -> [i64; TENTHS] {
+        std::array::from_fn(|tenth| {
+            self.travel
+                .iter()
+                .flatten()
+                .map(|t| t[tenth] as i64)
+                .max()
+                .unwrap_or(0)
+                .max(0)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn flat(plan: BodyPlan, lifted: u16) -> Vec<Height> {
+        (0..plan.legs())
+            .map(|leg| Height {
+                num: if lifted >> leg & 1 == 1 { 10_000 } else { 0 },
+                den: 1,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_tripod_carries_itself_and_all_six_feet_down_carry_together() {
+        let geometry = Geometry::of(BodyPlan::Six);
+        assert_eq!(geometry.carrying(&flat(BodyPlan::Six, 0)), 0b11_1111);
+        // Legs 0, 3, 4 down, the rest up: the tripod's triangle holds the centre.
+        assert_eq!(geometry.carrying(&flat(BodyPlan::Six, 0b10_0110)), 0b01_1001);
+    }
+
+    #[test]
+    fn an_unstable_stance_tips_onto_the_lowest_lifted_feet() {
+        let geometry = Geometry::of(BodyPlan::Six);
+        // Only the right legs 0, 2, 4 down: the body tips left until its lifted left feet, all
+        // equally high, touch; all six feet are then on one plane and all carry.
+        assert_eq!(geometry.carrying(&flat(BodyPlan::Six, 0b10_1010)), 0b11_1111);
+        // A left foot lower than the other two: the body tips onto it alone.
+        let mut heights = flat(BodyPlan::Six, 0b10_1010);
+        heights[3] = Height { num: 5_000, den: 1 };
+        assert_eq!(geometry.carrying(&heights), 0b01_1101);
+    }
+
+    #[test]
+    fn feet_all_equally_high_all_carry() {
+        // Heights are the feet's, relative to the body: with every foot raised alike the body
+        // sinks until they all touch the floor again.
+        let geometry = Geometry::of(BodyPlan::Eight);
+        assert_eq!(geometry.carrying(&flat(BodyPlan::Eight, 0xFF)), 0xFF);
+    }
+
+    #[test]
+    fn travel_in_tenths_arrives_early_when_the_rate_outruns_the_distance() {
+        let axis = Axis::build(0, 15_000, 10_000).unwrap();
+        let travel = leg_travel(&axis, 10_000);
+        // From 0, command 1 (back): 10 u in ten equal tenths of 1 u (10 000 tenth-quanta each).
+        assert_eq!(travel[1], [10_000; TENTHS]);
+        // From 10 u, command 1: 5 u, done halfway.
+        let ten = axis.positions.iter().position(|&p| p == 10_000).unwrap();
+        assert_eq!(
+            travel[ten * 2 + 1],
+            [10_000, 10_000, 10_000, 10_000, 10_000, 0, 0, 0, 0, 0]
+        );
+    }
+
+    /// docs/model.md's definition read literally, as physics/gaitd_physics/contacts.py does it:
+    /// every plane through three feet (and the level plane), those with no foot below, the highest
+    /// at the centre, the feet common to all of those.
+    fn carrying_by_definition(plan: BodyPlan, heights: &[Height]) -> u8 {
+        use num_like::Ratio;
+        let legs = plan.legs();
+        let feet: Vec<(i64, i64)> = (0..legs).map(|leg| plan.foot_half_units(leg)).collect();
+        let z: Vec<Ratio> = heights.iter().map(|h| Ratio::new(h.num, h.den)).collect();
+        // (height at the centre, feet on the plane) of each supporting plane.
+        let mut planes: Vec<(Ratio, u8)> = Vec::new();
+        if z.iter().all(|h| h.num >= 0) {
+            let on = (0..legs).filter(|&l| z[l].num == 0).fold(0u8, |m, l| m | 1 << l);
+            planes.push((Ratio::new(0, 1), on));
+        }
+        for a in 0..legs {
+            for b in a + 1..legs {
+                for c in b + 1..legs {
+                    let area = area2(feet[a], feet[b], feet[c]);
+                    if area == 0 {
+                        continue;
+                    }
+                    // Height under (x, y): barycentric weights over the area.
+                    let at = |p: (i64, i64)| {
+                        let w = plane_weights(feet[a], feet[b], feet[c], p);
+                        z[a].scale(w[1])
+                            .add(z[b].scale(w[2]))
+                            .add(z[c].scale(w[3]))
+                            .divide(w[0])
+                    };
+                    let mut on = 0u8;
+                    let supporting = (0..legs).all(|k| {
+                        let below = at(feet[k]);
+                        match z[k].cmp_to(&below) {
+                            std::cmp::Ordering::Less => false,
+                            std::cmp::Ordering::Equal => {
+                                on |= 1 << k;
+                                true
+                            }
+                            std::cmp::Ordering::Greater => true,
+                        }
+                    });
+                    if supporting {
+                        planes.push((at((0, 0)), on));
+                    }
+                }
+            }
+        }
+        let highest = planes
+            .iter()
+            .map(|p| p.0)
+            .max_by(|x, y| x.cmp_to(y))
+            .unwrap();
+        planes
+            .iter()
+            .filter(|p| p.0.cmp_to(&highest) == std::cmp::Ordering::Equal)
+            .fold(u8::MAX, |m, p| m & p.1)
+    }
+
+    mod num_like {
+        //! Just enough exact fractions (i128) for the literal definition.
+        #[derive(Copy, Clone, Debug)]
+        pub struct Ratio {
+            pub num: i128,
+            pub den: i128,
+        }
+        impl Ratio {
+            pub fn new(num: i64, den: i64) -> Ratio {
+                Ratio {
+                    num: num as i128,
+                    den: den as i128,
+                }
+                .reduced()
+            }
+            fn reduced(self) -> Ratio {
+                let (mut a, mut b) = (self.num.abs(), self.den.abs());
+                while b != 0 {
+                    (a, b) = (b, a % b);
+                }
+                let g = a.max(1) * self.den.signum();
+                Ratio {
+                    num: self.num / g,
+                    den: self.den / g,
+                }
+            }
+            pub fn scale(self, by: i64) -> Ratio {
+                Ratio {
+                    num: self.num * by as i128,
+                    den: self.den,
+                }
+                .reduced()
+            }
+            pub fn add(self, other: Ratio) -> Ratio {
+                Ratio {
+                    num: self.num * other.den + other.num * self.den,
+                    den: self.den * other.den,
+                }
+                .reduced()
+            }
+            pub fn divide(self, by: i64) -> Ratio {
+                Ratio {
+                    num: self.num,
+                    den: self.den * by as i128,
+                }
+                .reduced()
+            }
+            pub fn cmp_to(&self, other: &Ratio) -> std::cmp::Ordering {
+                (self.num * other.den).cmp(&(other.num * self.den))
+            }
+        }
+    }
+
+    mod agrees_with_the_definition {
+        use super::*;
+        use proptest::prelude::*;
+
+        fn heights(legs: usize) -> impl Strategy<Value = Vec<Height>> {
+            // Few distinct values, so that ties (feet on one plane, the centre on an edge) are
+            // common; denominators as lift times give them.
+            let height = (prop_oneof![Just(0i64), Just(5), Just(10), -3i64..=12], prop_oneof![
+                Just(1i64),
+                Just(20),
+                Just(3),
+                Just(7)
+            ])
+                .prop_map(|(num, den)| Height { num: num * den / 2, den });
+            prop::collection::vec(height, legs)
+        }
+
+        proptest! {
+            #[test]
+            fn six_legs(heights in heights(6)) {
+                let geometry = Geometry::of(BodyPlan::Six);
+                prop_assert_eq!(
+                    geometry.carrying(&heights),
+                    carrying_by_definition(BodyPlan::Six, &heights)
+                );
+                prop_assert_eq!(
+                    geometry.carrying_with(&heights, Geometry::above),
+                    geometry.carrying(&heights)
+                );
+            }
+
+            #[test]
+            fn eight_legs(heights in heights(8)) {
+                let geometry = Geometry::of(BodyPlan::Eight);
+                prop_assert_eq!(
+                    geometry.carrying(&heights),
+                    carrying_by_definition(BodyPlan::Eight, &heights)
+                );
+                prop_assert_eq!(
+                    geometry.carrying_with(&heights, Geometry::above),
+                    geometry.carrying(&heights)
+                );
+            }
+        }
+    }
+}
