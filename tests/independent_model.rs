@@ -178,7 +178,7 @@ struct Case {
     moves: u32,
     /// `gaitd evaluate --stability` (docs/model.md, "The eight-legged optimum").
     stability: &'static str,
-    /// `gaitd evaluate --model`: `v2` or `paper`.
+    /// `gaitd evaluate --model`: `v2`, `v3` or `paper`.
     model: &'static str,
 }
 
@@ -307,6 +307,17 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
                 "standard",
                 "v2",
             ));
+            // Version 3 (section 14) on the defaults, a disabled leg, partial lifts below the
+            // ground line and the lift times.
+            if [0, 1, 3, 6, 7, 8, 9].contains(&index) {
+                groups.push((
+                    gait_paths.clone(),
+                    capabilities_path.clone(),
+                    moves,
+                    "standard",
+                    "v3",
+                ));
+            }
             if index < 6 || index == 9 {
                 groups.push((
                     gait_paths.clone(),
@@ -318,7 +329,7 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
             }
         }
         // The `spread` stability reading changes only eight-legged scores; six legs check that.
-        for model in ["v2", "paper"] {
+        for model in ["v2", "v3", "paper"] {
             groups.push((gait_paths.clone(), None, 100, "spread", model));
         }
     }

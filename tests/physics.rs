@@ -205,3 +205,157 @@ fn write_tripod(dir: &Path) -> PathBuf {
     .unwrap();
     path
 }
+
+/// gaitd's model version 3 (docs/model.md section 14) is the transit-plane rule the physics
+/// package measured against MuJoCo (physics/gaitd_physics/contacts.py, `transit_trace`): the same
+/// forward travel and turning push on random gaits and capabilities, including lift times that do
+/// not divide a move, legs that never ground and feet that reach below the ground line.
+#[test]
+fn model_v3_is_the_physics_packages_transit_rule() {
+    let Some(python) = physics_python() else {
+        return;
+    };
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = |bound: u64| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state % bound
+    };
+    let mut cases = Vec::new();
+    let mut expected = Vec::new();
+    while cases.len() < 60 {
+        let legs = if next(2) == 0 { 6 } else { 8 };
+        let mut leg_values = Vec::new();
+        for _ in 0..legs {
+            let values = if next(3) == 0 {
+                [10.0, 0.0, 20.0, 10.0, 10.0, 1.0]
+            } else {
+                let max_up = next(31) as f64 / 2.0;
+                let lift = [0.0, 0.25, 1.0, 2.5, next(2500) as f64 / 1000.0][next(5) as usize];
+                [
+                    max_up,
+                    (next(31) as f64 / 2.0 - 5.0).min(max_up),
+                    next(41) as f64 / 2.0,
+                    (2 + next(23)) as f64 / 2.0,
+                    (2 + next(23)) as f64 / 2.0,
+                    lift,
+                ]
+            };
+            leg_values.push(values);
+        }
+        let names = [
+            "max_up",
+            "max_down",
+            "max_back",
+            "vertical_rate",
+            "horizontal_rate",
+            "lift_time",
+        ];
+        let mut toml = format!("legs = {legs}\n");
+        for (leg, values) in leg_values.iter().enumerate() {
+            toml += &format!("[leg.{leg}]\n");
+            for (name, value) in names.iter().zip(values) {
+                toml += &format!("{name} = {value:?}\n");
+            }
+        }
+        let words: Vec<u64> = (0..1 + next(6)).map(|_| next(1 << (2 * legs))).collect();
+        let moves = 1 + next(40) as usize;
+        let mut gait = "-1\n".to_string();
+        for word in &words {
+            let bits: Vec<String> = (0..2 * legs).map(|b| (word >> b & 1).to_string()).collect();
+            gait += &bits.join(" ");
+            gait += "\n";
+        }
+        let index = cases.len();
+        let (caps_path, gait_path) = (
+            dir.path().join(format!("caps{index}.toml")),
+            dir.path().join(format!("gait{index}.txt")),
+        );
+        std::fs::write(&caps_path, &toml).expect("writing capabilities");
+        std::fs::write(&gait_path, &gait).expect("writing a gait");
+        let output = Command::new(GAITD)
+            .args(["evaluate", "--model", "v3", "--json", "--trace", "--moves"])
+            .arg(moves.to_string())
+            .arg("--capabilities")
+            .arg(&caps_path)
+            .arg(&gait_path)
+            .output()
+            .expect("running gaitd evaluate");
+        if !output.status.success() {
+            // Extents too fine for their rates (more than 15 positions) are refused: not a case.
+            assert!(
+                String::from_utf8_lossy(&output.stderr).contains("distinct positions"),
+                "{}",
+                String::from_utf8_lossy(&output.stderr)
+            );
+            continue;
+        }
+        let json: Value = serde_json::from_slice(&output.stdout).expect("evaluate JSON");
+        let forward: f64 = json["trace"]
+            .as_array()
+            .expect("a trace")
+            .iter()
+            .map(|m| m["forward"].as_f64().expect("forward"))
+            .sum::<f64>()
+            / moves as f64;
+        expected.push((forward, json["turn"].as_f64().expect("turn"), toml.clone()));
+        let played: Vec<u64> = (0..moves).map(|m| words[m % words.len()]).collect();
+        let legs_json: Vec<Value> = leg_values
+            .iter()
+            .map(|values| {
+                Value::Object(
+                    names
+                        .iter()
+                        .zip(values)
+                        .map(|(name, value)| (name.to_string(), Value::from(*value)))
+                        .collect(),
+                )
+            })
+            .collect();
+        cases.push(serde_json::json!({ "words": played, "legs": legs_json }).to_string());
+    }
+    let script = [
+        "import json, sys",
+        "from gaitd_physics.calibrate import LegCapabilities",
+        "from gaitd_physics.contacts import transit_trace",
+        "for line in sys.stdin:",
+        "    case = json.loads(line)",
+        "    legs = [LegCapabilities(**leg) for leg in case['legs']]",
+        "    walk = transit_trace(case['words'], legs)",
+        "    print(json.dumps([walk.forward, walk.turn]))",
+    ]
+    .join("\n");
+    let mut child = Command::new(&python)
+        .args(["-c", &script])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("starting the physics package");
+    {
+        use std::io::Write;
+        let mut stdin = child.stdin.take().expect("stdin");
+        stdin
+            .write_all((cases.join("\n") + "\n").as_bytes())
+            .expect("writing the cases");
+    }
+    let output = child.wait_with_output().expect("physics package output");
+    assert!(output.status.success());
+    let answers: Vec<(f64, f64)> = String::from_utf8(output.stdout)
+        .expect("UTF-8")
+        .lines()
+        .map(|line| serde_json::from_str(line).expect("a JSON pair"))
+        .collect();
+    assert_eq!(answers.len(), expected.len());
+    let mut moving = 0;
+    for ((forward, turn, toml), (physics_forward, physics_turn)) in expected.iter().zip(&answers) {
+        assert!(
+            (forward - physics_forward).abs() < 1e-9 && (turn - physics_turn).abs() < 1e-9,
+            "gaitd v3 forward {forward} turn {turn}, transit_trace {physics_forward} \
+             {physics_turn}, capabilities:\n{toml}"
+        );
+        moving += usize::from(forward.abs() > 0.5);
+    }
+    assert!(moving > 20, "only {moving} of the cases move the body");
+}

@@ -890,8 +890,7 @@ impl Model {
                 .unzip();
             let mut forward_ticks = (late.0 + late.1) * sc.forward_multiplier
                 + (early.0 + early.1) * early_sc.forward_multiplier;
-            let mut asymmetry_ticks = (late.0 * sc.right_multiplier
-                - late.1 * sc.left_multiplier)
+            let mut asymmetry_ticks = (late.0 * sc.right_multiplier - late.1 * sc.left_multiplier)
                 .abs()
                 + (early.0 * early_sc.right_multiplier - early.1 * early_sc.left_multiplier).abs();
             let mut carrying = Vec::new();
@@ -1103,7 +1102,10 @@ impl Model {
             return transit
                 .largest_travel()
                 .iter()
-                .map(|&t| t * per_tenth + 2 * t * (per_tenth / 1000) * self.weights.asymmetry_permille.abs())
+                .map(|&t| {
+                    t * per_tenth
+                        + 2 * t * (per_tenth / 1000) * self.weights.asymmetry_permille.abs()
+                })
                 .sum();
         }
         let late = self.largest_displacement(|t| (t.grounded_displacement as i64).abs());

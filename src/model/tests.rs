@@ -405,7 +405,10 @@ fn version_3_moves_with_the_feet_on_its_plane() {
     let trace = v3.trace_sections(&[], &[a, a, b, b].map(Activation), 4, 0);
     assert_eq!(trace[2].forward, 0.0);
     // Legs 1, 2, 5 carry for the first five tenths, legs 0, 3, 4 for the last five.
-    assert_eq!(trace[2].carrying, [&[0b10_0110u16; 5][..], &[0b01_1001; 5]].concat());
+    assert_eq!(
+        trace[2].carrying,
+        [&[0b10_0110u16; 5][..], &[0b01_1001; 5]].concat()
+    );
     // Lifts of a quarter move cross at an eighth: only the first tenth's middle is before it.
     let quick = six
         .patched(
@@ -432,7 +435,10 @@ fn version_3_moves_with_the_feet_on_its_plane() {
     let (v3_jammed, plain_jammed) = version_3(&jammed);
     let lift_2_3_5_pull_4 = word("000010100110");
     assert_eq!(moves_fitness(&plain, &[a, a, b, b]), 7.5);
-    assert_eq!(moves_fitness(&plain_jammed, &[lift_2_3_5_pull_4; 2]), (0.0 + 2.5) / 2.0);
+    assert_eq!(
+        moves_fitness(&plain_jammed, &[lift_2_3_5_pull_4; 2]),
+        (0.0 + 2.5) / 2.0
+    );
     let trace = v3_jammed.trace_sections(&[], &[Activation(lift_2_3_5_pull_4)], 2, 0);
     assert_eq!(trace[1].forward, 2.5);
     assert_eq!(trace[1].turn, 5.0);

@@ -124,12 +124,10 @@ impl Geometry {
         debug_assert_eq!(heights.len(), self.legs);
         // Over a common denominator every test is a few 64-bit products (heights are at most
         // 10^6 quanta, the weights at most 64); the general path multiplies the denominators out.
-        let common = heights
-            .iter()
-            .try_fold(1i64, |lcm, h| {
-                let lcm = lcm / gcd(lcm, h.den) * h.den;
-                (lcm <= 1 << 24).then_some(lcm)
-            });
+        let common = heights.iter().try_fold(1i64, |lcm, h| {
+            let lcm = lcm / gcd(lcm, h.den) * h.den;
+            (lcm <= 1 << 24).then_some(lcm)
+        });
         if let Some(common) = common {
             let mut scaled = [Height { num: 0, den: 1 }; MAX_LEGS];
             for (leg, h) in heights.iter().enumerate() {
@@ -176,7 +174,10 @@ impl Geometry {
             carrying &= tight;
             found = true;
         }
-        debug_assert!(found, "the centre of gravity lies within the feet's footprint");
+        debug_assert!(
+            found,
+            "the centre of gravity lies within the feet's footprint"
+        );
         // The floor under the belly (the level plane of height 0) needs no test of its own: when
         // it is as high as the planes over the centre, the feet common to those are on it too
         // (the literal definition in the tests includes it, to the same result).
@@ -214,7 +215,10 @@ pub(crate) fn leg_heights(
             let new_up = axis.positions[axis.next[index][command] as usize];
             heights.push(std::array::from_fn(|tenth| {
                 if lift_time_milli <= 0 {
-                    return Height { num: new_up, den: 1 };
+                    return Height {
+                        num: new_up,
+                        den: 1,
+                    };
                 }
                 // Speed vertical_rate / min(1, lift_time) per move, at the tenth's middle
                 // (2 tenth + 1) / 20 of a move: over the denominator 20 min(1000, lift_time).
@@ -238,7 +242,8 @@ pub(crate) fn leg_travel(axis: &Axis, horizontal_rate_quanta: i64) -> Vec<[i32; 
     for (index, &back) in axis.positions.iter().enumerate() {
         for command in 0..2 {
             let new_back = axis.positions[axis.next[index][command] as usize];
-            let at = |tenths: i64| toward(10 * back, 10 * new_back, horizontal_rate_quanta * tenths);
+            let at =
+                |tenths: i64| toward(10 * back, 10 * new_back, horizontal_rate_quanta * tenths);
             travel.push(std::array::from_fn(|tenth| {
                 (at(tenth as i64 + 1) - at(tenth as i64)) as i32
             }));
@@ -345,16 +350,15 @@ impl Transit {
 
     /// The carrying sets of every tenth for one combination, from the geometry.
     fn compute_carrying(&self, combination: usize) -> [u8; TENTHS] {
-        let mut digits = [0usize; MAX_LEGS];
-        for leg in 0..self.legs {
-            digits[leg] = combination / self.stride[leg] % self.heights[leg].len();
-        }
+        let transitions: Vec<&[Height; TENTHS]> = (0..self.legs)
+            .map(|leg| {
+                let digit = combination / self.stride[leg] % self.heights[leg].len();
+                &self.heights[leg][digit]
+            })
+            .collect();
         std::array::from_fn(|tenth| {
-            let mut heights = [Height { num: 0, den: 1 }; MAX_LEGS];
-            for leg in 0..self.legs {
-                heights[leg] = self.heights[leg][digits[leg]][tenth];
-            }
-            self.geometry.carrying(&heights[..self.legs])
+            let heights: Vec<Height> = transitions.iter().map(|leg| leg[tenth]).collect();
+            self.geometry.carrying(&heights)
         })
     }
 
@@ -461,7 +465,10 @@ mod tests {
         let geometry = Geometry::of(BodyPlan::Six);
         assert_eq!(geometry.carrying(&flat(BodyPlan::Six, 0)), 0b11_1111);
         // Legs 0, 3, 4 down, the rest up: the tripod's triangle holds the centre.
-        assert_eq!(geometry.carrying(&flat(BodyPlan::Six, 0b10_0110)), 0b01_1001);
+        assert_eq!(
+            geometry.carrying(&flat(BodyPlan::Six, 0b10_0110)),
+            0b01_1001
+        );
     }
 
     #[test]
@@ -469,7 +476,10 @@ mod tests {
         let geometry = Geometry::of(BodyPlan::Six);
         // Only the right legs 0, 2, 4 down: the body tips left until its lifted left feet, all
         // equally high, touch; all six feet are then on one plane and all carry.
-        assert_eq!(geometry.carrying(&flat(BodyPlan::Six, 0b10_1010)), 0b11_1111);
+        assert_eq!(
+            geometry.carrying(&flat(BodyPlan::Six, 0b10_1010)),
+            0b11_1111
+        );
         // A left foot lower than the other two: the body tips onto it alone.
         let mut heights = flat(BodyPlan::Six, 0b10_1010);
         heights[3] = Height { num: 5_000, den: 1 };
@@ -509,7 +519,9 @@ mod tests {
         // (height at the centre, feet on the plane) of each supporting plane.
         let mut planes: Vec<(Ratio, u8)> = Vec::new();
         if z.iter().all(|h| h.num >= 0) {
-            let on = (0..legs).filter(|&l| z[l].num == 0).fold(0u8, |m, l| m | 1 << l);
+            let on = (0..legs)
+                .filter(|&l| z[l].num == 0)
+                .fold(0u8, |m, l| m | 1 << l);
             planes.push((Ratio::new(0, 1), on));
         }
         for a in 0..legs {
@@ -616,13 +628,14 @@ mod tests {
         fn heights(legs: usize) -> impl Strategy<Value = Vec<Height>> {
             // Few distinct values, so that ties (feet on one plane, the centre on an edge) are
             // common; denominators as lift times give them.
-            let height = (prop_oneof![Just(0i64), Just(5), Just(10), -3i64..=12], prop_oneof![
-                Just(1i64),
-                Just(20),
-                Just(3),
-                Just(7)
-            ])
-                .prop_map(|(num, den)| Height { num: num * den / 2, den });
+            let height = (
+                prop_oneof![Just(0i64), Just(5), Just(10), -3i64..=12],
+                prop_oneof![Just(1i64), Just(20), Just(3), Just(7)],
+            )
+                .prop_map(|(num, den)| Height {
+                    num: num * den / 2,
+                    den,
+                });
             prop::collection::vec(height, legs)
         }
 

@@ -6,7 +6,7 @@ next to `gaitd evaluate` on many gaits and capability files and compares the fit
 Standard library only (Python 3.11+); all arithmetic on lengths and scores is exact.
 
 Usage: model.py GAIT_FILE... [--capabilities FILE] [--moves N] [--json] [--trace]
-                [--model v2|paper] [--stability standard|spread]
+                [--model v2|v3|paper] [--stability standard|spread]
 With one gait file it prints `fitness X` (six decimals); with several, one line per file,
 `PATH<TAB>fitness X`, or one JSON object per line with --json.
 """
@@ -274,6 +274,113 @@ def stance_facts(stance: int, legs: int) -> StanceFacts:
 # ---------------------------------------------------------------- the walk
 
 
+def toward(position: int, target: int, reach: int) -> int:
+    """Section 14: `position` moved at most `reach` towards `target`."""
+    if target >= position:
+        return min(target, position + reach)
+    return max(target, position - reach)
+
+
+@cache
+def carrying(heights: tuple[Fraction, ...]) -> frozenset[int]:
+    """Section 14 step 2, read literally: every plane through three feet with non-collinear
+    footprints and no foot below it; those highest at the origin; the feet on all of them.
+    Heights are brought to a common denominator so the planes are integer combinations."""
+    legs = len(heights)
+    scale = math.lcm(*(h.denominator for h in heights))
+    points = [(*foot(leg, legs), int(heights[leg] * scale)) for leg in range(legs)]
+    # The best plane's height at the origin as the fraction best_num / best_den (best_den > 0).
+    best: tuple[int, int] | None = None
+    common: frozenset[int] = frozenset(range(legs))
+    for i in range(legs):
+        for j in range(i + 1, legs):
+            for k in range(j + 1, legs):
+                (x1, y1, z1), (x2, y2, z2), (x3, y3, z3) = points[i], points[j], points[k]
+                det = (x2 - x1) * (y3 - y1) - (x3 - x1) * (y2 - y1)
+                if det == 0:
+                    continue
+                # det x z = p x + q y + c through the three feet (Cramer's rule).
+                p = (z2 - z1) * (y3 - y1) - (z3 - z1) * (y2 - y1)
+                q = (x2 - x1) * (z3 - z1) - (x3 - x1) * (z2 - z1)
+                c = z1 * det - p * x1 - q * y1
+                sign = 1 if det > 0 else -1
+                on_plane = 0
+                for leg, (x, y, z) in enumerate(points):
+                    gap = sign * (z * det - p * x - q * y - c)
+                    if gap < 0:
+                        break
+                    if gap == 0:
+                        on_plane |= 1 << leg
+                else:
+                    on = frozenset(leg for leg in range(legs) if on_plane >> leg & 1)
+                    height = (sign * c, abs(det))
+                    if best is None or height[0] * best[1] > best[0] * height[1]:
+                        best, common = height, on
+                    elif height[0] * best[1] == best[0] * height[1]:
+                        common = common & on
+    return common
+
+
+@cache
+def tenth_carrying(
+    caps: tuple[Leg, ...], up: tuple[int, ...], new_up: tuple[int, ...]
+) -> tuple[frozenset[int], ...]:
+    """Section 14 steps 1 and 2: the carrying feet of each tenth of a move."""
+    result = []
+    for k in range(10):
+        heights = []
+        for leg, c in enumerate(caps):
+            if c.lift_time == 0:
+                heights.append(Fraction(new_up[leg]))
+                continue
+            den = 20 * min(1000, c.lift_time)
+            reach = c.vertical_rate * 1000 * (2 * k + 1)
+            heights.append(Fraction(toward(up[leg] * den, new_up[leg] * den, reach), den))
+        result.append(carrying(tuple(heights)))
+    return tuple(result)
+
+
+def transit_move(
+    caps: list[Leg],
+    up: list[int],
+    new_up: list[int],
+    back: list[int],
+    new_back: list[int],
+    turning_permille: int,
+) -> tuple[int, Fraction, Fraction, list[int]]:
+    """Section 14: one move in tenths. Returns its ticks, the ticks of its forward terms, its
+    turning push (quanta) and the carrying leg mask of each tenth."""
+    ticks = 0
+    forward_ticks = 0
+    # The push difference in 1/8400 quanta (tenths of a quantum, side means times 840).
+    turn_8400 = 0
+    masks = []
+    for k, on in enumerate(tenth_carrying(tuple(caps), tuple(up), tuple(new_up))):
+        masks.append(sum(1 << leg for leg in on))
+        if not on:
+            continue
+        travel = {}
+        for leg in on:
+            c = caps[leg]
+            start = toward(10 * back[leg], 10 * new_back[leg], c.horizontal_rate * k)
+            end = toward(10 * back[leg], 10 * new_back[leg], c.horizontal_rate * (k + 1))
+            travel[leg] = end - start
+        right = [t for leg, t in travel.items() if leg % 2 == 0]
+        left = [t for leg, t in travel.items() if leg % 2 == 1]
+        # Ticks per tenth of a quantum: 840000 / 10.
+        forward = exact_div(84000 * sum(travel.values()), len(travel))
+        side_unit = 84 * turning_permille
+        m_right = exact_div(side_unit * sum(right), len(right)) if right else 0
+        m_left = exact_div(side_unit * sum(left), len(left)) if left else 0
+        ticks += forward - abs(m_right - m_left)
+        forward_ticks += forward
+        if right:
+            turn_8400 += sum(right) * (840 // len(right))
+        if left:
+            turn_8400 -= sum(left) * (840 // len(left))
+    return ticks, Fraction(forward_ticks), Fraction(turn_8400, 8400), masks
+
+
 def exact_div(numerator: int, denominator: int) -> int:
     quotient, remainder = divmod(numerator, denominator)
     if remainder:
@@ -342,7 +449,7 @@ def evaluate(
         missing_pair_quanta = 500 if legs == 8 else 0
         turning_permille = 500
     else:
-        # Section 13: version 2 deducts nothing for a stable stance's balance.
+        # Sections 13 and 14: versions 2 and 3 deduct nothing for a stable stance's balance.
         bank_quanta = pitch_quanta = missing_pair_quanta = 0
         turning_permille = 62
     # The `spread` stability reading: 250 quanta per extreme leg off the ground, eight legs only.
@@ -354,6 +461,7 @@ def evaluate(
             word = gait.iterative[(index - len(gait.start)) % len(gait.iterative)]
         before = sum(1 << leg for leg in range(legs) if up[leg] <= 0)
         # Step 1 (inhibition) does not apply: Figure 4 text carries no inhibitor mask.
+        up_before, back_before = list(up), list(back)
         for leg, c in enumerate(caps):
             if word >> (2 * leg) & 1:
                 up[leg] = min(up[leg] + c.vertical_rate, c.max_up)
@@ -369,7 +477,8 @@ def evaluate(
                 new = max(back[leg] - c.horizontal_rate, 0)
             d = new - back[leg]
             back[leg] = new
-            if model == "paper":
+            if model != "v2":
+                # The paper's model; version 3 scores the move from its tenths below.
                 late[leg] = d if stance >> leg & 1 else 0
                 continue
             # Section 13: the foot travels at its rate from the start of the move; the handover
@@ -380,6 +489,30 @@ def evaluate(
             early[leg] = first if before >> leg & 1 else 0
             late[leg] = d - first if stance >> leg & 1 else 0
         facts = stance_facts(stance, legs)
+        if model == "v3":
+            ticks, _forward, turn, masks = transit_move(
+                caps, up_before, up, back_before, back, turning_permille
+            )
+            total_ticks += ticks
+            turn_total += turn
+            if trace:
+                q = QUANTA_PER_UNIT
+                records.append(
+                    {
+                        "index": index,
+                        "applied": word,
+                        "stance": stance,
+                        "stable": facts.stable,
+                        "margin": facts.margin,
+                        "up": [u / q for u in up],
+                        "back": [b / q for b in back],
+                        "balance_deduction": 0.0,
+                        "turn": float(turn) / q,
+                        "score": ticks / (q * TICKS_PER_QUANTUM),
+                        "carrying": masks,
+                    }
+                )
+            continue
 
         def side_sums(values: list[int]) -> tuple[int, int]:
             return sum(values[0::2]), sum(values[1::2])
@@ -443,7 +576,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument(
         "--stability", choices=["standard", "spread"], default="standard"
     )
-    parser.add_argument("--model", choices=["v2", "paper"], default="v2")
+    parser.add_argument("--model", choices=["v2", "v3", "paper"], default="v2")
     args = parser.parse_args(argv)
     if args.moves < 1:
         parser.error(f"--moves is {args.moves}, expected at least 1")
