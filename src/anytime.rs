@@ -108,6 +108,15 @@ impl Certificate {
         }
     }
 
+    /// The most any gait scores over the horizon, in ticks: the exact optimum, or the upper
+    /// bound. A gait that reaches it is optimal on this model either way.
+    pub fn horizon_ceiling_ticks(&self) -> i64 {
+        match &self.horizon {
+            HorizonYardstick::Exact { evaluation, .. } => evaluation.total_ticks,
+            HorizonYardstick::Bound { total_ticks, .. } => *total_ticks,
+        }
+    }
+
     /// The witness gaits, the 100-move one first (it is what the CGA's fitness rewards).
     pub fn witnesses(&self) -> Vec<&Gait> {
         let mut gaits = Vec::new();

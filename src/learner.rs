@@ -111,14 +111,15 @@ impl Learner {
         self.certificate.as_ref()
     }
 
-    /// The active gait scores the exact optimum over the evaluation: the CGA cannot do better on
-    /// this model.
+    /// The active gait scores the most any gait can over the evaluation: the exact optimum, or
+    /// an upper bound it reaches (model version 3's gaits reach the per-move bound where the solver
+    /// has no exact answer). The CGA cannot do better on this model.
     pub fn certified_optimal(&self) -> bool {
-        let optimum = self
+        let ceiling = self
             .certificate
             .as_ref()
-            .and_then(Certificate::horizon_ticks);
-        matches!((optimum, self.active_ticks), (Some(best), Some(active)) if active >= best)
+            .map(Certificate::horizon_ceiling_ticks);
+        matches!((ceiling, self.active_ticks), (Some(best), Some(active)) if active >= best)
     }
 
     /// Takes the solver's certificate of model version `version`, between two generations. A
@@ -389,6 +390,39 @@ mod tests {
         learner.change_model(damaged(), 2, 8).unwrap();
         assert!(!learner.certified_optimal());
         assert!(learner.certificate().is_none());
+    }
+
+    /// Where the solver only bounds the optimum (model version 3), a gait that reaches the bound
+    /// is as optimal as an exact optimum's witness: the learner may idle.
+    #[test]
+    fn a_gait_that_reaches_the_bound_is_certified_too() {
+        use crate::model::{ModelVersion, StabilityReading, Weights};
+        let v3 = Model::with_weights(
+            &Capabilities::defaults(BodyPlan::Six),
+            Weights::of(ModelVersion::V3, BodyPlan::Six, StabilityReading::Standard),
+        )
+        .unwrap();
+        let mut learner = learner(6);
+        learner.publish_if_none(0);
+        learner.change_model(v3.clone(), 2, 1).unwrap();
+        let certificate = certificate(&v3);
+        assert!(!certificate.exact());
+        assert_eq!(certificate.horizon_fitness(), 10.0);
+        learner.offer(certificate, 2, 2);
+        assert!(
+            learner.active_fitness() < 10.0,
+            "the healthy paper gait is below the bound on version 3"
+        );
+        assert!(!learner.certified_optimal());
+        // Two feet on a diagonal through the centre of gravity carry the body in every tenth
+        // (docs/model.md section 14): 10 u per move, the bound.
+        let at_bound = Gait::parse(
+            "010010101001\n-1\n011000000001\n101001010110\n000111110100\n011110001001\n",
+        )
+        .unwrap();
+        let offered = learner.offer_interim(at_bound, 2, 3);
+        assert_eq!(offered.publication.map(|p| p.fitness), Some(10.0));
+        assert!(learner.certified_optimal());
     }
 
     #[test]

@@ -596,3 +596,26 @@ fn with_idle_never_a_certified_learner_keeps_its_full_budget() {
     let later = daemon.wait_json(&["status"], Duration::from_secs(5));
     assert_eq!(later["optimum"]["learner_idle"], false, "{later}");
 }
+
+/// Model version 3 has no exact solver: the status says `bound`, and once the learner's gait
+/// reaches the bound (two feet on a diagonal through the centre carry the body in every tenth,
+/// 10 u per move at the defaults) it is certified optimal all the same and the learner idles.
+#[test]
+fn on_model_version_3_a_gait_at_the_bound_is_certified_and_the_learner_idles() {
+    let daemon = Daemon::start("v3", "[robot]\nmodel = \"v3\"\n");
+    let status = wait_status(&daemon, Duration::from_secs(120), |s| {
+        s["optimum"]["learner_idle"] == true
+    });
+    let optimum = &status["optimum"];
+    assert_eq!(optimum["state"], "bound", "{status}");
+    assert_eq!(optimum["horizon_fitness"], 10.0, "{status}");
+    assert_eq!(optimum["certified_optimal"], true, "{status}");
+    assert_eq!(optimum["gap"], 0.0, "{status}");
+    assert_eq!(status["active_gait_fitness"], 10.0, "{status}");
+    let text = String::from_utf8_lossy(&daemon.gaitctl(&["status"]).stdout).to_string();
+    assert!(
+        text.contains("10.000000 upper bound (no exact solution)"),
+        "{text}"
+    );
+    assert!(text.contains("certified optimal; learner idle"), "{text}");
+}

@@ -621,6 +621,207 @@ def transit_robustness(repo: Path, log: Log) -> list[dict[str, Any]]:
     return rows
 
 
+# gaitd's own search on model version 3: `gaitd evolve` with its default CGA (2000 generations of
+# 64), seeds 1-4; the winner is the best model fitness over the runs (the first on a tie).
+V3_RUNS = 4
+
+
+def _v3_evolve(bins: Binaries, legs: int, measured: list[Any] | None) -> tuple[float, Gait]:
+    """gaitd's CGA on model version 3 for the nominal (None) or a measured robot."""
+    args = [bins.gaitd, "evolve", "--legs", str(legs), "--model", "v3", "--json"]
+    args += ["--runs", str(V3_RUNS), "--jobs", "2"]
+    if measured is not None:
+        path = bins.work / "measured.toml"
+        path.write_text(capability_toml(legs, measured))
+        args += ["--capabilities", str(path)]
+    winner = json.loads(bins.run(*args))["winner"]
+    return float(winner["fitness"]), parse_json(json.dumps(winner["gait"]))
+
+
+def v3(bins: Binaries, repo: Path, log: Log) -> dict[str, Any]:
+    """gaitd's model version 3 (docs/model.md section 14) against the physics robot: its fitness
+    (`gaitd evaluate --model v3`) ranking section 1's gaits, and gaitd's CGA on it adapting to
+    each damage of the catalogue and on each physics variant (healthy and with leg 0 disabled):
+    the adapted gait (the CGA on the damaged robot's calibrated model) against the unadapted one
+    (the CGA on the nominal healthy model), both walked on the damaged robot. Earlier figures
+    (version 2's witnesses and direct physics search, the transit search) stand beside."""
+    from .evaluate import Evaluator
+
+    points = json.loads((repo / "docs/reality/points.json").read_text())
+    ranking_rows: dict[str, Any] = {}
+    for legs in (6, 8):
+        rows = []
+        seen: set[Any] = set()
+        for point in points[str(legs)]:
+            gait = parse_json(json.dumps(point["gait"]))
+            if _key(gait) in seen:
+                continue
+            seen.add(_key(gait))
+            result = _evaluate(bins, gait, "v3")
+            rows.append(
+                {
+                    "model": float(result["fitness"]),
+                    "turn": float(result["turn"]),
+                    "mm_s": point["speed_m_s"] * 1000,
+                    "heading_deg": point["heading_deg"],
+                }
+            )
+        top = _top_tenth(rows)
+        ranking_rows[str(legs)] = {
+            "gaits": len(rows),
+            "all": _rho(rows, "model", "mm_s"),
+            "top": _rho(top, "model", "mm_s"),
+            "heading": _rho(rows, "turn", "heading_deg"),
+        }
+        log(f"{legs} legs ranking: {ranking_rows[str(legs)]}")
+
+    damages_saved = json.loads((repo / "docs/reality/judge-damages.json").read_text())
+    transit_saved = json.loads((repo / "docs/reality/judge-transit-adaptation.json").read_text())
+    robust_saved = json.loads((repo / "docs/reality/judge-robustness.json").read_text())
+    transit_robust = json.loads((repo / "docs/reality/judge-transit-robustness.json").read_text())
+
+    def walk(legs: int, damage: list[str], gaits: list[Gait]) -> list[Any]:
+        robot = Evaluator(legs, parse_damages(damage, legs))
+        return [robot.run(gait) for gait in gaits]
+
+    def row(legs: int, damage: list[str], unadapted: Gait, measured: list[Any]) -> dict[str, Any]:
+        fitness, adapted = _v3_evolve(bins, legs, measured)
+        after, before = walk(legs, damage, [adapted, unadapted])
+        return {
+            "legs": legs,
+            "damage": damage,
+            "v3": fitness,
+            "gait": json.loads(adapted.to_json()),
+            "adapted_mm_s": after.speed_m_s * 1000,
+            "adapted_heading_deg": after.heading_deg,
+            "unadapted_mm_s": before.speed_m_s * 1000,
+            "unadapted_heading_deg": before.heading_deg,
+        }
+
+    adaptation: list[dict[str, Any]] = []
+    unadapted_by_legs: dict[int, Gait] = {}
+    for legs in (6, 8):
+        fitness, unadapted = _v3_evolve(bins, legs, None)
+        unadapted_by_legs[legs] = unadapted
+        (healthy,) = walk(legs, [], [unadapted])
+        transit_healthy = next(
+            r for r in transit_saved if r["legs"] == legs and r["label"] == "healthy"
+        )
+        adaptation.append(
+            {
+                "legs": legs,
+                "label": "healthy",
+                "v3": fitness,
+                "gait": json.loads(unadapted.to_json()),
+                "mm_s": healthy.speed_m_s * 1000,
+                "heading_deg": healthy.heading_deg,
+                "transit_search_mm_s": transit_healthy["mm_s"],
+            }
+        )
+        log(f"{legs} legs healthy: {adaptation[-1]}")
+        for plan, label, damage in CATALOGUE:
+            if plan != legs:
+                continue
+            measured = calibrate(legs, parse_damages(damage, legs))
+            case = next(c for c in damages_saved if c["label"] == label)
+            transit_case = next(r for r in transit_saved if r.get("label") == label)
+            entry = row(legs, damage, unadapted, measured)
+            entry.update(
+                label=label,
+                v2_adapted_mm_s=max(w["mm_s"] for w in case["witnesses"]),
+                v2_search_mm_s=case["search_best_mm_s"],
+                transit_adapted_mm_s=transit_case["adapted_mm_s"],
+            )
+            adaptation.append(entry)
+            log(f"{legs} legs, {label}: {entry}")
+
+    robustness_rows: list[dict[str, Any]] = []
+    for label, changes in VARIANTS:
+        for damage in ([], ["leg=0,lift=frozen"]):
+            use_variant(changes)
+            measured = calibrate(6, parse_damages(damage, 6))
+            case = next(c for c in robust_saved if c["label"] == label and c["damage"] == damage)
+            transit_case = next(
+                r for r in transit_robust if r["label"] == label and r["damage"] == damage
+            )
+            entry = row(6, damage, unadapted_by_legs[6], measured)
+            entry.update(
+                label=label,
+                changes=changes,
+                v2_search_mm_s=case["search_best_mm_s"],
+                transit_adapted_mm_s=transit_case["adapted_mm_s"],
+            )
+            robustness_rows.append(entry)
+            log(f"{label}, {damage or 'healthy'}: {entry}")
+    use_variant({})
+    return {"ranking": ranking_rows, "adaptation": adaptation, "robustness": robustness_rows}
+
+
+def turning_forms(repo: Path, weight: float = 0.062) -> dict[str, Any]:
+    """How a turning deduction on the transit plane's travel ranks section 1's gaits against
+    physics distance (docs/reality.md, "Model version 3 in gaitd"): the travel alone, less
+    `weight` x the sum of each move's |push difference|, and less `weight` x |the net push over
+    the walk|; all gaits and the top tenth. No binary, no physics run: the saved speeds."""
+    from fractions import Fraction
+
+    from .contacts import Axes, _transit_move, quanta
+
+    points = json.loads((repo / "docs/reality/points.json").read_text())
+    out: dict[str, Any] = {}
+    for legs in (6, 8):
+        q = tuple(
+            Axes(
+                quanta(c.max_up),
+                quanta(c.max_down),
+                quanta(c.max_back),
+                quanta(c.vertical_rate),
+                quanta(c.horizontal_rate),
+                quanta(c.lift_time),
+            )
+            for c in nominal_capabilities(legs)
+        )
+        rows = []
+        seen: set[Any] = set()
+        for point in points[str(legs)]:
+            gait = parse_json(json.dumps(point["gait"]))
+            if _key(gait) in seen:
+                continue
+            seen.add(_key(gait))
+            up = tuple(c.max_down for c in q)
+            back = tuple(Fraction(0) for _ in q)
+            travel, per_move, net = Fraction(0), Fraction(0), Fraction(0)
+            for word in gait.activations(MOVES):
+                new_up = tuple(
+                    min(up[leg] + c.vertical_rate, c.max_up)
+                    if word >> (2 * leg) & 1
+                    else max(up[leg] - c.vertical_rate, c.max_down)
+                    for leg, c in enumerate(q)
+                )
+                new_back = tuple(
+                    min(back[leg] + c.horizontal_rate, c.max_back)
+                    if word >> (2 * leg + 1) & 1
+                    else max(back[leg] - c.horizontal_rate, Fraction(0))
+                    for leg, c in enumerate(q)
+                )
+                moved, push = _transit_move(q, up, new_up, back, new_back, 10)
+                travel, per_move, net = travel + moved, per_move + abs(push), net + push
+                up, back = new_up, new_back
+            rows.append(
+                {
+                    "travel": float(travel) / MOVES,
+                    "per_move": float(travel - Fraction(weight) * per_move) / MOVES,
+                    "net": float(travel - Fraction(weight) * abs(net)) / MOVES,
+                    "mm_s": point["speed_m_s"] * 1000,
+                }
+            )
+        figures: dict[str, Any] = {"gaits": len(rows)}
+        for form in ("travel", "per_move", "net"):
+            top = sorted(rows, key=lambda r: -r[form])[: max(5, math.ceil(len(rows) / 10))]  # noqa: B023
+            figures[form] = [_rho(rows, form, "mm_s"), _rho(top, form, "mm_s")]
+        out[str(legs)] = figures
+    return out
+
+
 def _rule_figures(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Spearman of each rule against physics, over all gaits and over each rule's own top tenth."""
     out: dict[str, Any] = {"gaits": len(rows)}
@@ -666,6 +867,8 @@ def main(argv: list[str] | None = None) -> int:
             "transit-adaptation",
             "transit-adaptation-straight",
             "transit-robustness",
+            "v3",
+            "v3-turning",
             "damages",
             "robustness",
             "phases",
@@ -680,6 +883,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True)
     args = parser.parse_args(argv)
     repo = Path(args.repo).resolve()
+    if args.part == "v3-turning":
+        Path(args.out).write_text(json.dumps(turning_forms(repo), indent=1))
+        return 0
     if args.part == "reference-ranking":
         Path(args.out).write_text(json.dumps(reference_ranking(repo), indent=1))
         return 0
@@ -716,6 +922,8 @@ def main(argv: list[str] | None = None) -> int:
             value = robustness(bins, physics, args.random, args.generations, log)
         elif args.part == "transit":
             value = transit(repo, physics, args.random, log)
+        elif args.part == "v3":
+            value = v3(bins, repo, log)
         else:
             value = _phase_rows(bins, physics)
         physics.close()

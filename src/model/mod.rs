@@ -42,10 +42,10 @@ pub enum ModelVersion {
     /// turning deduction.
     #[default]
     V2,
-    /// Model version 3: version 2's turning deduction with the transit-plane contacts of
-    /// docs/model.md section 14: each move in tenths, every foot where its wires have carried it
-    /// by the middle of each tenth, the body resting on the highest plane under its feet and moving
-    /// with the mean travel of the feet on it.
+    /// Model version 3: the transit-plane contacts of docs/model.md section 14: each move in
+    /// tenths, every foot where its wires have carried it by the middle of each tenth, the body
+    /// resting on the highest plane under its feet and moving with the mean travel of the feet on
+    /// it; no deductions (the turning push is reported, not deducted).
     V3,
     /// The model of Parker et al. as docs/model.md states it for the paper (model version 1):
     /// vertical movement before horizontal, an unstable stance scores exactly 0.
@@ -166,7 +166,12 @@ impl Weights {
                 bank_milli: 0,
                 pitch_milli: 0,
                 missing_pair_milli: 0,
-                asymmetry_permille: V2_TURNING_PERMILLE,
+                asymmetry_permille: match version {
+                    // docs/reality.md ("Model version 3 in gaitd"): any such deduction lowered
+                    // the ranking against physics, so version 3 scores the travel alone.
+                    ModelVersion::V3 => 0,
+                    _ => V2_TURNING_PERMILLE,
+                },
                 missing_extreme_milli: 0,
             },
         };

@@ -365,17 +365,18 @@ fn version_2_charges_unstable_stances() {
     assert_eq!(trace[0].forward, 7.5);
 }
 
-/// Version 3 on these capabilities, and the same with no turning deduction (the physics
-/// package's transit rule, physics/gaitd_physics/contacts.py, which these values come from).
+/// Version 3 on these capabilities (the physics package's transit rule,
+/// physics/gaitd_physics/contacts.py, which these values come from), and the same with version
+/// 2's turning weight, whose per-tenth deduction the model still computes for other weights.
 fn version_3(caps: &Capabilities) -> (Model, Model) {
     let weights = Weights::of(ModelVersion::V3, caps.plan(), StabilityReading::Standard);
-    let plain = Weights {
-        asymmetry_permille: 0,
+    let turning = Weights {
+        asymmetry_permille: V2_TURNING_PERMILLE,
         ..weights
     };
     (
         Model::with_weights(caps, weights).unwrap(),
-        Model::with_weights(caps, plain).unwrap(),
+        Model::with_weights(caps, turning).unwrap(),
     )
 }
 
@@ -391,7 +392,7 @@ fn moves_fitness(model: &Model, words: &[u16]) -> f64 {
 #[test]
 fn version_3_moves_with_the_feet_on_its_plane() {
     let six = Capabilities::defaults(BodyPlan::Six);
-    let (v3, plain) = version_3(&six);
+    let (v3, turning) = version_3(&six);
     let word = |text: &str| Gait::parse(&format!("-1\n{text}\n")).unwrap().iterative()[0].0;
     let (a, b) = (word("100101101001"), word("011010010110"));
     let all_back = word("010101010101");
@@ -432,17 +433,21 @@ fn version_3_moves_with_the_feet_on_its_plane() {
             },
         )
         .unwrap();
-    let (v3_jammed, plain_jammed) = version_3(&jammed);
+    let (v3_jammed, turning_jammed) = version_3(&jammed);
     let lift_2_3_5_pull_4 = word("000010100110");
-    assert_eq!(moves_fitness(&plain, &[a, a, b, b]), 7.5);
+    // The tripod's side means are equal in every tenth: a turning weight changes nothing.
+    assert_eq!(moves_fitness(&turning, &[a, a, b, b]), 7.5);
     assert_eq!(
-        moves_fitness(&plain_jammed, &[lift_2_3_5_pull_4; 2]),
+        moves_fitness(&v3_jammed, &[lift_2_3_5_pull_4; 2]),
         (0.0 + 2.5) / 2.0
     );
     let trace = v3_jammed.trace_sections(&[], &[Activation(lift_2_3_5_pull_4)], 2, 0);
     assert_eq!(trace[1].forward, 2.5);
     assert_eq!(trace[1].turn, 5.0);
-    // 0.062 of the 5 u push difference in each tenth: 0.031 per tenth, 0.31 per move.
+    assert_eq!(trace[1].asymmetry_deduction, 0.0);
+    // With a turning weight of 0.062: 0.062 of the 5 u push difference in each tenth, 0.031 per
+    // tenth, 0.31 per move.
+    let trace = turning_jammed.trace_sections(&[], &[Activation(lift_2_3_5_pull_4)], 2, 0);
     assert!((trace[1].asymmetry_deduction - 0.31).abs() < 1e-12);
     assert!((trace[1].score - 2.19).abs() < 1e-12);
 }

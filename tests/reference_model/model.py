@@ -449,9 +449,10 @@ def evaluate(
         missing_pair_quanta = 500 if legs == 8 else 0
         turning_permille = 500
     else:
-        # Sections 13 and 14: versions 2 and 3 deduct nothing for a stable stance's balance.
+        # Sections 13 and 14: versions 2 and 3 deduct nothing for a stable stance's balance;
+        # version 3 deducts nothing for turning either.
         bank_quanta = pitch_quanta = missing_pair_quanta = 0
-        turning_permille = 62
+        turning_permille = 0 if model == "v3" else 62
     # The `spread` stability reading: 250 quanta per extreme leg off the ground, eight legs only.
     missing_extreme_quanta = 250 if stability == "spread" and legs == 8 else 0
     for index in range(moves):

@@ -38,7 +38,7 @@ fn optimum(status: &DaemonStatus) -> String {
             );
         }
         OptimumState::Exact => ("exact", "gap"),
-        OptimumState::Bound => ("upper bound (too large to solve exactly)", "gap to bound"),
+        OptimumState::Bound => ("upper bound (no exact solution)", "gap to bound"),
     };
     let verdict = if o.certified_optimal {
         ": certified optimal"
