@@ -7,7 +7,7 @@ use gaitd::activation::Activation;
 use gaitd::body::BodyPlan;
 use gaitd::capabilities::{Capabilities, LegPatch, LegSelector};
 use gaitd::gait::reference;
-use gaitd::model::{MOVES_PER_EVALUATION, Model};
+use gaitd::model::{MOVES_PER_EVALUATION, Model, ModelVersion, StabilityReading, Weights};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use std::hint::black_box;
@@ -117,6 +117,29 @@ fn evaluation(c: &mut Criterion) {
                 )
             });
         }
+        // Model version 3: the reference step with memoised carrying sets (no kernel); the
+        // sets are computed before the timing starts.
+        let v3 = Model::with_weights(
+            &Capabilities::defaults(plan),
+            Weights::of(ModelVersion::V3, plan, StabilityReading::Standard),
+        )
+        .unwrap();
+        for (start, iterative) in &random {
+            v3.evaluate_sections(start, iterative, MOVES_PER_EVALUATION, 0);
+        }
+        let mut next = 0usize;
+        group.bench_function("random_v3", |b| {
+            b.iter_batched(
+                || {
+                    next = (next + 1) % random.len();
+                    &random[next]
+                },
+                |(start, iterative)| {
+                    v3.evaluate_sections(start, iterative, MOVES_PER_EVALUATION, 0)
+                },
+                BatchSize::SmallInput,
+            )
+        });
         let mut next = 0usize;
         group.bench_function("random_naive", |b| {
             b.iter_batched(

@@ -252,6 +252,27 @@ mod fast_equals_naive {
             }
         }
 
+        /// Version 3's step scores a move as the sum of its tenths (the trace's forward terms
+        /// minus its turning deductions), with and without a turning weight.
+        #[test]
+        fn version_3_steps_score_their_tenths((caps, start, iterative, _inhibitors, moves) in case()) {
+            let start: Vec<Activation> = start.into_iter().map(Activation).collect();
+            let iterative: Vec<Activation> = iterative.into_iter().map(Activation).collect();
+            let weights = Weights::of(ModelVersion::V3, caps.plan(), StabilityReading::Standard);
+            for permille in [0, V2_TURNING_PERMILLE] {
+                let weights = Weights { asymmetry_permille: permille, ..weights };
+                let Ok(model) = Model::with_weights(&caps, weights) else {
+                    continue;
+                };
+                for trace in model.trace_sections(&start, &iterative, moves.min(40), 0) {
+                    prop_assert!(
+                        (trace.score - (trace.forward - trace.asymmetry_deduction)).abs() < 1e-9,
+                        "{:?}", trace
+                    );
+                }
+            }
+        }
+
         /// `max_abs_move_ticks` bounds every move, so at `max_exact_moves` the tick sum and the
         /// fitness divisor stay below 2^53 (docs/model.md section 7), and the fast evaluator still
         /// equals the reference there.

@@ -421,6 +421,37 @@ impl Transit {
         }
     }
 
+    /// A move's score in ticks from its tenths' carrying sets and each leg's travel in the
+    /// tenths: the sum of [`Transit::tenth`]'s forward minus turning ticks, without the turning
+    /// push the trace reports (the evaluation's hot path).
+    #[inline(always)]
+    pub(crate) fn move_ticks(
+        &self,
+        carrying: &[u8; TENTHS],
+        travel: &[[i32; TENTHS]; MAX_LEGS],
+    ) -> i64 {
+        let turning = self.side_per_tenth_quantum.iter().any(|&w| w != 0);
+        let mut ticks = 0i64;
+        for (tenth, &feet) in carrying.iter().enumerate() {
+            let (mut sums, mut counts) = ([0i64; 2], [0usize; 2]);
+            let mut rest = feet;
+            while rest != 0 {
+                let leg = rest.trailing_zeros() as usize;
+                rest &= rest - 1;
+                sums[leg & 1] += travel[leg][tenth] as i64;
+                counts[leg & 1] += 1;
+            }
+            let carriers = counts[0] + counts[1];
+            ticks += (sums[0] + sums[1]) * self.forward_per_tenth_quantum[carriers];
+            if turning {
+                ticks -= (sums[0] * self.side_per_tenth_quantum[counts[0]]
+                    - sums[1] * self.side_per_tenth_quantum[counts[1]])
+                    .abs();
+            }
+        }
+        ticks
+    }
+
     /// The largest travel of any leg in each tenth (tenths of a quantum; for bounds).
     pub(crate) fn largest_travel(&self) -> [i64; TENTHS] {
         std::array::from_fn(|tenth| {
