@@ -23,7 +23,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import cache
@@ -266,16 +266,12 @@ class TransitWalk:
         return self.forward * (math.sin(angle) / angle if angle else 1.0)
 
 
-def transit_trace(
+def transit_moves(
     words: Sequence[int], caps: Sequence[LegCapabilities], samples: int = SAMPLES_PER_MOVE
-) -> TransitWalk:
-    """The walk under the *transit plane* rule: each move is cut into `samples` equal parts; in
-    each, every foot is where its wires have carried it at the part's middle (a lift or lowering
-    travels at `vertical_rate / min(1, lift_time)` u per move until it is done, so a foot in
-    transit is part way up), the body rests on the feet common to the highest supporting planes of
-    those feet (`supporting_planes`), and it moves with their mean backward travel in that part (a
-    foot travels at its `horizontal_rate` until it arrives). The legs' positions between moves
-    follow gaitd's automata (docs/model.md section 3) from the relaxed state."""
+) -> Iterator[tuple[Fraction, Fraction]]:
+    """Each move of the walk under the *transit plane* rule (see `transit_trace`): the body's
+    travel and the turning push, exact. The legs' positions between moves follow gaitd's
+    automata (docs/model.md section 3) from the relaxed state."""
     q = tuple(
         Axes(
             quanta(c.max_up),
@@ -289,8 +285,6 @@ def transit_trace(
     )
     up = tuple(c.max_down for c in q)
     back = tuple(Fraction(0) for _ in q)
-    total = Fraction(0)
-    turn = Fraction(0)
     for word in words:
         new_up = tuple(
             min(up[leg] + c.vertical_rate, c.max_up)
@@ -304,10 +298,24 @@ def transit_trace(
             else max(back[leg] - c.horizontal_rate, Fraction(0))
             for leg, c in enumerate(q)
         )
-        travel, push = _transit_move(q, up, new_up, back, new_back, samples)
+        yield _transit_move(q, up, new_up, back, new_back, samples)
+        up, back = new_up, new_back
+
+
+def transit_trace(
+    words: Sequence[int], caps: Sequence[LegCapabilities], samples: int = SAMPLES_PER_MOVE
+) -> TransitWalk:
+    """The walk under the *transit plane* rule: each move is cut into `samples` equal parts; in
+    each, every foot is where its wires have carried it at the part's middle (a lift or lowering
+    travels at `vertical_rate / min(1, lift_time)` u per move until it is done, so a foot in
+    transit is part way up), the body rests on the feet common to the highest supporting planes of
+    those feet (`supporting_planes`), and it moves with their mean backward travel in that part (a
+    foot travels at its `horizontal_rate` until it arrives)."""
+    total = Fraction(0)
+    turn = Fraction(0)
+    for travel, push in transit_moves(words, caps, samples):
         total += travel
         turn += push
-        up, back = new_up, new_back
     forward = float(total / len(words)) if words else 0.0
     return TransitWalk(forward=forward, turn=float(turn))
 

@@ -626,10 +626,12 @@ def transit_robustness(repo: Path, log: Log) -> list[dict[str, Any]]:
 V3_RUNS = 4
 
 
-def _v3_evolve(bins: Binaries, legs: int, measured: list[Any] | None) -> tuple[float, Gait]:
+def _v3_evolve(
+    bins: Binaries, legs: int, measured: list[Any] | None, seed: int = 1, runs: int = V3_RUNS
+) -> tuple[float, Gait]:
     """gaitd's CGA on model version 3 for the nominal (None) or a measured robot."""
     args = [bins.gaitd, "evolve", "--legs", str(legs), "--model", "v3", "--json"]
-    args += ["--runs", str(V3_RUNS), "--jobs", "2"]
+    args += ["--seed", str(seed), "--runs", str(runs), "--jobs", "2"]
     if measured is not None:
         path = bins.work / "measured.toml"
         path.write_text(capability_toml(legs, measured))
@@ -735,6 +737,26 @@ def v3(bins: Binaries, repo: Path, log: Log) -> dict[str, Any]:
             adaptation.append(entry)
             log(f"{legs} legs, {label}: {entry}")
 
+    # The winners of single seeds on the nominal healthy model: equal model fitness (the bound),
+    # and what physics and the model's turning push say of them.
+    ties: list[dict[str, Any]] = []
+    for legs in (6, 8):
+        for seed in range(1, 9):
+            fitness, gait = _v3_evolve(bins, legs, None, seed, 1)
+            (walked,) = walk(legs, [], [gait])
+            ties.append(
+                {
+                    "legs": legs,
+                    "seed": seed,
+                    "v3": fitness,
+                    "turn": float(_evaluate(bins, gait, "v3")["turn"]),
+                    "mm_s": walked.speed_m_s * 1000,
+                    "heading_deg": walked.heading_deg,
+                    "gait": json.loads(gait.to_json()),
+                }
+            )
+            log(f"tie {legs} legs seed {seed}: {ties[-1]}")
+
     robustness_rows: list[dict[str, Any]] = []
     for label, changes in VARIANTS:
         for damage in ([], ["leg=0,lift=frozen"]):
@@ -754,7 +776,12 @@ def v3(bins: Binaries, repo: Path, log: Log) -> dict[str, Any]:
             robustness_rows.append(entry)
             log(f"{label}, {damage or 'healthy'}: {entry}")
     use_variant({})
-    return {"ranking": ranking_rows, "adaptation": adaptation, "robustness": robustness_rows}
+    return {
+        "ranking": ranking_rows,
+        "adaptation": adaptation,
+        "ties": ties,
+        "robustness": robustness_rows,
+    }
 
 
 def turning_forms(repo: Path, weight: float = 0.062) -> dict[str, Any]:
@@ -764,22 +791,12 @@ def turning_forms(repo: Path, weight: float = 0.062) -> dict[str, Any]:
     the walk|; all gaits and the top tenth. No binary, no physics run: the saved speeds."""
     from fractions import Fraction
 
-    from .contacts import Axes, _transit_move, quanta
+    from .contacts import transit_moves
 
     points = json.loads((repo / "docs/reality/points.json").read_text())
     out: dict[str, Any] = {}
     for legs in (6, 8):
-        q = tuple(
-            Axes(
-                quanta(c.max_up),
-                quanta(c.max_down),
-                quanta(c.max_back),
-                quanta(c.vertical_rate),
-                quanta(c.horizontal_rate),
-                quanta(c.lift_time),
-            )
-            for c in nominal_capabilities(legs)
-        )
+        caps = nominal_capabilities(legs)
         rows = []
         seen: set[Any] = set()
         for point in points[str(legs)]:
@@ -787,25 +804,9 @@ def turning_forms(repo: Path, weight: float = 0.062) -> dict[str, Any]:
             if _key(gait) in seen:
                 continue
             seen.add(_key(gait))
-            up = tuple(c.max_down for c in q)
-            back = tuple(Fraction(0) for _ in q)
             travel, per_move, net = Fraction(0), Fraction(0), Fraction(0)
-            for word in gait.activations(MOVES):
-                new_up = tuple(
-                    min(up[leg] + c.vertical_rate, c.max_up)
-                    if word >> (2 * leg) & 1
-                    else max(up[leg] - c.vertical_rate, c.max_down)
-                    for leg, c in enumerate(q)
-                )
-                new_back = tuple(
-                    min(back[leg] + c.horizontal_rate, c.max_back)
-                    if word >> (2 * leg + 1) & 1
-                    else max(back[leg] - c.horizontal_rate, Fraction(0))
-                    for leg, c in enumerate(q)
-                )
-                moved, push = _transit_move(q, up, new_up, back, new_back, 10)
+            for moved, push in transit_moves(list(gait.activations(MOVES)), caps):
                 travel, per_move, net = travel + moved, per_move + abs(push), net + push
-                up, back = new_up, new_back
             rows.append(
                 {
                     "travel": float(travel) / MOVES,

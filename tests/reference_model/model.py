@@ -295,7 +295,11 @@ def carrying(heights: tuple[Fraction, ...]) -> frozenset[int]:
     for i in range(legs):
         for j in range(i + 1, legs):
             for k in range(j + 1, legs):
-                (x1, y1, z1), (x2, y2, z2), (x3, y3, z3) = points[i], points[j], points[k]
+                (x1, y1, z1), (x2, y2, z2), (x3, y3, z3) = (
+                    points[i],
+                    points[j],
+                    points[k],
+                )
                 det = (x2 - x1) * (y3 - y1) - (x3 - x1) * (y2 - y1)
                 if det == 0:
                     continue
@@ -335,7 +339,9 @@ def tenth_carrying(
                 continue
             den = 20 * min(1000, c.lift_time)
             reach = c.vertical_rate * 1000 * (2 * k + 1)
-            heights.append(Fraction(toward(up[leg] * den, new_up[leg] * den, reach), den))
+            heights.append(
+                Fraction(toward(up[leg] * den, new_up[leg] * den, reach), den)
+            )
         result.append(carrying(tuple(heights)))
     return tuple(result)
 
@@ -363,7 +369,9 @@ def transit_move(
         for leg in on:
             c = caps[leg]
             start = toward(10 * back[leg], 10 * new_back[leg], c.horizontal_rate * k)
-            end = toward(10 * back[leg], 10 * new_back[leg], c.horizontal_rate * (k + 1))
+            end = toward(
+                10 * back[leg], 10 * new_back[leg], c.horizontal_rate * (k + 1)
+            )
             travel[leg] = end - start
         right = [t for leg, t in travel.items() if leg % 2 == 0]
         left = [t for leg, t in travel.items() if leg % 2 == 1]
@@ -490,67 +498,53 @@ def evaluate(
             early[leg] = first if before >> leg & 1 else 0
             late[leg] = d - first if stance >> leg & 1 else 0
         facts = stance_facts(stance, legs)
+        carrying_masks = None
         if model == "v3":
-            ticks, _forward, turn, masks = transit_move(
+            # Section 14: the move in tenths, from the positions before and after it.
+            ticks, _forward, move_turn, carrying_masks = transit_move(
                 caps, up_before, up, back_before, back, turning_permille
             )
-            total_ticks += ticks
-            turn_total += turn
-            if trace:
-                q = QUANTA_PER_UNIT
-                records.append(
-                    {
-                        "index": index,
-                        "applied": word,
-                        "stance": stance,
-                        "stable": facts.stable,
-                        "margin": facts.margin,
-                        "up": [u / q for u in up],
-                        "back": [b / q for b in back],
-                        "balance_deduction": 0.0,
-                        "turn": float(turn) / q,
-                        "score": ticks / (q * TICKS_PER_QUANTUM),
-                        "carrying": masks,
-                    }
-                )
-            continue
+            balance = 0
+        else:
 
-        def side_sums(values: list[int]) -> tuple[int, int]:
-            return sum(values[0::2]), sum(values[1::2])
+            def side_sums(values: list[int]) -> tuple[int, int]:
+                return sum(values[0::2]), sum(values[1::2])
 
-        late_ticks, late_turn = part_ticks(
-            stance, legs, *side_sums(late), model, turning_permille
-        )
-        early_ticks, early_turn = part_ticks(
-            before, legs, *side_sums(early), model, turning_permille
-        )
-        balance = 0
-        if facts.stable:
-            balance = TICKS_PER_QUANTUM * (
-                bank_quanta * abs(facts.bank_sum)
-                + pitch_quanta * abs(facts.pitch_sum)
-                + (0 if facts.balanced_pair else missing_pair_quanta)
-                + missing_extreme_quanta * missing_extremes(stance, legs)
+            late_ticks, late_turn = part_ticks(
+                stance, legs, *side_sums(late), model, turning_permille
             )
-        ticks = late_ticks + early_ticks - balance
+            early_ticks, early_turn = part_ticks(
+                before, legs, *side_sums(early), model, turning_permille
+            )
+            balance = 0
+            if facts.stable:
+                balance = TICKS_PER_QUANTUM * (
+                    bank_quanta * abs(facts.bank_sum)
+                    + pitch_quanta * abs(facts.pitch_sum)
+                    + (0 if facts.balanced_pair else missing_pair_quanta)
+                    + missing_extreme_quanta * missing_extremes(stance, legs)
+                )
+            ticks = late_ticks + early_ticks - balance
+            move_turn = late_turn + early_turn
         total_ticks += ticks
-        turn_total += late_turn + early_turn
+        turn_total += move_turn
         if trace:
             q = QUANTA_PER_UNIT
-            records.append(
-                {
-                    "index": index,
-                    "applied": word,
-                    "stance": stance,
-                    "stable": facts.stable,
-                    "margin": facts.margin,
-                    "up": [u / q for u in up],
-                    "back": [b / q for b in back],
-                    "balance_deduction": balance / (q * TICKS_PER_QUANTUM),
-                    "turn": float(late_turn + early_turn) / q,
-                    "score": ticks / (q * TICKS_PER_QUANTUM),
-                }
-            )
+            record = {
+                "index": index,
+                "applied": word,
+                "stance": stance,
+                "stable": facts.stable,
+                "margin": facts.margin,
+                "up": [u / q for u in up],
+                "back": [b / q for b in back],
+                "balance_deduction": balance / (q * TICKS_PER_QUANTUM),
+                "turn": float(move_turn) / q,
+                "score": ticks / (q * TICKS_PER_QUANTUM),
+            }
+            if carrying_masks is not None:
+                record["carrying"] = carrying_masks
+            records.append(record)
     denominator = moves * TICKS_PER_QUANTUM * QUANTA_PER_UNIT
     # Python's int / int is the correctly rounded quotient, as is one IEEE-754 division of
     # two integers that are exact doubles.
