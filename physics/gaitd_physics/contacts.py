@@ -218,10 +218,15 @@ def _transit_move(
     back: tuple[Fraction, ...],
     new_back: tuple[Fraction, ...],
     samples: int,
+    rule: str = "inter",
 ) -> tuple[Fraction, Fraction]:
     """One move under the transit-plane rule (see `transit_walk`): the body's travel, and its
     turning push (the carrying right feet's mean travel minus the carrying left feet's, summed
-    over the parts; a side with no carrying foot counts 0)."""
+    over the parts; a side with no carrying foot counts 0). With `rule="avg"` a part where several
+    planes are highest (the centre on an edge they share) is the mean over those planes, each
+    carried by its own feet, instead of being carried by the feet common to them."""
+    if rule == "avg":
+        return _transit_move_avg(q, up, new_up, back, new_back, samples)
     total = Fraction(0)
     turn = Fraction(0)
     for part in range(samples):
@@ -248,6 +253,43 @@ def _transit_move(
     return total, turn
 
 
+@cache
+def _transit_move_avg(
+    q: tuple[Axes, ...],
+    up: tuple[Fraction, ...],
+    new_up: tuple[Fraction, ...],
+    back: tuple[Fraction, ...],
+    new_back: tuple[Fraction, ...],
+    samples: int,
+) -> tuple[Fraction, Fraction]:
+    """`_transit_move` with the `avg` reading of ties."""
+    total = Fraction(0)
+    turn = Fraction(0)
+    for part in range(samples):
+        start, end = Fraction(part, samples), Fraction(part + 1, samples)
+        middle = (start + end) / 2
+        heights = []
+        for leg, c in enumerate(q):
+            if c.lift_time == 0:
+                heights.append(new_up[leg])
+                continue
+            speed = c.vertical_rate / min(Fraction(1), c.lift_time)
+            heights.append(_toward(up[leg], new_up[leg], speed * middle))
+        planes = supporting_planes(tuple(heights))
+        for feet in planes:
+            travel = {
+                leg: _toward(back[leg], new_back[leg], q[leg].horizontal_rate * end)
+                - _toward(back[leg], new_back[leg], q[leg].horizontal_rate * start)
+                for leg in feet
+            }
+            if travel:
+                total += sum(travel.values()) / len(travel) / len(planes)
+            sides = [[t for leg, t in travel.items() if leg % 2 == side] for side in (0, 1)]
+            right, left = (sum(side) / len(side) if side else Fraction(0) for side in sides)
+            turn += (right - left) / len(planes)
+    return total, turn
+
+
 @dataclass(frozen=True)
 class TransitWalk:
     """A walk under the transit-plane rule: mean travel per move (u) and the summed turning push
@@ -267,7 +309,10 @@ class TransitWalk:
 
 
 def transit_moves(
-    words: Sequence[int], caps: Sequence[LegCapabilities], samples: int = SAMPLES_PER_MOVE
+    words: Sequence[int],
+    caps: Sequence[LegCapabilities],
+    samples: int = SAMPLES_PER_MOVE,
+    rule: str = "inter",
 ) -> Iterator[tuple[Fraction, Fraction]]:
     """Each move of the walk under the *transit plane* rule (see `transit_trace`): the body's
     travel and the turning push, exact. The legs' positions between moves follow gaitd's
@@ -298,7 +343,7 @@ def transit_moves(
             else max(back[leg] - c.horizontal_rate, Fraction(0))
             for leg, c in enumerate(q)
         )
-        yield _transit_move(q, up, new_up, back, new_back, samples)
+        yield _transit_move(q, up, new_up, back, new_back, samples, rule)
         up, back = new_up, new_back
 
 

@@ -804,22 +804,52 @@ def turning_forms(repo: Path, weight: float = 0.062) -> dict[str, Any]:
             if _key(gait) in seen:
                 continue
             seen.add(_key(gait))
+            words = list(gait.activations(MOVES))
             travel, per_move, net = Fraction(0), Fraction(0), Fraction(0)
-            for moved, push in transit_moves(list(gait.activations(MOVES)), caps):
+            for moved, push in transit_moves(words, caps):
                 travel, per_move, net = travel + moved, per_move + abs(push), net + push
+            averaged = sum(moved for moved, _ in transit_moves(words, caps, rule="avg"))
             rows.append(
                 {
                     "travel": float(travel) / MOVES,
+                    "avg_travel": float(averaged) / MOVES,
                     "per_move": float(travel - Fraction(weight) * per_move) / MOVES,
                     "net": float(travel - Fraction(weight) * abs(net)) / MOVES,
                     "mm_s": point["speed_m_s"] * 1000,
                 }
             )
         figures: dict[str, Any] = {"gaits": len(rows)}
-        for form in ("travel", "per_move", "net"):
+        for form in ("travel", "per_move", "net", "avg_travel"):
             top = sorted(rows, key=lambda r: -r[form])[: max(5, math.ceil(len(rows) / 10))]  # noqa: B023
             figures[form] = [_rho(rows, form, "mm_s"), _rho(top, form, "mm_s")]
         out[str(legs)] = figures
+    # The `ties` of `--part v3` (docs/reality/judge-v3.json): each winner under both readings.
+    saved = repo / "docs/reality/judge-v3.json"
+    if saved.exists():
+        out["ties"] = [
+            {
+                "legs": tie["legs"],
+                "seed": tie["seed"],
+                "mm_s": tie["mm_s"],
+                # Physics speed in model units per 100 ms move.
+                "u_per_move": tie["mm_s"] / 1000 * 0.1 / METRES_PER_UNIT,
+                **{
+                    rule: float(
+                        sum(
+                            moved
+                            for moved, _ in transit_moves(
+                                list(parse_json(json.dumps(tie["gait"])).activations(MOVES)),
+                                nominal_capabilities(tie["legs"]),
+                                rule=rule,
+                            )
+                        )
+                    )
+                    / MOVES
+                    for rule in ("inter", "avg")
+                },
+            }
+            for tie in json.loads(saved.read_text())["ties"]
+        ]
     return out
 
 

@@ -101,3 +101,19 @@ def test_the_body_tips_onto_feet_held_up() -> None:
     pull_4 = 1 << (2 * 4 + 1)
     assert transit_walk([lift_2_3_5 | pull_4] * 2, legs) == (0 + 10 / 4) / 2
     assert transit_walk([lift_2_3_5] * 2, legs) == 0.0
+
+
+def test_a_diagonal_through_the_centre_carries_alone_or_half_the_time() -> None:
+    # Legs 1-4 held up, legs 0 and 5 (a diagonal through the centre) down and pulling back. The
+    # intersection reading (gaitd's model version 3) carries the body on the diagonal: 10 u. The
+    # `avg` reading averages the three highest planes: tipped onto leg 1 or onto leg 4 ((10 + 10
+    # + 0) / 3 each), or level on the diagonal alone (the level plane through feet 0 and 5, 10).
+    from gaitd_physics.contacts import transit_moves
+
+    lift_1_to_4 = sum(1 << (2 * leg) for leg in (1, 2, 3, 4))
+    pull_0_5 = (1 << 1) | (1 << 11)
+    words = [lift_1_to_4, lift_1_to_4 | pull_0_5]
+    legs = [DEFAULTS] * 6
+    assert [m for m, _ in transit_moves(words, legs)][1] == 10
+    avg = [m for m, _ in transit_moves(words, legs, rule="avg")][1]
+    assert avg == (Fraction(20, 3) * 2 + 10) / 3
