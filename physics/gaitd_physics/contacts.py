@@ -225,44 +225,6 @@ def _transit_move(
     over the parts; a side with no carrying foot counts 0). With `rule="avg"` a part where several
     planes are highest (the centre on an edge they share) is the mean over those planes, each
     carried by its own feet, instead of being carried by the feet common to them."""
-    if rule == "avg":
-        return _transit_move_avg(q, up, new_up, back, new_back, samples)
-    total = Fraction(0)
-    turn = Fraction(0)
-    for part in range(samples):
-        start, end = Fraction(part, samples), Fraction(part + 1, samples)
-        middle = (start + end) / 2
-        heights = []
-        for leg, c in enumerate(q):
-            if c.lift_time == 0:
-                heights.append(new_up[leg])
-                continue
-            speed = c.vertical_rate / min(Fraction(1), c.lift_time)
-            heights.append(_toward(up[leg], new_up[leg], speed * middle))
-        carrying = frozenset.intersection(*supporting_planes(tuple(heights)))
-        travel = {
-            leg: _toward(back[leg], new_back[leg], q[leg].horizontal_rate * end)
-            - _toward(back[leg], new_back[leg], q[leg].horizontal_rate * start)
-            for leg in carrying
-        }
-        if travel:
-            total += sum(travel.values()) / len(travel)
-        sides = [[t for leg, t in travel.items() if leg % 2 == side] for side in (0, 1)]
-        right, left = (sum(side) / len(side) if side else Fraction(0) for side in sides)
-        turn += right - left
-    return total, turn
-
-
-@cache
-def _transit_move_avg(
-    q: tuple[Axes, ...],
-    up: tuple[Fraction, ...],
-    new_up: tuple[Fraction, ...],
-    back: tuple[Fraction, ...],
-    new_back: tuple[Fraction, ...],
-    samples: int,
-) -> tuple[Fraction, Fraction]:
-    """`_transit_move` with the `avg` reading of ties."""
     total = Fraction(0)
     turn = Fraction(0)
     for part in range(samples):
@@ -276,17 +238,18 @@ def _transit_move_avg(
             speed = c.vertical_rate / min(Fraction(1), c.lift_time)
             heights.append(_toward(up[leg], new_up[leg], speed * middle))
         planes = supporting_planes(tuple(heights))
-        for feet in planes:
+        carriers = list(planes) if rule == "avg" else [frozenset.intersection(*planes)]
+        for feet in carriers:
             travel = {
                 leg: _toward(back[leg], new_back[leg], q[leg].horizontal_rate * end)
                 - _toward(back[leg], new_back[leg], q[leg].horizontal_rate * start)
                 for leg in feet
             }
             if travel:
-                total += sum(travel.values()) / len(travel) / len(planes)
+                total += sum(travel.values()) / len(travel) / len(carriers)
             sides = [[t for leg, t in travel.items() if leg % 2 == side] for side in (0, 1)]
             right, left = (sum(side) / len(side) if side else Fraction(0) for side in sides)
-            turn += (right - left) / len(planes)
+            turn += (right - left) / len(carriers)
     return total, turn
 
 

@@ -718,8 +718,11 @@ impl Model {
     ) -> i64 {
         let word = self.apply_inhibitors(activation, *stance, inhibitor_bits);
         if let Some(transit) = &self.tables.transit {
-            let (carrying, travel) = self.transit_move(transit, state, word);
-            let score = transit.move_ticks(&carrying, &travel);
+            let score = self
+                .transit_tenths(transit, state, word)
+                .iter()
+                .map(|tenth| tenth.forward_ticks - tenth.turning_ticks)
+                .sum();
             self.advance(state, stance, word);
             return score;
         }
@@ -776,22 +779,6 @@ impl Model {
         before: &RobotState,
         applied: Activation,
     ) -> [transit::TenthScore; transit::TENTHS] {
-        let (carrying, travel) = self.transit_move(transit, before, applied);
-        std::array::from_fn(|tenth| {
-            let per_leg: [i32; MAX_LEGS] = std::array::from_fn(|leg| travel[leg][tenth]);
-            transit.tenth(carrying[tenth], &per_leg)
-        })
-    }
-
-    /// Version 3: the carrying feet of each tenth of the move from `before`, and each leg's
-    /// travel in each tenth.
-    #[inline(always)]
-    fn transit_move(
-        &self,
-        transit: &transit::Transit,
-        before: &RobotState,
-        applied: Activation,
-    ) -> ([u8; transit::TENTHS], [[i32; transit::TENTHS]; MAX_LEGS]) {
         let mut combination = 0usize;
         let mut travel = [[0i32; transit::TENTHS]; MAX_LEGS];
         for (leg, leg_travel) in travel.iter_mut().enumerate().take(self.tables.plan.legs()) {
@@ -801,7 +788,11 @@ impl Model {
             combination += transit.combination(leg, local / h_len, action & 1);
             *leg_travel = *transit.travel(leg, local % h_len, action >> 1);
         }
-        (transit.carrying(combination), travel)
+        let carrying = transit.carrying(combination);
+        std::array::from_fn(|tenth| {
+            let per_leg: [i32; MAX_LEGS] = std::array::from_fn(|leg| travel[leg][tenth]);
+            transit.tenth(carrying[tenth], &per_leg)
+        })
     }
 
     /// Runs a sequence of activations with the reference step, returning the summed score.

@@ -350,15 +350,16 @@ impl Transit {
 
     /// The carrying sets of every tenth for one combination, from the geometry.
     fn compute_carrying(&self, combination: usize) -> [u8; TENTHS] {
-        let transitions: Vec<&[Height; TENTHS]> = (0..self.legs)
-            .map(|leg| {
-                let digit = combination / self.stride[leg] % self.heights[leg].len();
-                &self.heights[leg][digit]
-            })
-            .collect();
+        let mut digits = [0usize; MAX_LEGS];
+        for (leg, digit) in digits.iter_mut().enumerate().take(self.legs) {
+            *digit = combination / self.stride[leg] % self.heights[leg].len();
+        }
         std::array::from_fn(|tenth| {
-            let heights: Vec<Height> = transitions.iter().map(|leg| leg[tenth]).collect();
-            self.geometry.carrying(&heights)
+            let mut heights = [Height { num: 0, den: 1 }; MAX_LEGS];
+            for (leg, height) in heights.iter_mut().enumerate().take(self.legs) {
+                *height = self.heights[leg][digits[leg]][tenth];
+            }
+            self.geometry.carrying(&heights[..self.legs])
         })
     }
 
@@ -421,56 +422,23 @@ impl Transit {
         }
     }
 
-    /// A move's score in ticks from its tenths' carrying sets and each leg's travel in the
-    /// tenths: the sum of [`Transit::tenth`]'s forward minus turning ticks, without the turning
-    /// push the trace reports (the evaluation's hot path).
-    #[inline(always)]
-    pub(crate) fn move_ticks(
-        &self,
-        carrying: &[u8; TENTHS],
-        travel: &[[i32; TENTHS]; MAX_LEGS],
-    ) -> i64 {
-        let turning = self.side_per_tenth_quantum.iter().any(|&w| w != 0);
-        let mut ticks = 0i64;
-        for (tenth, &feet) in carrying.iter().enumerate() {
-            let (mut sums, mut counts) = ([0i64; 2], [0usize; 2]);
-            let mut rest = feet;
-            while rest != 0 {
-                let leg = rest.trailing_zeros() as usize;
-                rest &= rest - 1;
-                sums[leg & 1] += travel[leg][tenth] as i64;
-                counts[leg & 1] += 1;
-            }
-            let carriers = counts[0] + counts[1];
-            ticks += (sums[0] + sums[1]) * self.forward_per_tenth_quantum[carriers];
-            if turning {
-                ticks -= (sums[0] * self.side_per_tenth_quantum[counts[0]]
-                    - sums[1] * self.side_per_tenth_quantum[counts[1]])
-                    .abs();
-            }
-        }
-        ticks
-    }
-
     /// The largest travel of any leg in each tenth (tenths of a quantum; for bounds).
     pub(crate) fn largest_travel(&self) -> [i64; TENTHS] {
-        std::array::from_fn(|tenth| {
-            self.travel
-                .iter()
-                .flatten()
-                .map(|t| (t[tenth] as i64).abs())
-                .max()
-                .unwrap_or(0)
-        })
+        self.largest(|travel| travel.abs())
     }
 
     /// The largest positive travel of any leg in each tenth (tenths of a quantum).
     pub(crate) fn largest_push(&self) -> [i64; TENTHS] {
+        self.largest(|travel| travel.max(0))
+    }
+
+    /// The largest `of(travel)` over every leg's transitions, per tenth (at least 0).
+    fn largest(&self, of: impl Fn(i64) -> i64) -> [i64; TENTHS] {
         std::array::from_fn(|tenth| {
             self.travel
                 .iter()
                 .flatten()
-                .map(|t| t[tenth] as i64)
+                .map(|t| of(t[tenth] as i64))
                 .max()
                 .unwrap_or(0)
                 .max(0)

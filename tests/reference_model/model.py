@@ -353,11 +353,10 @@ def transit_move(
     back: list[int],
     new_back: list[int],
     turning_permille: int,
-) -> tuple[int, Fraction, Fraction, list[int]]:
-    """Section 14: one move in tenths. Returns its ticks, the ticks of its forward terms, its
-    turning push (quanta) and the carrying leg mask of each tenth."""
+) -> tuple[int, Fraction, list[int]]:
+    """Section 14: one move in tenths. Returns its ticks, its turning push (quanta) and the
+    carrying leg mask of each tenth."""
     ticks = 0
-    forward_ticks = 0
     # The push difference in 1/8400 quanta (tenths of a quantum, side means times 840).
     turn_8400 = 0
     masks = []
@@ -381,12 +380,11 @@ def transit_move(
         m_right = exact_div(side_unit * sum(right), len(right)) if right else 0
         m_left = exact_div(side_unit * sum(left), len(left)) if left else 0
         ticks += forward - abs(m_right - m_left)
-        forward_ticks += forward
         if right:
             turn_8400 += sum(right) * (840 // len(right))
         if left:
             turn_8400 -= sum(left) * (840 // len(left))
-    return ticks, Fraction(forward_ticks), Fraction(turn_8400, 8400), masks
+    return ticks, Fraction(turn_8400, 8400), masks
 
 
 def exact_div(numerator: int, denominator: int) -> int:
@@ -501,7 +499,7 @@ def evaluate(
         carrying_masks = None
         if model == "v3":
             # Section 14: the move in tenths, from the positions before and after it.
-            ticks, _forward, move_turn, carrying_masks = transit_move(
+            ticks, move_turn, carrying_masks = transit_move(
                 caps, up_before, up, back_before, back, turning_permille
             )
             balance = 0
