@@ -178,7 +178,7 @@ struct Case {
     moves: u32,
     /// `gaitd evaluate --stability` (docs/model.md, "The eight-legged optimum").
     stability: &'static str,
-    /// `gaitd evaluate --model`: `v2`, `v3` or `paper`.
+    /// `gaitd evaluate --model`: `v2`, `v3`, `v4` or `paper`.
     model: &'static str,
 }
 
@@ -316,6 +316,18 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
                     moves,
                     "standard",
                     "v3",
+                ));
+            }
+            // Version 4 (section 15, elastic loads) on the defaults, a disabled leg, uneven
+            // rates (travel that the eight-legged shares do not divide: the rounding) and lift
+            // times.
+            if [0, 3, 5, 8].contains(&index) {
+                groups.push((
+                    gait_paths.clone(),
+                    capabilities_path.clone(),
+                    moves,
+                    "standard",
+                    "v4",
                 ));
             }
             if index < 6 || index == 9 {

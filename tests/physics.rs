@@ -212,6 +212,18 @@ fn write_tripod(dir: &Path) -> PathBuf {
 /// not divide a move, legs that never ground and feet that reach below the ground line.
 #[test]
 fn model_v3_is_the_physics_packages_transit_rule() {
+    transit_rule_agrees("v3", "inter", 1e-9);
+}
+
+/// Model version 4 (docs/model.md section 15) is the physics package's `elastic` reading of the
+/// transit plane (contacts.py, `elastic_loads`): within the per-tenth rounding to whole ticks.
+#[test]
+fn model_v4_is_the_physics_packages_elastic_reading() {
+    transit_rule_agrees("v4", "elastic", 1e-8);
+}
+
+/// `gaitd evaluate --model MODEL` against `transit_trace(..., rule=RULE)` on 60 random cases.
+fn transit_rule_agrees(model: &str, rule: &str, tolerance: f64) {
     let Some(python) = physics_python() else {
         return;
     };
@@ -276,7 +288,7 @@ fn model_v3_is_the_physics_packages_transit_rule() {
         std::fs::write(&caps_path, &toml).expect("writing capabilities");
         std::fs::write(&gait_path, &gait).expect("writing a gait");
         let output = Command::new(GAITD)
-            .args(["evaluate", "--model", "v3", "--json", "--trace", "--moves"])
+            .args(["evaluate", "--model", model, "--json", "--trace", "--moves"])
             .arg(moves.to_string())
             .arg("--capabilities")
             .arg(&caps_path)
@@ -314,7 +326,9 @@ fn model_v3_is_the_physics_packages_transit_rule() {
                 )
             })
             .collect();
-        cases.push(serde_json::json!({ "words": played, "legs": legs_json }).to_string());
+        cases.push(
+            serde_json::json!({ "words": played, "legs": legs_json, "rule": rule }).to_string(),
+        );
     }
     let script = [
         "import json, sys",
@@ -323,7 +337,7 @@ fn model_v3_is_the_physics_packages_transit_rule() {
         "for line in sys.stdin:",
         "    case = json.loads(line)",
         "    legs = [LegCapabilities(**leg) for leg in case['legs']]",
-        "    walk = transit_trace(case['words'], legs)",
+        "    walk = transit_trace(case['words'], legs, rule=case['rule'])",
         "    print(json.dumps([walk.forward, walk.turn]))",
     ]
     .join("\n");
@@ -351,8 +365,8 @@ fn model_v3_is_the_physics_packages_transit_rule() {
     let mut moving = 0;
     for ((forward, turn, toml), (physics_forward, physics_turn)) in expected.iter().zip(&answers) {
         assert!(
-            (forward - physics_forward).abs() < 1e-9 && (turn - physics_turn).abs() < 1e-9,
-            "gaitd v3 forward {forward} turn {turn}, transit_trace {physics_forward} \
+            (forward - physics_forward).abs() < tolerance && (turn - physics_turn).abs() < 1e-9,
+            "gaitd {model} forward {forward} turn {turn}, transit_trace {rule} {physics_forward} \
              {physics_turn}, capabilities:\n{toml}"
         );
         moving += usize::from(forward.abs() > 0.5);

@@ -43,6 +43,9 @@ MAX_BACK, HORIZONTAL_RATE = 20, 10
 VERTICAL_RATE, MAX_UP = 10, 10
 # Half the default lift time of one move: the handover of docs/model.md section 13.
 EARLY_REACH = 5
+# How far a foot's backward position moves its footprint, in half body-units per u: small enough
+# that only ties move (an edge through the centre), none of the rest.
+SHIFT = Fraction(1, 10**30)
 
 
 def foot(leg: int, legs: int) -> tuple[int, int]:
@@ -122,7 +125,9 @@ def observed_walk(moves: Trace, legs: int) -> float:
 
 
 @cache
-def supporting_planes(heights: tuple[Fraction, ...]) -> tuple[frozenset[int], ...]:
+def supporting_planes(
+    heights: tuple[Fraction, ...], backs: tuple[Fraction, ...] | None = None
+) -> tuple[frozenset[int], ...]:
     """The feet on each highest supporting plane, for feet at these heights (u above the plane of
     the grounded feet; any unit, only their ratios matter): the planes `z = p x + q y + r` through
     three feet (or the level plane of height 0) with every foot on or above them, highest at the
@@ -131,6 +136,8 @@ def supporting_planes(heights: tuple[Fraction, ...]) -> tuple[frozenset[int], ..
     so ties are ties."""
     legs = len(heights)
     points = [(*foot(leg, legs), heights[leg]) for leg in range(legs)]
+    if backs is not None:
+        points = [(x, y - SHIFT * backs[leg], z) for leg, (x, y, z) in enumerate(points)]
     planes: list[tuple[Fraction, Fraction, Fraction]] = [(Fraction(0), Fraction(0), Fraction(0))]
     for a, b, c in itertools.combinations(points, 3):
         # Solve z = p x + q y + r through three points (Cramer's rule, exact).
@@ -210,6 +217,119 @@ class Axes:
     lift_time: Fraction
 
 
+# The readings of a part where several planes are highest (the centre on an edge they share),
+# docs/reality.md "Model version 3 in gaitd": `inter` (gaitd's version 3) is carried by the feet
+# common to those planes; `avg` is the mean over the planes, each carried by its own feet;
+# `union` by every foot on any of them; `most` by the feet common to the planes with the most
+# feet on them (a level stance before a tilt onto a foot in transit); `shift` moves each footprint
+# back by an infinitesimal multiple of its foot's position (`SHIFT`), which tips the body off most
+# edges, then takes the feet common to the planes that remain highest; `elastic` is `inter`'s
+# feet, the body moving with their travel weighted by `elastic_loads` instead of its plain mean.
+READINGS = ("inter", "avg", "union", "most", "shift", "elastic")
+
+
+def _solve(matrix: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | None:
+    """One solution of a linear system (free variables 0), exact; None if it has none."""
+    n = len(matrix[0])
+    rows = [[*row, value] for row, value in zip(matrix, rhs, strict=True)]
+    pivots: list[int] = []
+    for column in range(n):
+        r = len(pivots)
+        pivot = next((i for i in range(r, len(rows)) if rows[i][column] != 0), None)
+        if pivot is None:
+            continue
+        rows[r], rows[pivot] = rows[pivot], rows[r]
+        rows[r] = [v / rows[r][column] for v in rows[r]]
+        for i, row in enumerate(rows):
+            if i != r and row[column] != 0:
+                factor = row[column]
+                rows[i] = [a - factor * b for a, b in zip(row, rows[r], strict=True)]
+        pivots.append(column)
+    if any(all(v == 0 for v in row[:-1]) and row[-1] != 0 for row in rows):
+        return None
+    solution = [Fraction(0)] * n
+    for i, column in enumerate(pivots):
+        solution[column] = rows[i][-1]
+    return solution
+
+
+@cache
+def elastic_loads(feet: frozenset[int], legs: int) -> dict[int, Fraction] | None:
+    """The share of the body's weight on each of `feet` when they alone carry it and every foot
+    is an equal spring: the non-negative shares that hold the centre of gravity (sum 1, no moment
+    about the origin) with the least sum of squares, the elastic solution. Exact; None when no
+    shares hold it (the centre outside the feet's footprint)."""
+    best: tuple[Fraction, dict[int, Fraction]] | None = None
+    for size in range(1, len(feet) + 1):
+        for subset in itertools.combinations(sorted(feet), size):
+            points = [foot(leg, legs) for leg in subset]
+            rows = [
+                [Fraction(1)] * size,
+                [Fraction(x) for x, _ in points],
+                [Fraction(y) for _, y in points],
+            ]
+            # The least-norm solution lies in the row space: shares = rows^T m, rows rows^T m = b.
+            gram = [[sum(a * b for a, b in zip(r, s, strict=True)) for s in rows] for r in rows]
+            multipliers = _solve(gram, [Fraction(1), Fraction(0), Fraction(0)])
+            if multipliers is None:
+                continue
+            shares = [sum(rows[i][j] * multipliers[i] for i in range(3)) for j in range(size)]
+            held = all(
+                sum(rows[i][j] * shares[j] for j in range(size)) == (1 if i == 0 else 0)
+                for i in range(3)
+            )
+            if not held or min(shares) < 0:
+                continue
+            energy = sum(share * share for share in shares)
+            if best is None or energy < best[0]:
+                best = (energy, dict(zip(subset, shares, strict=True)))
+    return best[1] if best else None
+
+
+def _part_planes(
+    q: tuple[Axes, ...],
+    up: tuple[Fraction, ...],
+    new_up: tuple[Fraction, ...],
+    back: tuple[Fraction, ...],
+    new_back: tuple[Fraction, ...],
+    samples: int,
+    part: int,
+    shifted: bool,
+) -> tuple[frozenset[int], ...]:
+    """The highest supporting planes of part `part` of a move: every foot where its wires have
+    carried it at the part's middle."""
+    middle = Fraction(2 * part + 1, 2 * samples)
+    heights = []
+    for leg, c in enumerate(q):
+        if c.lift_time == 0:
+            heights.append(new_up[leg])
+            continue
+        speed = c.vertical_rate / min(Fraction(1), c.lift_time)
+        heights.append(_toward(up[leg], new_up[leg], speed * middle))
+    backs = None
+    if shifted:
+        backs = tuple(
+            _toward(back[leg], new_back[leg], q[leg].horizontal_rate * middle)
+            for leg in range(len(q))
+        )
+    return supporting_planes(tuple(heights), backs)
+
+
+def carriers(planes: tuple[frozenset[int], ...], rule: str) -> list[frozenset[int]]:
+    """The carrying feet of a part under a reading of `READINGS`: one set, or (`avg`) one per
+    plane, the part's travel being the mean over them."""
+    if rule == "avg":
+        return list(planes)
+    if rule == "union":
+        return [frozenset.union(*planes)]
+    if rule == "most":
+        most = max(len(p) for p in planes)
+        return [frozenset.intersection(*(p for p in planes if len(p) == most))]
+    if rule in ("inter", "shift", "elastic"):
+        return [frozenset.intersection(*planes)]
+    raise ValueError(f"unknown reading of tied planes {rule!r}; expected one of {READINGS}")
+
+
 @cache
 def _transit_move(
     q: tuple[Axes, ...],
@@ -222,34 +342,27 @@ def _transit_move(
 ) -> tuple[Fraction, Fraction]:
     """One move under the transit-plane rule (see `transit_walk`): the body's travel, and its
     turning push (the carrying right feet's mean travel minus the carrying left feet's, summed
-    over the parts; a side with no carrying foot counts 0). With `rule="avg"` a part where several
-    planes are highest (the centre on an edge they share) is the mean over those planes, each
-    carried by its own feet, instead of being carried by the feet common to them."""
+    over the parts; a side with no carrying foot counts 0), under a reading of `READINGS`."""
     total = Fraction(0)
     turn = Fraction(0)
     for part in range(samples):
         start, end = Fraction(part, samples), Fraction(part + 1, samples)
-        middle = (start + end) / 2
-        heights = []
-        for leg, c in enumerate(q):
-            if c.lift_time == 0:
-                heights.append(new_up[leg])
-                continue
-            speed = c.vertical_rate / min(Fraction(1), c.lift_time)
-            heights.append(_toward(up[leg], new_up[leg], speed * middle))
-        planes = supporting_planes(tuple(heights))
-        carriers = list(planes) if rule == "avg" else [frozenset.intersection(*planes)]
-        for feet in carriers:
+        planes = _part_planes(q, up, new_up, back, new_back, samples, part, rule == "shift")
+        sets = carriers(planes, rule)
+        for feet in sets:
             travel = {
                 leg: _toward(back[leg], new_back[leg], q[leg].horizontal_rate * end)
                 - _toward(back[leg], new_back[leg], q[leg].horizontal_rate * start)
                 for leg in feet
             }
-            if travel:
-                total += sum(travel.values()) / len(travel) / len(carriers)
+            loads = elastic_loads(feet, len(q)) if rule == "elastic" and feet else None
+            if loads is not None:
+                total += sum(loads.get(leg, 0) * t for leg, t in travel.items()) / len(sets)
+            elif travel:
+                total += sum(travel.values()) / len(travel) / len(sets)
             sides = [[t for leg, t in travel.items() if leg % 2 == side] for side in (0, 1)]
             right, left = (sum(side) / len(side) if side else Fraction(0) for side in sides)
-            turn += (right - left) / len(carriers)
+            turn += (right - left) / len(sets)
     return total, turn
 
 
@@ -271,16 +384,8 @@ class TransitWalk:
         return self.forward * (math.sin(angle) / angle if angle else 1.0)
 
 
-def transit_moves(
-    words: Sequence[int],
-    caps: Sequence[LegCapabilities],
-    samples: int = SAMPLES_PER_MOVE,
-    rule: str = "inter",
-) -> Iterator[tuple[Fraction, Fraction]]:
-    """Each move of the walk under the *transit plane* rule (see `transit_trace`): the body's
-    travel and the turning push, exact. The legs' positions between moves follow gaitd's
-    automata (docs/model.md section 3) from the relaxed state."""
-    q = tuple(
+def _axes(caps: Sequence[LegCapabilities]) -> tuple[Axes, ...]:
+    return tuple(
         Axes(
             quanta(c.max_up),
             quanta(c.max_down),
@@ -291,6 +396,13 @@ def transit_moves(
         )
         for c in caps
     )
+
+
+def _states(
+    words: Sequence[int], q: tuple[Axes, ...]
+) -> Iterator[tuple[tuple[Fraction, ...], ...]]:
+    """Per move, `(up, new_up, back, new_back)` by gaitd's automata (docs/model.md section 3)
+    from the relaxed state."""
     up = tuple(c.max_down for c in q)
     back = tuple(Fraction(0) for _ in q)
     for word in words:
@@ -306,12 +418,40 @@ def transit_moves(
             else max(back[leg] - c.horizontal_rate, Fraction(0))
             for leg, c in enumerate(q)
         )
-        yield _transit_move(q, up, new_up, back, new_back, samples, rule)
+        yield up, new_up, back, new_back
         up, back = new_up, new_back
 
 
-def transit_trace(
+def transit_moves(
+    words: Sequence[int],
+    caps: Sequence[LegCapabilities],
+    samples: int = SAMPLES_PER_MOVE,
+    rule: str = "inter",
+) -> Iterator[tuple[Fraction, Fraction]]:
+    """Each move of the walk under the *transit plane* rule (see `transit_trace`): the body's
+    travel and the turning push, exact."""
+    q = _axes(caps)
+    for up, new_up, back, new_back in _states(words, q):
+        yield _transit_move(q, up, new_up, back, new_back, samples, rule)
+
+
+def transit_planes(
     words: Sequence[int], caps: Sequence[LegCapabilities], samples: int = SAMPLES_PER_MOVE
+) -> Iterator[list[tuple[frozenset[int], ...]]]:
+    """Each move's highest supporting planes, part by part (the feet on each), unshifted."""
+    q = _axes(caps)
+    for up, new_up, back, new_back in _states(words, q):
+        yield [
+            _part_planes(q, up, new_up, back, new_back, samples, part, False)
+            for part in range(samples)
+        ]
+
+
+def transit_trace(
+    words: Sequence[int],
+    caps: Sequence[LegCapabilities],
+    samples: int = SAMPLES_PER_MOVE,
+    rule: str = "inter",
 ) -> TransitWalk:
     """The walk under the *transit plane* rule: each move is cut into `samples` equal parts; in
     each, every foot is where its wires have carried it at the part's middle (a lift or lowering
@@ -321,7 +461,7 @@ def transit_trace(
     foot travels at its `horizontal_rate` until it arrives)."""
     total = Fraction(0)
     turn = Fraction(0)
-    for travel, push in transit_moves(words, caps, samples):
+    for travel, push in transit_moves(words, caps, samples, rule):
         total += travel
         turn += push
     forward = float(total / len(words)) if words else 0.0
@@ -386,3 +526,116 @@ def report(repo: Path) -> dict[str, Any]:
             "rows": rows,
         }
     return result
+
+
+def loaded_trace(robot: Robot, gait: Gait) -> tuple[list[list[list[float]]], float]:
+    """Per move, per part (`SAMPLES_PER_MOVE` of them): each foot's normal force (N) at the end
+    of the part; and the forward distance (m) along the initial heading after the walk."""
+    robot.reset()
+    robot.settle(SETTLE_SECONDS)
+    steps = robot.params.steps_per_move // SAMPLES_PER_MOVE
+    moves = []
+    for word in gait.activations(MOVES):
+        robot.set_activation(word)
+        parts = []
+        for _ in range(SAMPLES_PER_MOVE):
+            robot.step(steps)
+            parts.append(robot.foot_loads())
+        moves.append(parts)
+    return moves, robot.pose().forward_m
+
+
+def part_travel(
+    words: Sequence[int], caps: Sequence[LegCapabilities]
+) -> Iterator[list[list[Fraction]]]:
+    """Per move, per part: each foot's backward travel in that part (u), by gaitd's automata."""
+    q = _axes(caps)
+    for _, _, back, new_back in _states(words, q):
+        yield [
+            [
+                _toward(
+                    back[leg],
+                    new_back[leg],
+                    c.horizontal_rate * Fraction(part + 1, SAMPLES_PER_MOVE),
+                )
+                - _toward(
+                    back[leg], new_back[leg], c.horizontal_rate * Fraction(part, SAMPLES_PER_MOVE)
+                )
+                for leg, c in enumerate(q)
+            ]
+            for part in range(SAMPLES_PER_MOVE)
+        ]
+
+
+def tie_loads(repo: Path, log: Any = print) -> dict[str, Any]:
+    """Who carries the physics robot where the transit plane's highest planes tie (docs/reality.md,
+    "Knife edges: which reading of a tie, and what physics says"). On section 1's distinct gaits
+    and the `ties` of `judge --part v3` (docs/reality/judge-v3.json), nominal robot:
+
+    - each reading of `READINGS` scores the gaits (u per move), ranked against physics distance;
+    - physics' normal forces, part by part: the share of the load on the feet `inter` says carry
+      (the mean over the parts where the body touches the floor), overall and in the parts with a
+      tie (several highest planes);
+    - the *loads* walk: in each part the body moves with the load-weighted mean travel of the feet
+      (gaitd's kinematics, physics' loads), how far a model that knew the loads could get."""
+    from .judge import _key, _rho
+
+    points = json.loads((repo / "docs/reality/points.json").read_text())
+    saved = repo / "docs/reality/judge-v3.json"
+    ties = json.loads(saved.read_text())["ties"] if saved.exists() else []
+    out: dict[str, Any] = {}
+    for legs in (6, 8):
+        robot = Robot(legs)
+        caps = nominal_capabilities(legs)
+        gaits: list[tuple[str, Gait, dict[str, Any]]] = []
+        seen: set[Any] = set()
+        for point in points[str(legs)]:
+            gait = parse_json(json.dumps(point["gait"]))
+            if _key(gait) not in seen:
+                seen.add(_key(gait))
+                gaits.append(("section 1", gait, {}))
+        for tie in ties:
+            if tie["legs"] == legs:
+                gaits.append(("tie", parse_json(json.dumps(tie["gait"])), {"seed": tie["seed"]}))
+        rows = []
+        for source, gait, extra in gaits:
+            words = list(gait.activations(MOVES))
+            loads, distance = loaded_trace(robot, gait)
+            row: dict[str, Any] = {"source": source, **extra}
+            row["mm_s"] = distance / (MOVES * 0.1) * 1000
+            for rule in READINGS:
+                row[rule] = float(sum(m for m, _ in transit_moves(words, caps, rule=rule))) / MOVES
+            shares, tied_shares, walked = [], [], Fraction(0)
+            for move_loads, move_planes, move_travel in zip(
+                loads, transit_planes(words, caps), part_travel(words, caps), strict=True
+            ):
+                for part_loads, planes, travel in zip(
+                    move_loads, move_planes, move_travel, strict=True
+                ):
+                    total = sum(part_loads)
+                    if total <= 0:
+                        continue
+                    share = sum(part_loads[leg] for leg in frozenset.intersection(*planes)) / total
+                    shares.append(share)
+                    if len(planes) > 1:
+                        tied_shares.append(share)
+                    walked += sum(
+                        Fraction(part_loads[leg]) * travel[leg] for leg in range(legs)
+                    ) / Fraction(total)
+            row["inter_load_share"] = mean(shares)
+            row["tied_parts"] = len(tied_shares) / len(shares) if shares else 0.0
+            row["tied_load_share"] = mean(tied_shares)
+            row["loads"] = float(walked) / MOVES
+            rows.append(row)
+        log(f"{legs} legs: {len(rows)} gaits traced")
+        section = [r for r in rows if r["source"] == "section 1"]
+        figures: dict[str, Any] = {"gaits": len(section)}
+        for rule in (*READINGS, "loads"):
+            top = sorted(section, key=lambda r: -r[rule])[: max(5, math.ceil(len(section) / 10))]  # noqa: B023
+            figures[rule] = [_rho(section, rule, "mm_s"), _rho(top, rule, "mm_s")]
+        figures["inter_load_share"] = mean([r["inter_load_share"] for r in section])
+        tied = [r for r in section if r["tied_parts"] > 0]
+        figures["tied_load_share"] = mean([r["tied_load_share"] for r in tied])
+        figures["tied_gaits"] = len(tied)
+        out[str(legs)] = {"figures": figures, "rows": rows}
+    return out

@@ -362,6 +362,8 @@ def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, 
             gait = parse_json(json.dumps(row["gait"]))
             walk = transit_trace(list(gait.activations(MOVES)), defaults)
             row["transit"], row["transit_turn"] = walk.forward, walk.turn
+            walk = transit_trace(list(gait.activations(MOVES)), defaults, rule="elastic")
+            row["elastic"], row["elastic_turn"] = walk.forward, walk.turn
         in_sample[str(legs)] = _rule_figures(rows)
         log(f"in sample, {legs} legs: {in_sample[str(legs)]}")
     robots: list[tuple[int, str, list[str], dict[str, float]]] = [
@@ -384,12 +386,15 @@ def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, 
             model_gait = reference.Gait(legs, list(gait.start), list(gait.iterative))
             v2 = reference.evaluate(model_gait, caps, MOVES, model="v2")
             walk = transit_trace(list(gait.activations(MOVES)), measured)
+            loaded = transit_trace(list(gait.activations(MOVES)), measured, rule="elastic")
             rows.append(
                 {
                     "model": float(v2["fitness"]),
                     "turn": float(v2["turn"]),
                     "transit": walk.forward,
                     "transit_turn": walk.turn,
+                    "elastic": loaded.forward,
+                    "elastic_turn": loaded.turn,
                     "mm_s": mm_s(outcome),
                     "heading_deg": float(outcome["heading_deg"]),
                 }
@@ -856,7 +861,9 @@ def turning_forms(repo: Path, weight: float = 0.062) -> dict[str, Any]:
 def _rule_figures(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Spearman of each rule against physics, over all gaits and over each rule's own top tenth."""
     out: dict[str, Any] = {"gaits": len(rows)}
-    for rule in ("model", "transit"):
+    for rule in ("model", "transit", "elastic"):
+        if rule not in rows[0]:
+            continue
         top = sorted(rows, key=lambda r: -r[rule])[: max(5, math.ceil(len(rows) / 10))]
         name = "v2" if rule == "model" else rule
         out[f"{name}_all"] = _rho(rows, rule, "mm_s")
@@ -864,6 +871,8 @@ def _rule_figures(rows: list[dict[str, Any]]) -> dict[str, Any]:
     # The turning pushes against the heading physics measured.
     out["v2_heading"] = _rho(rows, "turn", "heading_deg")
     out["transit_heading"] = _rho(rows, "transit_turn", "heading_deg")
+    if "elastic_turn" in rows[0]:
+        out["elastic_heading"] = _rho(rows, "elastic_turn", "heading_deg")
     return out
 
 
@@ -900,6 +909,7 @@ def main(argv: list[str] | None = None) -> int:
             "transit-robustness",
             "v3",
             "v3-turning",
+            "v3-ties",
             "damages",
             "robustness",
             "phases",
@@ -916,6 +926,14 @@ def main(argv: list[str] | None = None) -> int:
     repo = Path(args.repo).resolve()
     if args.part == "v3-turning":
         Path(args.out).write_text(json.dumps(turning_forms(repo), indent=1))
+        return 0
+    if args.part == "v3-ties":
+        from .contacts import tie_loads
+
+        def note(message: str) -> None:
+            print(message, file=sys.stderr, flush=True)
+
+        Path(args.out).write_text(json.dumps(tie_loads(repo, note), indent=1))
         return 0
     if args.part == "reference-ranking":
         Path(args.out).write_text(json.dumps(reference_ranking(repo), indent=1))

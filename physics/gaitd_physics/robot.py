@@ -265,6 +265,21 @@ class Robot:
                     down.add(self.foot_leg[other])
         return sorted(down)
 
+    def foot_loads(self) -> list[float]:
+        """Each foot's normal force from the floor now (N), 0 for a foot in the air."""
+        loads = [0.0] * self.legs
+        wrench = np.zeros(6)
+        for i in range(self.data.ncon):
+            contact = self.data.contact[i]
+            pair = (contact.geom1, contact.geom2)
+            if self.floor in pair:
+                other = pair[1] if pair[0] == self.floor else pair[0]
+                if other in self.foot_leg:
+                    # The contact frame's first axis is the normal.
+                    mujoco.mj_contactForce(self.model, self.data, i, wrench)
+                    loads[self.foot_leg[other]] += float(wrench[0])
+        return loads
+
     def nominal_foot_height(self) -> float:
         """A relaxed healthy foot's height below the torso centre, negative (metres)."""
         p = self.params

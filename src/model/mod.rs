@@ -47,6 +47,9 @@ pub enum ModelVersion {
     /// resting on the highest plane under its feet and moving with the mean travel of the feet on
     /// it; no deductions (the turning push is reported, not deducted).
     V3,
+    /// Model version 4: version 3's carrying feet, each carrying its elastic share of the weight
+    /// (docs/model.md section 15): the body moves with their load-weighted travel.
+    V4,
     /// The model of Parker et al. as docs/model.md states it for the paper (model version 1):
     /// vertical movement before horizontal, an unstable stance scores exactly 0.
     Paper,
@@ -57,6 +60,7 @@ impl ModelVersion {
         match self {
             ModelVersion::V2 => "v2",
             ModelVersion::V3 => "v3",
+            ModelVersion::V4 => "v4",
             ModelVersion::Paper => "paper",
         }
     }
@@ -74,9 +78,10 @@ impl std::str::FromStr for ModelVersion {
         match text {
             "v2" => Ok(ModelVersion::V2),
             "v3" => Ok(ModelVersion::V3),
+            "v4" => Ok(ModelVersion::V4),
             "paper" => Ok(ModelVersion::Paper),
             other => Err(format!(
-                "model {other:?}, expected \"v2\", \"v3\" or \"paper\""
+                "model {other:?}, expected \"v2\", \"v3\", \"v4\" or \"paper\""
             )),
         }
     }
@@ -161,7 +166,7 @@ impl Weights {
     pub const fn of(version: ModelVersion, plan: BodyPlan, reading: StabilityReading) -> Weights {
         let mut weights = match version {
             ModelVersion::Paper => Weights::paper(plan),
-            ModelVersion::V2 | ModelVersion::V3 => Weights {
+            ModelVersion::V2 | ModelVersion::V3 | ModelVersion::V4 => Weights {
                 version,
                 bank_milli: 0,
                 pitch_milli: 0,
@@ -169,7 +174,7 @@ impl Weights {
                 asymmetry_permille: match version {
                     // docs/reality.md ("Model version 3 in gaitd"): any such deduction lowered
                     // the ranking against physics, so version 3 scores the travel alone.
-                    ModelVersion::V3 => 0,
+                    ModelVersion::V3 | ModelVersion::V4 => 0,
                     _ => V2_TURNING_PERMILLE,
                 },
                 missing_extreme_milli: 0,
@@ -235,7 +240,7 @@ fn part_multipliers(weights: Weights, s: &StanceInfo) -> StanceScore {
     let (grounded, right, left) = (s.grounded as i64, s.right as i64, s.left as i64);
     let share = match (s.stable, weights.version) {
         // Version 3 scores moves from its contact planes (`transit`), not from the stance.
-        (_, ModelVersion::V3) => return StanceScore::default(),
+        (_, ModelVersion::V3 | ModelVersion::V4) => return StanceScore::default(),
         (true, _) => 1,
         (false, ModelVersion::V2) if grounded > 0 => 2,
         (false, _) => return StanceScore::default(),
@@ -304,7 +309,7 @@ pub struct ScoringTables {
     early_scores: Vec<StanceScore>,
     initial: RobotState,
     initial_stance: u16,
-    /// Version 3's contact planes and per-tenth travel (`None` in the other versions).
+    /// Versions 3 and 4: contact planes and per-tenth travel (`None` in the other versions).
     transit: Option<transit::Transit>,
 }
 
@@ -409,7 +414,7 @@ pub struct MoveTrace {
     /// [`Model::turn_sections`].
     pub turn: f64,
     pub score: f64,
-    /// Version 3: the carrying feet (leg mask) in each tenth of the move; empty otherwise.
+    /// Versions 3 and 4: the carrying feet (leg mask) in each tenth of the move; empty otherwise.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub carrying: Vec<u16>,
 }
@@ -562,7 +567,8 @@ impl Model {
             }
         }
 
-        let transit = (weights.version == ModelVersion::V3).then(|| {
+        let transit_version = matches!(weights.version, ModelVersion::V3 | ModelVersion::V4);
+        let transit = transit_version.then(|| {
             let rates: Vec<(i64, i64, i64)> = capabilities
                 .legs()
                 .iter()
@@ -580,6 +586,7 @@ impl Model {
                 &horizontal,
                 &rates,
                 weights.asymmetry_permille,
+                weights.version == ModelVersion::V4,
             )
         });
         let mut model = Model {

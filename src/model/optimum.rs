@@ -123,8 +123,8 @@ impl std::fmt::Display for NotExact {
         match self {
             NotExact::ContactPlanes => write!(
                 f,
-                "model v3 scores a move from the planes its feet rest on, which the exact solver \
-                 does not express"
+                "models v3 and v4 score a move from the planes its feet rest on, which the exact \
+                 solver does not express"
             ),
             NotExact::TooManyMoves { moves, limit } => write!(
                 f,

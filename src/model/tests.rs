@@ -11,13 +11,18 @@ fn model(plan: BodyPlan) -> Model {
 
 /// Every model version on the same capabilities.
 fn both_versions(caps: &Capabilities) -> Vec<Model> {
-    [ModelVersion::V2, ModelVersion::V3, ModelVersion::Paper]
-        .into_iter()
-        .filter_map(|version| {
-            let weights = Weights::of(version, caps.plan(), StabilityReading::Standard);
-            Model::with_weights(caps, weights).ok()
-        })
-        .collect()
+    [
+        ModelVersion::V2,
+        ModelVersion::V3,
+        ModelVersion::V4,
+        ModelVersion::Paper,
+    ]
+    .into_iter()
+    .filter_map(|version| {
+        let weights = Weights::of(version, caps.plan(), StabilityReading::Standard);
+        Model::with_weights(caps, weights).ok()
+    })
+    .collect()
 }
 
 fn fitness(model: &Model, gait: &Gait) -> f64 {
@@ -471,6 +476,55 @@ fn version_3_moves_with_the_feet_on_its_plane() {
     let trace = turning_jammed.trace_sections(&[], &[Activation(lift_2_3_5_pull_4)], 2, 0);
     assert!((trace[1].asymmetry_deduction - 0.31).abs() < 1e-12);
     assert!((trace[1].score - 2.19).abs() < 1e-12);
+}
+
+fn version_4(caps: &Capabilities) -> Model {
+    let weights = Weights::of(ModelVersion::V4, caps.plan(), StabilityReading::Standard);
+    Model::with_weights(caps, weights).unwrap()
+}
+
+/// Version 4 (docs/model.md, section 15) carries the body on version 3's feet, each by its
+/// elastic share of the weight.
+#[test]
+fn version_4_weighs_each_carrying_foot_by_its_elastic_share() {
+    let six = Capabilities::defaults(BodyPlan::Six);
+    let (v3, v4) = (version_3(&six).0, version_4(&six));
+    let word = |text: &str| Gait::parse(&format!("-1\n{text}\n")).unwrap().iterative()[0].0;
+    let (a, b) = (word("100101101001"), word("011010010110"));
+    // Where the carrying feet travel alike, the weighting changes nothing.
+    for words in [&[a, a, b, b][..], &[a, b, a, b], &[word("010101010101"); 3]] {
+        assert_eq!(moves_fitness(&v4, words), moves_fitness(&v3, words));
+    }
+    // Rear-left leg 5 jammed up: the other five carry in every tenth, with shares 1/15, 1/5,
+    // 1/6, 3/10 and 4/15 (legs 0-4). One of them pulls back 10 u; version 3 moves the body by
+    // a fifth of it, version 4 by the foot's share.
+    let jammed = six
+        .patched(
+            LegSelector::One(5),
+            &LegPatch {
+                max_down: Some(10.0),
+                ..LegPatch::default()
+            },
+        )
+        .unwrap();
+    let (v3, v4) = (version_3(&jammed).0, version_4(&jammed));
+    let pull_only = |leg: usize| 1u16 << (2 * leg + 1);
+    for (leg, share) in [
+        (0, 1.0 / 15.0),
+        (1, 0.2),
+        (2, 1.0 / 6.0),
+        (3, 0.3),
+        (4, 4.0 / 15.0),
+    ] {
+        assert_eq!(moves_fitness(&v3, &[pull_only(leg)]), 2.0, "leg {leg}");
+        let moved = moves_fitness(&v4, &[pull_only(leg)]);
+        assert!((moved - 10.0 * share).abs() < 1e-12, "leg {leg}: {moved}");
+        let trace = v4.trace_sections(&[], &[Activation(pull_only(leg))], 1, 0);
+        assert_eq!(trace[0].carrying, [0b01_1111; 10]);
+    }
+    // The bound is version 3's: the loads are a convex combination of the feet's travel.
+    assert_eq!(v4.per_move_bound_ticks(), v3.per_move_bound_ticks());
+    assert_eq!(v4.max_abs_move_ticks(), v3.max_abs_move_ticks());
 }
 
 /// Version 3 has no exact solution: the solver says why and bounds the optimum by the largest

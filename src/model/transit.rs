@@ -185,6 +185,140 @@ impl Geometry {
     }
 }
 
+/// Version 4's load shares of one carrying set (docs/model.md, section 15): foot `j` carries
+/// `shares[j] / den` of the body's weight (0 for a foot outside the set).
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub(crate) struct Loads {
+    shares: [i64; MAX_LEGS],
+    den: i64,
+}
+
+impl Loads {
+    /// Foot `leg`'s share of the weight, as (numerator, denominator).
+    #[cfg(test)]
+    pub(crate) fn share(&self, leg: usize) -> (i64, i64) {
+        (self.shares[leg], self.den)
+    }
+
+    /// `sum_j shares_j x values_j` over `den` as an exact fraction `(numerator, den)`.
+    fn weigh(&self, values: &[i64]) -> (i128, i128) {
+        let numerator = values
+            .iter()
+            .zip(self.shares)
+            .map(|(&value, share)| value as i128 * share as i128)
+            .sum();
+        (numerator, self.den as i128)
+    }
+
+    /// `sum_j shares_j^2 / den^2`, the elastic energy up to a constant, as a fraction.
+    fn energy(&self) -> (i128, i128) {
+        let squares = self.shares.iter().map(|&s| s as i128 * s as i128).sum();
+        (squares, self.den as i128 * self.den as i128)
+    }
+}
+
+/// The least-norm shares on exactly the feet of `subset` that hold the centre (sum 1, no moment
+/// about the origin), if they are all non-negative; `None` when that set of feet cannot hold it.
+fn least_norm_shares(feet: &[(i64, i64)], subset: u16) -> Option<Loads> {
+    let members: Vec<usize> = (0..feet.len()).filter(|&j| subset >> j & 1 == 1).collect();
+    let mut shares = [0i64; MAX_LEGS];
+    // Rows of the balance constraints over the subset: 1 (weight), x and y (moments).
+    let row = |r: usize, j: usize| match r {
+        0 => 1,
+        1 => feet[j].0,
+        _ => feet[j].1,
+    };
+    let mut gram = [[0i64; 3]; 3];
+    for (r, gram_row) in gram.iter_mut().enumerate() {
+        for (c, entry) in gram_row.iter_mut().enumerate() {
+            *entry = members.iter().map(|&j| row(r, j) * row(c, j)).sum();
+        }
+    }
+    let cofactor = |r: usize, c: usize| {
+        let (r0, r1) = ([1, 0, 0][r], [2, 2, 1][r]);
+        let (c0, c1) = ([1, 0, 0][c], [2, 2, 1][c]);
+        let minor = gram[r0][c0] * gram[r1][c1] - gram[r0][c1] * gram[r1][c0];
+        if (r + c).is_multiple_of(2) {
+            minor
+        } else {
+            -minor
+        }
+    };
+    let det: i64 = (0..3).map(|c| gram[0][c] * cofactor(0, c)).sum();
+    let den = if det == 0 {
+        // Every foot sits at x = +-2 (docs/model.md section 1), so a set whose footprints are
+        // collinear is one side's feet, which cannot hold the centre, or a pair, which holds it
+        // only when it is symmetric about it, half each.
+        let [a, b] = members[..] else { return None };
+        if feet[a].0 + feet[b].0 != 0 || feet[a].1 + feet[b].1 != 0 {
+            return None;
+        }
+        shares[a] = 1;
+        shares[b] = 1;
+        2
+    } else {
+        // The least-norm solution lies in the constraints' row space: shares = rows^T m with
+        // gram m = (1, 0, 0), so m is the first column of the adjugate over the determinant.
+        let sign = det.signum();
+        for &j in &members {
+            shares[j] =
+                sign * (cofactor(0, 0) + cofactor(0, 1) * feet[j].0 + cofactor(0, 2) * feet[j].1);
+        }
+        det.abs()
+    };
+    if members.iter().any(|&j| shares[j] < 0) {
+        return None;
+    }
+    let common = shares.iter().fold(den, |g, &s| gcd(g, s));
+    for share in &mut shares {
+        *share /= common;
+    }
+    Some(Loads {
+        shares,
+        den: den / common,
+    })
+}
+
+/// Version 4's load shares of every set of feet, by leg mask: the non-negative shares that hold
+/// the centre of gravity with the least sum of squares (every foot an equal spring: the elastic
+/// solution), or `None` for a set that cannot hold it.
+pub(crate) fn elastic_loads(plan: BodyPlan) -> Vec<Option<Loads>> {
+    let feet: Vec<(i64, i64)> = (0..plan.legs())
+        .map(|leg| plan.foot_half_units(leg))
+        .collect();
+    let sets = 1usize << plan.legs();
+    let holding: Vec<Option<Loads>> = (0..sets)
+        .map(|subset| least_norm_shares(&feet, subset as u16))
+        .collect();
+    (0..sets)
+        .map(|mask| {
+            let mut best: Option<Loads> = None;
+            // Every subset of the mask, the mask itself included.
+            let mut subset = mask;
+            while subset != 0 {
+                if let Some(candidate) = holding[subset] {
+                    let lower = best.is_none_or(|b| {
+                        let (cn, cd) = candidate.energy();
+                        let (bn, bd) = b.energy();
+                        cn * bd < bn * cd
+                    });
+                    if lower {
+                        best = Some(candidate);
+                    }
+                }
+                subset = (subset - 1) & mask;
+            }
+            best
+        })
+        .collect()
+}
+
+/// `numerator / den` rounded to the nearest integer, halves away from zero (`den > 0`).
+fn round_half_away(numerator: i128, den: i128) -> i64 {
+    let magnitude = (2 * numerator.abs() + den) / (2 * den);
+    (numerator.signum() * magnitude) as i64
+}
+
 fn gcd(a: i64, b: i64) -> i64 {
     let (mut a, mut b) = (a.abs(), b.abs());
     while b != 0 {
@@ -273,6 +407,9 @@ pub(crate) struct Transit {
     /// Turning-deduction ticks per tenth of a quantum of one side's summed travel, by the number
     /// of that side's carrying feet.
     side_per_tenth_quantum: [i64; MAX_LEGS + 1],
+    /// Version 4: the elastic load shares of every carrying set (by leg mask); the body moves
+    /// with its feet's load-weighted travel instead of their plain mean.
+    loads: Option<Vec<Option<Loads>>>,
 }
 
 /// Two transit tables score alike when their heights, travel and weights are equal: the geometry
@@ -284,6 +421,7 @@ impl PartialEq for Transit {
             && self.travel == other.travel
             && self.forward_per_tenth_quantum == other.forward_per_tenth_quantum
             && self.side_per_tenth_quantum == other.side_per_tenth_quantum
+            && self.loads.is_some() == other.loads.is_some()
     }
 }
 
@@ -307,6 +445,7 @@ impl Transit {
         horizontal: &[Axis],
         rates: &[(i64, i64, i64)],
         turning_permille: i64,
+        elastic: bool,
     ) -> Transit {
         let legs = plan.legs();
         let heights: Vec<_> = (0..legs)
@@ -345,6 +484,7 @@ impl Transit {
             geometry,
             forward_per_tenth_quantum,
             side_per_tenth_quantum,
+            loads: elastic.then(|| elastic_loads(plan)),
         }
     }
 
@@ -412,8 +552,19 @@ impl Transit {
                 sum * (840 / count as i64)
             }
         };
+        let loaded = self
+            .loads
+            .as_ref()
+            .and_then(|loads| loads[carrying as usize]);
+        let forward_ticks = match loaded {
+            Some(loads) => {
+                let (numerator, den) = loads.weigh(&travel.map(|t| t as i64)[..self.legs]);
+                round_half_away(numerator * TICKS_PER_TENTH_QUANTUM as i128, den)
+            }
+            None => (right_sum + left_sum) * self.forward_per_tenth_quantum[carriers],
+        };
         TenthScore {
-            forward_ticks: (right_sum + left_sum) * self.forward_per_tenth_quantum[carriers],
+            forward_ticks,
             turning_ticks: (right_sum * self.side_per_tenth_quantum[right]
                 - left_sum * self.side_per_tenth_quantum[left])
                 .abs(),
@@ -483,6 +634,105 @@ mod tests {
         let mut heights = flat(BodyPlan::Six, 0b10_1010);
         heights[3] = Height { num: 5_000, den: 1 };
         assert_eq!(geometry.carrying(&heights), 0b01_1101);
+    }
+
+    /// The shares of a leg mask as fractions of the weight, per leg.
+    fn shares(loads: &[Option<Loads>], mask: u16, legs: usize) -> Option<Vec<(i64, i64)>> {
+        loads[mask as usize].map(|l| {
+            (0..legs)
+                .map(|leg| {
+                    let (num, den) = l.share(leg);
+                    let common = gcd(num, den).max(1);
+                    (num / common, den / common)
+                })
+                .collect()
+        })
+    }
+
+    #[test]
+    fn elastic_loads_of_hand_made_sets() {
+        let six = elastic_loads(BodyPlan::Six);
+        // The tripod: its middle foot, alone on its side, carries half.
+        assert_eq!(
+            shares(&six, 0b01_1001, 6).unwrap(),
+            [(1, 4), (0, 1), (0, 1), (1, 2), (1, 4), (0, 1)]
+        );
+        // All six down: equal springs share alike (a plain mean would too, but a first feasible
+        // subset, such as a diagonal pair, would not).
+        assert_eq!(shares(&six, 0b11_1111, 6).unwrap(), [(1, 6); 6]);
+        // A diagonal through the centre carries half each; front and rear pairs a quarter each.
+        assert_eq!(
+            shares(&six, 0b01_0010, 6).unwrap(),
+            [(0, 1), (1, 2), (0, 1), (0, 1), (1, 2), (0, 1)]
+        );
+        assert_eq!(
+            shares(&six, 0b11_0011, 6).unwrap(),
+            [(1, 4), (1, 4), (0, 1), (0, 1), (1, 4), (1, 4)]
+        );
+        // Five feet, the rear left one lifted: every share differs, least on the front right
+        // foot, the missing one's diagonal partner (physics/gaitd_physics/contacts.py's
+        // `elastic_loads` gives the same fractions).
+        assert_eq!(
+            shares(&six, 0b01_1111, 6).unwrap(),
+            [(1, 15), (1, 5), (1, 6), (3, 10), (4, 15), (0, 1)]
+        );
+        // A diagonal pair with two feet on one side of it: they cannot balance each other, so
+        // the diagonal carries alone.
+        assert_eq!(
+            shares(&six, 0b01_0111, 6).unwrap(),
+            [(0, 1), (1, 2), (0, 1), (0, 1), (1, 2), (0, 1)]
+        );
+        // One side's feet, or one foot, cannot hold the centre.
+        assert_eq!(six[0b01_0101], None);
+        assert_eq!(six[0b00_0001], None);
+        assert_eq!(six[0], None);
+        let eight = elastic_loads(BodyPlan::Eight);
+        assert_eq!(shares(&eight, 0xFF, 8).unwrap(), [(1, 8); 8]);
+    }
+
+    #[test]
+    fn elastic_loads_hold_the_centre_on_their_own_feet() {
+        for plan in [BodyPlan::Six, BodyPlan::Eight] {
+            let legs = plan.legs();
+            for (mask, loads) in elastic_loads(plan).iter().enumerate() {
+                let Some(loads) = loads else { continue };
+                let (mut weight, mut moment_x, mut moment_y) = (0, 0, 0);
+                for leg in 0..legs {
+                    let (share, den) = loads.share(leg);
+                    assert!(share >= 0 && den > 0, "{plan:?} {mask:#b}: {loads:?}");
+                    assert!(share == 0 || mask >> leg & 1 == 1, "{mask:#b}: {loads:?}");
+                    let (x, y) = plan.foot_half_units(leg);
+                    weight += share;
+                    moment_x += share * x;
+                    moment_y += share * y;
+                    assert_eq!(den, loads.den);
+                }
+                assert_eq!((weight, moment_x, moment_y), (loads.den, 0, 0), "{mask:#b}");
+                // No subset of the mask holds it with less energy.
+                let mut subset = mask;
+                while subset != 0 {
+                    if let Some(other) = least_norm_shares(
+                        &(0..legs)
+                            .map(|l| plan.foot_half_units(l))
+                            .collect::<Vec<_>>(),
+                        subset as u16,
+                    ) {
+                        let ((a, b), (c, d)) = (loads.energy(), other.energy());
+                        assert!(a * d <= c * b, "{mask:#b} against {subset:#b}");
+                    }
+                    subset = (subset - 1) & mask;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rounding_is_half_away_from_zero() {
+        assert_eq!(round_half_away(5, 2), 3);
+        assert_eq!(round_half_away(-5, 2), -3);
+        assert_eq!(round_half_away(4, 3), 1);
+        assert_eq!(round_half_away(-5, 3), -2);
+        assert_eq!(round_half_away(0, 7), 0);
     }
 
     #[test]
@@ -646,6 +896,12 @@ mod tests {
                     geometry.carrying(&heights),
                     carrying_by_definition(BodyPlan::Six, &heights)
                 );
+                // Version 4 never falls back to the plain mean: every carrying set holds the
+                // centre.
+                let carrying = geometry.carrying(&heights);
+                prop_assert!(
+                    carrying == 0 || elastic_loads(BodyPlan::Six)[carrying as usize].is_some()
+                );
                 prop_assert_eq!(
                     geometry.carrying_with(&heights, Geometry::above),
                     geometry.carrying(&heights)
@@ -658,6 +914,12 @@ mod tests {
                 prop_assert_eq!(
                     geometry.carrying(&heights),
                     carrying_by_definition(BodyPlan::Eight, &heights)
+                );
+                // Version 4 never falls back to the plain mean: every carrying set holds the
+                // centre.
+                let carrying = geometry.carrying(&heights);
+                prop_assert!(
+                    carrying == 0 || elastic_loads(BodyPlan::Eight)[carrying as usize].is_some()
                 );
                 prop_assert_eq!(
                     geometry.carrying_with(&heights, Geometry::above),

@@ -6,7 +6,7 @@ next to `gaitd evaluate` on many gaits and capability files and compares the fit
 Standard library only (Python 3.11+); all arithmetic on lengths and scores is exact.
 
 Usage: model.py GAIT_FILE... [--capabilities FILE] [--moves N] [--json] [--trace]
-                [--model v2|v3|paper] [--stability standard|spread]
+                [--model v2|v3|v4|paper] [--stability standard|spread]
 With one gait file it prints `fitness X` (six decimals); with several, one line per file,
 `PATH<TAB>fitness X`, or one JSON object per line with --json.
 """
@@ -14,6 +14,7 @@ With one gait file it prints `fitness X` (six decimals); with several, one line 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import sys
@@ -346,6 +347,59 @@ def tenth_carrying(
     return tuple(result)
 
 
+def solve(rows: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | None:
+    """A solution of a linear system by elimination, free unknowns 0; None if none."""
+    width = len(rows[0])
+    table = [[*row, value] for row, value in zip(rows, rhs)]
+    rank = 0
+    for col in range(width):
+        pivot = next((i for i in range(rank, len(table)) if table[i][col]), None)
+        if pivot is None:
+            continue
+        table[rank], table[pivot] = table[pivot], table[rank]
+        lead = table[rank][col]
+        table[rank] = [v / lead for v in table[rank]]
+        for i in range(len(table)):
+            if i != rank and table[i][col]:
+                f = table[i][col]
+                table[i] = [a - f * b for a, b in zip(table[i], table[rank])]
+        rank += 1
+    if any(not any(row[:-1]) and row[-1] for row in table):
+        return None
+    out = [Fraction(0)] * width
+    for row in table[:rank]:
+        out[next(c for c in range(width) if row[c])] = row[-1]
+    return out
+
+
+@cache
+def elastic_shares(feet: frozenset[int], legs: int) -> dict[int, Fraction] | None:
+    """Section 15: the non-negative shares of `feet` with sum 1 and no moment about the origin
+    whose sum of squares is least; over every subset, the least-norm solution on it."""
+    best = None
+    members = sorted(feet)
+    for size in range(1, len(members) + 1):
+        for subset in itertools.combinations(members, size):
+            cols = [
+                (Fraction(1), Fraction(foot(j, legs)[0]), Fraction(foot(j, legs)[1]))
+                for j in subset
+            ]
+            gram = [
+                [sum(c[r] * c[s] for c in cols) for s in range(3)] for r in range(3)
+            ]
+            m = solve(gram, [Fraction(1), Fraction(0), Fraction(0)])
+            if m is None:
+                continue
+            w = [sum(c[r] * m[r] for r in range(3)) for c in cols]
+            sums = [sum(c[r] * x for c, x in zip(cols, w)) for r in range(3)]
+            if sums != [1, 0, 0] or min(w) < 0:
+                continue
+            energy = sum(x * x for x in w)
+            if best is None or energy < best[0]:
+                best = (energy, dict(zip(subset, w)))
+    return None if best is None else best[1]
+
+
 def transit_move(
     caps: list[Leg],
     up: list[int],
@@ -353,9 +407,10 @@ def transit_move(
     back: list[int],
     new_back: list[int],
     turning_permille: int,
+    elastic: bool = False,
 ) -> tuple[int, Fraction, list[int]]:
-    """Section 14: one move in tenths. Returns its ticks, its turning push (quanta) and the
-    carrying leg mask of each tenth."""
+    """Section 14 (section 15 with `elastic`): one move in tenths. Returns its ticks, its
+    turning push (quanta) and the carrying leg mask of each tenth."""
     ticks = 0
     # The push difference in 1/8400 quanta (tenths of a quantum, side means times 840).
     turn_8400 = 0
@@ -375,7 +430,15 @@ def transit_move(
         right = [t for leg, t in travel.items() if leg % 2 == 0]
         left = [t for leg, t in travel.items() if leg % 2 == 1]
         # Ticks per tenth of a quantum: 840000 / 10.
-        forward = exact_div(84000 * sum(travel.values()), len(travel))
+        if elastic:
+            shares = elastic_shares(frozenset(on), len(caps))
+            assert shares is not None, (
+                f"carrying set {sorted(on)} cannot hold the centre"
+            )
+            weighed = sum(shares.get(leg, 0) * t for leg, t in travel.items())
+            forward = round_half_away(84000 * weighed)
+        else:
+            forward = exact_div(84000 * sum(travel.values()), len(travel))
         side_unit = 84 * turning_permille
         m_right = exact_div(side_unit * sum(right), len(right)) if right else 0
         m_left = exact_div(side_unit * sum(left), len(left)) if left else 0
@@ -458,7 +521,7 @@ def evaluate(
         # Sections 13 and 14: versions 2 and 3 deduct nothing for a stable stance's balance;
         # version 3 deducts nothing for turning either.
         bank_quanta = pitch_quanta = missing_pair_quanta = 0
-        turning_permille = 0 if model == "v3" else 62
+        turning_permille = 0 if model in ("v3", "v4") else 62
     # The `spread` stability reading: 250 quanta per extreme leg off the ground, eight legs only.
     missing_extreme_quanta = 250 if stability == "spread" and legs == 8 else 0
     for index in range(moves):
@@ -485,7 +548,7 @@ def evaluate(
             d = new - back[leg]
             back[leg] = new
             if model != "v2":
-                # The paper's model; version 3 scores the move from its tenths below.
+                # The paper's model; versions 3 and 4 score the move from its tenths below.
                 late[leg] = d if stance >> leg & 1 else 0
                 continue
             # Section 13: the foot travels at its rate from the start of the move; the handover
@@ -497,10 +560,10 @@ def evaluate(
             late[leg] = d - first if stance >> leg & 1 else 0
         facts = stance_facts(stance, legs)
         carrying_masks = None
-        if model == "v3":
-            # Section 14: the move in tenths, from the positions before and after it.
+        if model in ("v3", "v4"):
+            # Sections 14 and 15: the move in tenths, from the positions before and after it.
             ticks, move_turn, carrying_masks = transit_move(
-                caps, up_before, up, back_before, back, turning_permille
+                caps, up_before, up, back_before, back, turning_permille, model == "v4"
             )
             balance = 0
         else:
@@ -569,7 +632,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument(
         "--stability", choices=["standard", "spread"], default="standard"
     )
-    parser.add_argument("--model", choices=["v2", "v3", "paper"], default="v2")
+    parser.add_argument("--model", choices=["v2", "v3", "v4", "paper"], default="v2")
     args = parser.parse_args(argv)
     if args.moves < 1:
         parser.error(f"--moves is {args.moves}, expected at least 1")

@@ -31,8 +31,9 @@ pub struct Args {
     #[arg(long, default_value_t = MOVES_PER_EVALUATION,
           value_parser = clap::value_parser!(u32).range(1..))]
     moves: u32,
-    /// Walking model (docs/model.md): `v2` (the default), `v3` (the transit plane, section 14) or
-    /// `paper` (the paper's model, version 1).
+    /// Walking model (docs/model.md): `v2` (the default), `v3` (the transit plane, section 14),
+    /// `v4` (its feet weighted by their elastic loads, section 15) or `paper` (the paper's model,
+    /// version 1).
     #[arg(long, default_value = "v2")]
     model: ModelVersion,
     /// Reading of the paper's stability deductions (docs/model.md, "The eight-legged optimum"):

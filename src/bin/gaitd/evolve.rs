@@ -60,8 +60,9 @@ pub struct Args {
     /// the model's per-move bound).
     #[arg(long)]
     pub reference: Option<f64>,
-    /// Walking model (docs/model.md): `v2` (the default), `v3` (the transit plane, section 14) or
-    /// `paper` (the paper's model, version 1).
+    /// Walking model (docs/model.md): `v2` (the default), `v3` (the transit plane, section 14),
+    /// `v4` (its feet weighted by their elastic loads, section 15) or `paper` (the paper's model,
+    /// version 1).
     #[arg(long, default_value = "v2")]
     pub model: ModelVersion,
     /// Reading of the paper's stability deductions (docs/model.md, "The eight-legged optimum"):

@@ -193,8 +193,11 @@ impl DutyData {
 /// Both bounds. The duty-factor bound falls back to prices of zero (the best single stance) if the
 /// linear programme fails, which keeps it valid.
 pub fn upper_bound(model: &Model) -> UpperBound {
-    if model.weights().version == crate::model::ModelVersion::V3 {
-        // Version 3's stances carry no multipliers (its contacts decide each tenth), so only the
+    if matches!(
+        model.weights().version,
+        crate::model::ModelVersion::V3 | crate::model::ModelVersion::V4
+    ) {
+        // Versions 3 and 4: stances carry no multipliers (contacts decide each tenth), so only the
         // per-move bound holds.
         let per_move_ticks = model.per_move_bound_ticks();
         return UpperBound {
