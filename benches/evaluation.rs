@@ -117,29 +117,34 @@ fn evaluation(c: &mut Criterion) {
                 )
             });
         }
-        // Model version 3: the reference step with memoised carrying sets (no kernel); the
-        // sets are computed before the timing starts.
-        let v3 = Model::with_weights(
-            &Capabilities::defaults(plan),
-            Weights::of(ModelVersion::V3, plan, StabilityReading::Standard),
-        )
-        .unwrap();
-        for (start, iterative) in &random {
-            v3.evaluate_sections(start, iterative, MOVES_PER_EVALUATION, 0);
-        }
-        let mut next = 0usize;
-        group.bench_function("random_v3", |b| {
-            b.iter_batched(
-                || {
-                    next = (next + 1) % random.len();
-                    &random[next]
-                },
-                |(start, iterative)| {
-                    v3.evaluate_sections(start, iterative, MOVES_PER_EVALUATION, 0)
-                },
-                BatchSize::SmallInput,
+        // Model versions 3 and 4: the reference step with memoised carrying sets (no kernel);
+        // the sets are computed before the timing starts.
+        for (version, name) in [
+            (ModelVersion::V3, "random_v3"),
+            (ModelVersion::V4, "random_v4"),
+        ] {
+            let transit = Model::with_weights(
+                &Capabilities::defaults(plan),
+                Weights::of(version, plan, StabilityReading::Standard),
             )
-        });
+            .unwrap();
+            for (start, iterative) in &random {
+                transit.evaluate_sections(start, iterative, MOVES_PER_EVALUATION, 0);
+            }
+            let mut next = 0usize;
+            group.bench_function(name, |b| {
+                b.iter_batched(
+                    || {
+                        next = (next + 1) % random.len();
+                        &random[next]
+                    },
+                    |(start, iterative)| {
+                        transit.evaluate_sections(start, iterative, MOVES_PER_EVALUATION, 0)
+                    },
+                    BatchSize::SmallInput,
+                )
+            });
+        }
         let mut next = 0usize;
         group.bench_function("random_naive", |b| {
             b.iter_batched(

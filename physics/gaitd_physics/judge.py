@@ -632,10 +632,15 @@ V3_RUNS = 4
 
 
 def _v3_evolve(
-    bins: Binaries, legs: int, measured: list[Any] | None, seed: int = 1, runs: int = V3_RUNS
+    bins: Binaries,
+    legs: int,
+    measured: list[Any] | None,
+    seed: int = 1,
+    runs: int = V3_RUNS,
+    model: str = "v3",
 ) -> tuple[float, Gait]:
-    """gaitd's CGA on model version 3 for the nominal (None) or a measured robot."""
-    args = [bins.gaitd, "evolve", "--legs", str(legs), "--model", "v3", "--json"]
+    """gaitd's CGA on model version 3 (or `model`) for the nominal (None) or a measured robot."""
+    args = [bins.gaitd, "evolve", "--legs", str(legs), "--model", model, "--json"]
     args += ["--seed", str(seed), "--runs", str(runs), "--jobs", "2"]
     if measured is not None:
         path = bins.work / "measured.toml"
@@ -645,9 +650,10 @@ def _v3_evolve(
     return float(winner["fitness"]), parse_json(json.dumps(winner["gait"]))
 
 
-def v3(bins: Binaries, repo: Path, log: Log) -> dict[str, Any]:
-    """gaitd's model version 3 (docs/model.md section 14) against the physics robot: its fitness
-    (`gaitd evaluate --model v3`) ranking section 1's gaits, and gaitd's CGA on it adapting to
+def v3(bins: Binaries, repo: Path, log: Log, model: str = "v3") -> dict[str, Any]:
+    """gaitd's model version 3 (docs/model.md section 14; or version 4, section 15, with `model`
+    "v4") against the physics robot: its fitness (`gaitd evaluate --model v3`) ranking section
+    1's gaits, and gaitd's CGA on it adapting to
     each damage of the catalogue and on each physics variant (healthy and with leg 0 disabled):
     the adapted gait (the CGA on the damaged robot's calibrated model) against the unadapted one
     (the CGA on the nominal healthy model), both walked on the damaged robot. Earlier figures
@@ -664,7 +670,7 @@ def v3(bins: Binaries, repo: Path, log: Log) -> dict[str, Any]:
             if _key(gait) in seen:
                 continue
             seen.add(_key(gait))
-            result = _evaluate(bins, gait, "v3")
+            result = _evaluate(bins, gait, model)
             rows.append(
                 {
                     "model": float(result["fitness"]),
@@ -692,12 +698,12 @@ def v3(bins: Binaries, repo: Path, log: Log) -> dict[str, Any]:
         return [robot.run(gait) for gait in gaits]
 
     def row(legs: int, damage: list[str], unadapted: Gait, measured: list[Any]) -> dict[str, Any]:
-        fitness, adapted = _v3_evolve(bins, legs, measured)
+        fitness, adapted = _v3_evolve(bins, legs, measured, model=model)
         after, before = walk(legs, damage, [adapted, unadapted])
         return {
             "legs": legs,
             "damage": damage,
-            "v3": fitness,
+            model: fitness,
             "gait": json.loads(adapted.to_json()),
             "adapted_mm_s": after.speed_m_s * 1000,
             "adapted_heading_deg": after.heading_deg,
@@ -708,7 +714,7 @@ def v3(bins: Binaries, repo: Path, log: Log) -> dict[str, Any]:
     adaptation: list[dict[str, Any]] = []
     unadapted_by_legs: dict[int, Gait] = {}
     for legs in (6, 8):
-        fitness, unadapted = _v3_evolve(bins, legs, None)
+        fitness, unadapted = _v3_evolve(bins, legs, None, model=model)
         unadapted_by_legs[legs] = unadapted
         (healthy,) = walk(legs, [], [unadapted])
         transit_healthy = next(
@@ -718,7 +724,7 @@ def v3(bins: Binaries, repo: Path, log: Log) -> dict[str, Any]:
             {
                 "legs": legs,
                 "label": "healthy",
-                "v3": fitness,
+                model: fitness,
                 "gait": json.loads(unadapted.to_json()),
                 "mm_s": healthy.speed_m_s * 1000,
                 "heading_deg": healthy.heading_deg,
@@ -747,14 +753,14 @@ def v3(bins: Binaries, repo: Path, log: Log) -> dict[str, Any]:
     ties: list[dict[str, Any]] = []
     for legs in (6, 8):
         for seed in range(1, 9):
-            fitness, gait = _v3_evolve(bins, legs, None, seed, 1)
+            fitness, gait = _v3_evolve(bins, legs, None, seed, 1, model)
             (walked,) = walk(legs, [], [gait])
             ties.append(
                 {
                     "legs": legs,
                     "seed": seed,
-                    "v3": fitness,
-                    "turn": float(_evaluate(bins, gait, "v3")["turn"]),
+                    model: fitness,
+                    "turn": float(_evaluate(bins, gait, model)["turn"]),
                     "mm_s": walked.speed_m_s * 1000,
                     "heading_deg": walked.heading_deg,
                     "gait": json.loads(gait.to_json()),
@@ -908,6 +914,7 @@ def main(argv: list[str] | None = None) -> int:
             "transit-adaptation-straight",
             "transit-robustness",
             "v3",
+            "v4",
             "v3-turning",
             "v3-ties",
             "damages",
@@ -971,8 +978,8 @@ def main(argv: list[str] | None = None) -> int:
             value = robustness(bins, physics, args.random, args.generations, log)
         elif args.part == "transit":
             value = transit(repo, physics, args.random, log)
-        elif args.part == "v3":
-            value = v3(bins, repo, log)
+        elif args.part in ("v3", "v4"):
+            value = v3(bins, repo, log, args.part)
         else:
             value = _phase_rows(bins, physics)
         physics.close()

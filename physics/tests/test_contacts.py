@@ -117,3 +117,53 @@ def test_a_diagonal_through_the_centre_carries_alone_or_half_the_time() -> None:
     assert [m for m, _ in transit_moves(words, legs)][1] == 10
     avg = [m for m, _ in transit_moves(words, legs, rule="avg")][1]
     assert avg == (Fraction(20, 3) * 2 + 10) / 3
+
+
+def test_elastic_loads_are_the_equal_spring_shares() -> None:
+    from gaitd_physics.contacts import elastic_loads
+
+    # The tripod's lone middle foot carries half; six feet share alike.
+    assert elastic_loads(frozenset({0, 3, 4}), 6) == {
+        0: Fraction(1, 4),
+        3: Fraction(1, 2),
+        4: Fraction(1, 4),
+    }
+    assert elastic_loads(frozenset(range(6)), 6) == dict.fromkeys(range(6), Fraction(1, 6))
+    # Five feet: the least-energy balance (gaitd's src/model/transit.rs tests the same values).
+    assert elastic_loads(frozenset(range(5)), 6) == {
+        0: Fraction(1, 15),
+        1: Fraction(1, 5),
+        2: Fraction(1, 6),
+        3: Fraction(3, 10),
+        4: Fraction(4, 15),
+    }
+    # A diagonal with two feet on one side of it carries alone; one side cannot hold the centre.
+    assert elastic_loads(frozenset({0, 1, 2, 4}), 6) == {1: Fraction(1, 2), 4: Fraction(1, 2)}
+    assert elastic_loads(frozenset({0, 2, 4}), 6) is None
+
+
+def test_readings_of_tied_planes() -> None:
+    import pytest
+
+    from gaitd_physics.contacts import carriers
+
+    tied = (frozenset({0, 1, 5}), frozenset({0, 4, 5}))
+    assert carriers(tied, "inter") == [frozenset({0, 5})]
+    assert carriers(tied, "union") == [frozenset({0, 1, 4, 5})]
+    assert carriers(tied, "avg") == list(tied)
+    assert carriers((frozenset({0, 1, 2, 4}), frozenset({1, 4, 5})), "most") == [
+        frozenset({0, 1, 2, 4})
+    ]
+    with pytest.raises(ValueError, match="unknown reading"):
+        carriers(tied, "median")
+
+
+def test_the_elastic_walk_weighs_a_lone_pushing_foot_by_its_share() -> None:
+    from gaitd_physics.contacts import transit_moves
+
+    # Leg 5 never grounds; legs 0-4 carry with the shares above and only leg 3 pulls back 10 u.
+    legs = nominal_capabilities(6)
+    legs[5] = replace(legs[5], max_down=10.0)
+    word = 1 << (2 * 3 + 1)
+    assert [m for m, _ in transit_moves([word], legs)] == [2]
+    assert [m for m, _ in transit_moves([word], legs, rule="elastic")] == [3]

@@ -200,16 +200,6 @@ impl Loads {
         (self.shares[leg], self.den)
     }
 
-    /// `sum_j shares_j x values_j` over `den` as an exact fraction `(numerator, den)`.
-    fn weigh(&self, values: &[i64]) -> (i128, i128) {
-        let numerator = values
-            .iter()
-            .zip(self.shares)
-            .map(|(&value, share)| value as i128 * share as i128)
-            .sum();
-        (numerator, self.den as i128)
-    }
-
     /// `sum_j shares_j^2 / den^2`, the elastic energy up to a constant, as a fraction.
     fn energy(&self) -> (i128, i128) {
         let squares = self.shares.iter().map(|&s| s as i128 * s as i128).sum();
@@ -555,11 +545,17 @@ impl Transit {
         let loaded = self
             .loads
             .as_ref()
-            .and_then(|loads| loads[carrying as usize]);
+            .and_then(|loads| loads[carrying as usize].as_ref());
         let forward_ticks = match loaded {
             Some(loads) => {
-                let (numerator, den) = loads.weigh(&travel.map(|t| t as i64)[..self.legs]);
-                round_half_away(numerator * TICKS_PER_TENTH_QUANTUM as i128, den)
+                let numerator: i128 = (0..self.legs)
+                    .filter(|&leg| carrying >> leg & 1 == 1)
+                    .map(|leg| travel[leg] as i128 * loads.shares[leg] as i128)
+                    .sum();
+                round_half_away(
+                    numerator * TICKS_PER_TENTH_QUANTUM as i128,
+                    loads.den as i128,
+                )
             }
             None => (right_sum + left_sum) * self.forward_per_tenth_quantum[carriers],
         };
