@@ -7,6 +7,7 @@ bit 2k lifts leg k, bit 2k+1 pulls it back. The body's forward axis is its local
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import mujoco
@@ -253,31 +254,28 @@ class Robot:
             position=(float(position[0]), float(position[1]), float(position[2])),
         )
 
-    def feet_down(self) -> list[int]:
-        """Legs whose foot touches the floor now."""
-        down = set()
+    def _floor_contacts(self) -> Iterator[tuple[int, int]]:
+        """`(contact index, leg)` for every contact between a foot and the floor now."""
         for i in range(self.data.ncon):
             contact = self.data.contact[i]
             pair = (contact.geom1, contact.geom2)
             if self.floor in pair:
                 other = pair[1] if pair[0] == self.floor else pair[0]
                 if other in self.foot_leg:
-                    down.add(self.foot_leg[other])
-        return sorted(down)
+                    yield i, self.foot_leg[other]
+
+    def feet_down(self) -> list[int]:
+        """Legs whose foot touches the floor now."""
+        return sorted({leg for _, leg in self._floor_contacts()})
 
     def foot_loads(self) -> list[float]:
         """Each foot's normal force from the floor now (N), 0 for a foot in the air."""
         loads = [0.0] * self.legs
         wrench = np.zeros(6)
-        for i in range(self.data.ncon):
-            contact = self.data.contact[i]
-            pair = (contact.geom1, contact.geom2)
-            if self.floor in pair:
-                other = pair[1] if pair[0] == self.floor else pair[0]
-                if other in self.foot_leg:
-                    # The contact frame's first axis is the normal.
-                    mujoco.mj_contactForce(self.model, self.data, i, wrench)
-                    loads[self.foot_leg[other]] += float(wrench[0])
+        for i, leg in self._floor_contacts():
+            # The contact frame's first axis is the normal.
+            mujoco.mj_contactForce(self.model, self.data, i, wrench)
+            loads[leg] += float(wrench[0])
         return loads
 
     def nominal_foot_height(self) -> float:
