@@ -597,25 +597,28 @@ fn with_idle_never_a_certified_learner_keeps_its_full_budget() {
     assert_eq!(later["optimum"]["learner_idle"], false, "{later}");
 }
 
-/// Model version 3 has no exact solver: the status says `bound`, and once the learner's gait
+/// Model versions 3 and 4 have no exact solver: the status says `bound`, and once the learner's gait
 /// reaches the bound (two feet on a diagonal through the centre carry the body in every tenth,
 /// 10 u per move at the defaults) it is certified optimal all the same and the learner idles.
 #[test]
-fn on_model_version_3_a_gait_at_the_bound_is_certified_and_the_learner_idles() {
-    let daemon = Daemon::start("v3", "[robot]\nmodel = \"v3\"\n");
-    let status = wait_status(&daemon, Duration::from_secs(120), |s| {
-        s["optimum"]["learner_idle"] == true
-    });
-    let optimum = &status["optimum"];
-    assert_eq!(optimum["state"], "bound", "{status}");
-    assert_eq!(optimum["horizon_fitness"], 10.0, "{status}");
-    assert_eq!(optimum["certified_optimal"], true, "{status}");
-    assert_eq!(optimum["gap"], 0.0, "{status}");
-    assert_eq!(status["active_gait_fitness"], 10.0, "{status}");
-    let text = String::from_utf8_lossy(&daemon.gaitctl(&["status"]).stdout).to_string();
-    assert!(
-        text.contains("10.000000 upper bound (no exact solution)"),
-        "{text}"
-    );
-    assert!(text.contains("certified optimal; learner idle"), "{text}");
+fn on_model_versions_3_and_4_a_gait_at_the_bound_is_certified_and_the_learner_idles() {
+    // Version 4 (section 15) has version 3's bound and its knife edges: the same holds.
+    for model in ["v3", "v4"] {
+        let daemon = Daemon::start(model, &format!("[robot]\nmodel = \"{model}\"\n"));
+        let status = wait_status(&daemon, Duration::from_secs(120), |s| {
+            s["optimum"]["learner_idle"] == true
+        });
+        let optimum = &status["optimum"];
+        assert_eq!(optimum["state"], "bound", "{model}: {status}");
+        assert_eq!(optimum["horizon_fitness"], 10.0, "{model}: {status}");
+        assert_eq!(optimum["certified_optimal"], true, "{model}: {status}");
+        assert_eq!(optimum["gap"], 0.0, "{model}: {status}");
+        assert_eq!(status["active_gait_fitness"], 10.0, "{model}: {status}");
+        let text = String::from_utf8_lossy(&daemon.gaitctl(&["status"]).stdout).to_string();
+        assert!(
+            text.contains("10.000000 upper bound (no exact solution)"),
+            "{model}: {text}"
+        );
+        assert!(text.contains("certified optimal; learner idle"), "{text}");
+    }
 }
