@@ -477,25 +477,18 @@ def transit_walk(
 
 def report(repo: Path) -> dict[str, Any]:
     """Section 1's distinct gaits: traced in physics, scored by each rule."""
-    from .judge import load_reference_model
+    from .judge import load_reference_model, section_one_gaits
 
     reference = load_reference_model(repo)
-    saved = json.loads((repo / "docs/reality/points.json").read_text())
     result: dict[str, Any] = {}
     for legs in (6, 8):
         robot = Robot(legs)
         caps = reference.default_capabilities(legs)
         defaults = nominal_capabilities(legs)
-        seen: set[str] = set()
         rows = []
         hits = {"inter": 0, "stance": 0}
         moves_seen = 0
-        for point in saved[str(legs)]:
-            key = json.dumps(point["gait"], sort_keys=True)
-            if key in seen:
-                continue
-            seen.add(key)
-            gait = parse_json(json.dumps(point["gait"]))
+        for _, gait in section_one_gaits(repo, legs):
             moves, distance = trace(robot, gait)
             up = [0] * legs
             for word, samples in moves:
@@ -578,22 +571,17 @@ def tie_loads(repo: Path, log: Any = print) -> dict[str, Any]:
       tie (several highest planes);
     - the *loads* walk: in each part the body moves with the load-weighted mean travel of the feet
       (gaitd's kinematics, physics' loads), how far a model that knew the loads could get."""
-    from .judge import _key, _rho
+    from .judge import _rho, section_one_gaits
 
-    points = json.loads((repo / "docs/reality/points.json").read_text())
     saved = repo / "docs/reality/judge-v3.json"
     ties = json.loads(saved.read_text())["ties"] if saved.exists() else []
     out: dict[str, Any] = {}
     for legs in (6, 8):
         robot = Robot(legs)
         caps = nominal_capabilities(legs)
-        gaits: list[tuple[str, Gait, dict[str, Any]]] = []
-        seen: set[Any] = set()
-        for point in points[str(legs)]:
-            gait = parse_json(json.dumps(point["gait"]))
-            if _key(gait) not in seen:
-                seen.add(_key(gait))
-                gaits.append(("section 1", gait, {}))
+        gaits: list[tuple[str, Gait, dict[str, Any]]] = [
+            ("section 1", gait, {}) for _, gait in section_one_gaits(repo, legs)
+        ]
         for tie in ties:
             if tie["legs"] == legs:
                 gaits.append(("tie", parse_json(json.dumps(tie["gait"])), {"seed": tie["seed"]}))

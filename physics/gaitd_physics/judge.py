@@ -57,6 +57,20 @@ def _key(gait: Gait) -> tuple[tuple[int, ...], tuple[int, ...]]:
     return (gait.start, gait.iterative)
 
 
+def section_one_gaits(repo: Path, legs: int) -> list[tuple[dict[str, Any], Gait]]:
+    """Section 1's distinct gaits for a body plan, with their saved physics outcome
+    (docs/reality/points.json), in the order first walked."""
+    points = json.loads((repo / "docs/reality/points.json").read_text())
+    seen: set[Any] = set()
+    distinct = []
+    for point in points[str(legs)]:
+        gait = parse_json(json.dumps(point["gait"]))
+        if _key(gait) not in seen:
+            seen.add(_key(gait))
+            distinct.append((point, gait))
+    return distinct
+
+
 def _evaluate(bins: Binaries, gait: Gait, model: str, caps: str | None = None) -> dict[str, Any]:
     path = bins.work / "gait.json"
     path.write_text(gait.to_json())
@@ -305,29 +319,26 @@ def reference_ranking(repo: Path) -> dict[str, Any]:
     tests/independent_model.rs holds equal to `gaitd evaluate`, both versions), against the
     physics outcomes saved in docs/reality/points.json: no binary and no new physics needed."""
     reference = load_reference_model(repo)
-    saved = json.loads((repo / "docs/reality/points.json").read_text())
     result: dict[str, Any] = {}
     for legs in (6, 8):
         caps = reference.default_capabilities(legs)
-        seen: dict[Any, dict[str, Any]] = {}
-        for p in saved[str(legs)]:
-            gait = parse_json(json.dumps(p["gait"]))
-            if _key(gait) in seen:
-                continue
+        points = []
+        for p, gait in section_one_gaits(repo, legs):
             model_gait = reference.Gait(legs, list(gait.start), list(gait.iterative))
             v2 = reference.evaluate(model_gait, caps, MOVES, model="v2")
             paper = reference.evaluate(model_gait, caps, MOVES, model="paper")
-            seen[_key(gait)] = {
-                "group": p["group"],
-                "name": p["name"],
-                "model": float(v2["fitness"]),
-                "paper": float(paper["fitness"]),
-                "turn": float(v2["turn"]),
-                "mm_s": float(p["speed_m_s"]) * 1000.0,
-                "heading_deg": float(p["heading_deg"]),
-                "gait": p["gait"],
-            }
-        points = list(seen.values())
+            points.append(
+                {
+                    "group": p["group"],
+                    "name": p["name"],
+                    "model": float(v2["fitness"]),
+                    "paper": float(paper["fitness"]),
+                    "turn": float(v2["turn"]),
+                    "mm_s": float(p["speed_m_s"]) * 1000.0,
+                    "heading_deg": float(p["heading_deg"]),
+                    "gait": p["gait"],
+                }
+            )
         top = _top_tenth(points)
         top_paper = sorted(points, key=lambda q: -q["paper"])[: len(top)]
         result[str(legs)] = {
@@ -626,17 +637,18 @@ def transit_robustness(repo: Path, log: Log) -> list[dict[str, Any]]:
     return rows
 
 
-# gaitd's own search on model version 3: `gaitd evolve` with its default CGA (2000 generations of
-# 64), seeds 1-4; the winner is the best model fitness over the runs (the first on a tie).
-V3_RUNS = 4
+# gaitd's own search on model version 3 or 4: `gaitd evolve` with its default CGA (2000
+# generations of 64), seeds 1-4; the winner is the best model fitness over the runs (the first on
+# a tie).
+TRANSIT_MODEL_RUNS = 4
 
 
-def _v3_evolve(
+def _transit_evolve(
     bins: Binaries,
     legs: int,
     measured: list[Any] | None,
     seed: int = 1,
-    runs: int = V3_RUNS,
+    runs: int = TRANSIT_MODEL_RUNS,
     model: str = "v3",
 ) -> tuple[float, Gait]:
     """gaitd's CGA on model version 3 (or `model`) for the nominal (None) or a measured robot."""
@@ -650,7 +662,7 @@ def _v3_evolve(
     return float(winner["fitness"]), parse_json(json.dumps(winner["gait"]))
 
 
-def v3(bins: Binaries, repo: Path, log: Log, model: str = "v3") -> dict[str, Any]:
+def transit_model(bins: Binaries, repo: Path, log: Log, model: str = "v3") -> dict[str, Any]:
     """gaitd's model version 3 (docs/model.md section 14; or version 4, section 15, with `model`
     "v4") against the physics robot: its fitness (`gaitd evaluate --model v3`) ranking section
     1's gaits, and gaitd's CGA on it adapting to
@@ -660,16 +672,10 @@ def v3(bins: Binaries, repo: Path, log: Log, model: str = "v3") -> dict[str, Any
     (version 2's witnesses and direct physics search, the transit search) stand beside."""
     from .evaluate import Evaluator
 
-    points = json.loads((repo / "docs/reality/points.json").read_text())
     ranking_rows: dict[str, Any] = {}
     for legs in (6, 8):
         rows = []
-        seen: set[Any] = set()
-        for point in points[str(legs)]:
-            gait = parse_json(json.dumps(point["gait"]))
-            if _key(gait) in seen:
-                continue
-            seen.add(_key(gait))
+        for point, gait in section_one_gaits(repo, legs):
             result = _evaluate(bins, gait, model)
             rows.append(
                 {
@@ -698,7 +704,7 @@ def v3(bins: Binaries, repo: Path, log: Log, model: str = "v3") -> dict[str, Any
         return [robot.run(gait) for gait in gaits]
 
     def row(legs: int, damage: list[str], unadapted: Gait, measured: list[Any]) -> dict[str, Any]:
-        fitness, adapted = _v3_evolve(bins, legs, measured, model=model)
+        fitness, adapted = _transit_evolve(bins, legs, measured, model=model)
         after, before = walk(legs, damage, [adapted, unadapted])
         return {
             "legs": legs,
@@ -714,7 +720,7 @@ def v3(bins: Binaries, repo: Path, log: Log, model: str = "v3") -> dict[str, Any
     adaptation: list[dict[str, Any]] = []
     unadapted_by_legs: dict[int, Gait] = {}
     for legs in (6, 8):
-        fitness, unadapted = _v3_evolve(bins, legs, None, model=model)
+        fitness, unadapted = _transit_evolve(bins, legs, None, model=model)
         unadapted_by_legs[legs] = unadapted
         (healthy,) = walk(legs, [], [unadapted])
         transit_healthy = next(
@@ -753,7 +759,7 @@ def v3(bins: Binaries, repo: Path, log: Log, model: str = "v3") -> dict[str, Any
     ties: list[dict[str, Any]] = []
     for legs in (6, 8):
         for seed in range(1, 9):
-            fitness, gait = _v3_evolve(bins, legs, None, seed, 1, model)
+            fitness, gait = _transit_evolve(bins, legs, None, seed, 1, model)
             (walked,) = walk(legs, [], [gait])
             ties.append(
                 {
@@ -804,17 +810,11 @@ def turning_forms(repo: Path, weight: float = 0.062) -> dict[str, Any]:
 
     from .contacts import transit_moves
 
-    points = json.loads((repo / "docs/reality/points.json").read_text())
     out: dict[str, Any] = {}
     for legs in (6, 8):
         caps = nominal_capabilities(legs)
         rows = []
-        seen: set[Any] = set()
-        for point in points[str(legs)]:
-            gait = parse_json(json.dumps(point["gait"]))
-            if _key(gait) in seen:
-                continue
-            seen.add(_key(gait))
+        for point, gait in section_one_gaits(repo, legs):
             words = list(gait.activations(MOVES))
             travel, per_move, net = Fraction(0), Fraction(0), Fraction(0)
             for moved, push in transit_moves(words, caps):
@@ -979,7 +979,7 @@ def main(argv: list[str] | None = None) -> int:
         elif args.part == "transit":
             value = transit(repo, physics, args.random, log)
         elif args.part in ("v3", "v4"):
-            value = v3(bins, repo, log, args.part)
+            value = transit_model(bins, repo, log, args.part)
         else:
             value = _phase_rows(bins, physics)
         physics.close()

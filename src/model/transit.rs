@@ -690,6 +690,7 @@ mod tests {
     fn elastic_loads_hold_the_centre_on_their_own_feet() {
         for plan in [BodyPlan::Six, BodyPlan::Eight] {
             let legs = plan.legs();
+            let feet: Vec<(i64, i64)> = (0..legs).map(|l| plan.foot_half_units(l)).collect();
             for (mask, loads) in elastic_loads(plan).iter().enumerate() {
                 let Some(loads) = loads else { continue };
                 let (mut weight, mut moment_x, mut moment_y) = (0, 0, 0);
@@ -707,12 +708,7 @@ mod tests {
                 // No subset of the mask holds it with less energy.
                 let mut subset = mask;
                 while subset != 0 {
-                    if let Some(other) = least_norm_shares(
-                        &(0..legs)
-                            .map(|l| plan.foot_half_units(l))
-                            .collect::<Vec<_>>(),
-                        subset as u16,
-                    ) {
+                    if let Some(other) = least_norm_shares(&feet, subset as u16) {
                         let ((a, b), (c, d)) = (loads.energy(), other.energy());
                         assert!(a * d <= c * b, "{mask:#b} against {subset:#b}");
                     }
@@ -884,43 +880,27 @@ mod tests {
             prop::collection::vec(height, legs)
         }
 
+        /// The geometry against the definition, its two plane tests against each other, and
+        /// version 4's shares for every carrying set it finds.
+        fn agrees(plan: BodyPlan, heights: &[Height]) -> Result<(), TestCaseError> {
+            let geometry = Geometry::of(plan);
+            let carrying = geometry.carrying(heights);
+            prop_assert_eq!(carrying, carrying_by_definition(plan, heights));
+            prop_assert_eq!(geometry.carrying_with(heights, Geometry::above), carrying);
+            // Version 4 never falls back to the plain mean: every carrying set holds the centre.
+            prop_assert!(carrying == 0 || elastic_loads(plan)[carrying as usize].is_some());
+            Ok(())
+        }
+
         proptest! {
             #[test]
             fn six_legs(heights in heights(6)) {
-                let geometry = Geometry::of(BodyPlan::Six);
-                prop_assert_eq!(
-                    geometry.carrying(&heights),
-                    carrying_by_definition(BodyPlan::Six, &heights)
-                );
-                // Version 4 never falls back to the plain mean: every carrying set holds the
-                // centre.
-                let carrying = geometry.carrying(&heights);
-                prop_assert!(
-                    carrying == 0 || elastic_loads(BodyPlan::Six)[carrying as usize].is_some()
-                );
-                prop_assert_eq!(
-                    geometry.carrying_with(&heights, Geometry::above),
-                    geometry.carrying(&heights)
-                );
+                agrees(BodyPlan::Six, &heights)?;
             }
 
             #[test]
             fn eight_legs(heights in heights(8)) {
-                let geometry = Geometry::of(BodyPlan::Eight);
-                prop_assert_eq!(
-                    geometry.carrying(&heights),
-                    carrying_by_definition(BodyPlan::Eight, &heights)
-                );
-                // Version 4 never falls back to the plain mean: every carrying set holds the
-                // centre.
-                let carrying = geometry.carrying(&heights);
-                prop_assert!(
-                    carrying == 0 || elastic_loads(BodyPlan::Eight)[carrying as usize].is_some()
-                );
-                prop_assert_eq!(
-                    geometry.carrying_with(&heights, Geometry::above),
-                    geometry.carrying(&heights)
-                );
+                agrees(BodyPlan::Eight, &heights)?;
             }
         }
     }
