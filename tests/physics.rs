@@ -222,6 +222,13 @@ fn model_v4_is_the_physics_packages_elastic_reading() {
     transit_rule_agrees("v4", "elastic", 1e-8);
 }
 
+/// Model version 5 (docs/model.md section 16) is the physics package's `moving` reading: the
+/// footprints where the strokes have carried them, for the planes and the shares alike.
+#[test]
+fn model_v5_is_the_physics_packages_moving_reading() {
+    transit_rule_agrees("v5", "moving", 1e-8);
+}
+
 /// `gaitd evaluate --model MODEL` against `transit_trace(..., rule=RULE)` on 60 random cases.
 fn transit_rule_agrees(model: &str, rule: &str, tolerance: f64) {
     let Some(python) = physics_python() else {

@@ -46,6 +46,12 @@ EARLY_REACH = 5
 # How far a foot's backward position moves its footprint, in half body-units per u: small enough
 # that only ties move (an edge through the centre), none of the rest.
 SHIFT = Fraction(1, 10**30)
+# Model version 5's body (docs/model.md section 16): u per half body-unit along the body (half the
+# distance between two leg pairs: 10 mm and 8.75 mm at 0.3 mm per u), and how far ahead of its
+# nominal position a foot sits when it is all the way forward (`back = 0`: half the nominal 20 u
+# stroke, so the stroke is centred on the segment).
+HALF_UNIT_ALONG_U = {6: Fraction(100, 3), 8: Fraction(175, 6)}
+RELAXED_AHEAD_U = Fraction(10)
 
 
 def foot(leg: int, legs: int) -> tuple[int, int]:
@@ -124,18 +130,36 @@ def observed_walk(moves: Trace, legs: int) -> float:
     return total / len(moves)
 
 
+def moving_footprints(backs: Sequence[Fraction]) -> tuple[tuple[Fraction, Fraction], ...]:
+    """Model version 5's footprints (docs/model.md section 16), in half body-units: each foot
+    where its backward position `backs[leg]` (u) has carried it along the body, from
+    `RELAXED_AHEAD_U` ahead of its nominal position at `back = 0`."""
+    legs = len(backs)
+    along = HALF_UNIT_ALONG_U[legs]
+    return tuple(
+        (Fraction(x), y + (RELAXED_AHEAD_U - backs[leg]) / along)
+        for leg, (x, y) in ((leg, foot(leg, legs)) for leg in range(legs))
+    )
+
+
 @cache
 def supporting_planes(
-    heights: tuple[Fraction, ...], backs: tuple[Fraction, ...] | None = None
+    heights: tuple[Fraction, ...],
+    backs: tuple[Fraction, ...] | None = None,
+    footprints: tuple[tuple[Fraction, Fraction], ...] | None = None,
 ) -> tuple[frozenset[int], ...]:
     """The feet on each highest supporting plane, for feet at these heights (u above the plane of
     the grounded feet; any unit, only their ratios matter): the planes `z = p x + q y + r` through
     three feet (or the level plane of height 0) with every foot on or above them, highest at the
     centre of mass `(0, 0)`. Where the body rests when it is rigid and nothing else touches the
     floor; several planes when the centre lies on an edge they share. Exact (rational arithmetic),
-    so ties are ties."""
+    so ties are ties. The feet stand at their nominal footprints, or at `footprints`."""
     legs = len(heights)
-    points = [(*foot(leg, legs), heights[leg]) for leg in range(legs)]
+    if footprints is None:
+        footprints = tuple(
+            (Fraction(x), Fraction(y)) for x, y in map(foot, range(legs), [legs] * legs)
+        )
+    points = [(*footprints[leg], heights[leg]) for leg in range(legs)]
     if backs is not None:
         points = [(x, y - SHIFT * backs[leg], z) for leg, (x, y, z) in enumerate(points)]
     planes: list[tuple[Fraction, Fraction, Fraction]] = [(Fraction(0), Fraction(0), Fraction(0))]
@@ -224,8 +248,10 @@ class Axes:
 # feet on them (a level stance before a tilt onto a foot in transit); `shift` moves each footprint
 # back by an infinitesimal multiple of its foot's position (`SHIFT`), which tips the body off most
 # edges, then takes the feet common to the planes that remain highest; `elastic` is `inter`'s
-# feet, the body moving with their travel weighted by `elastic_loads` instead of its plain mean.
-READINGS = ("inter", "avg", "union", "most", "shift", "elastic")
+# feet, the body moving with their travel weighted by `elastic_loads` instead of its plain mean;
+# `moving` is `elastic` with every foot where its stroke has carried it (`moving_footprints`), for
+# the planes and for the loads alike (model version 5).
+READINGS = ("inter", "avg", "union", "most", "shift", "elastic", "moving")
 
 
 def _solve(matrix: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | None:
@@ -254,15 +280,20 @@ def _solve(matrix: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] 
 
 
 @cache
-def elastic_loads(feet: frozenset[int], legs: int) -> dict[int, Fraction] | None:
+def elastic_loads(
+    feet: frozenset[int],
+    legs: int,
+    footprints: tuple[tuple[Fraction, Fraction], ...] | None = None,
+) -> dict[int, Fraction] | None:
     """The share of the body's weight on each of `feet` when they alone carry it and every foot
     is an equal spring: the non-negative shares that hold the centre of gravity (sum 1, no moment
     about the origin) with the least sum of squares, the elastic solution. Exact; None when no
-    shares hold it (the centre outside the feet's footprint)."""
+    shares hold it (the centre outside the feet's footprint). The feet stand at their nominal
+    footprints, or at `footprints`."""
     best: tuple[Fraction, dict[int, Fraction]] | None = None
     for size in range(1, len(feet) + 1):
         for subset in itertools.combinations(sorted(feet), size):
-            points = [foot(leg, legs) for leg in subset]
+            points = [footprints[leg] if footprints else foot(leg, legs) for leg in subset]
             rows = [
                 [Fraction(1)] * size,
                 [Fraction(x) for x, _ in points],
@@ -294,10 +325,11 @@ def _part_planes(
     new_back: tuple[Fraction, ...],
     samples: int,
     part: int,
-    shifted: bool,
-) -> tuple[frozenset[int], ...]:
+    rule: str,
+) -> tuple[tuple[frozenset[int], ...], tuple[tuple[Fraction, Fraction], ...] | None]:
     """The highest supporting planes of part `part` of a move: every foot where its wires have
-    carried it at the part's middle."""
+    carried it at the part's middle (its height, and for `moving` its place along the body, whose
+    footprints come back too)."""
     middle = Fraction(2 * part + 1, 2 * samples)
     heights = []
     for leg, c in enumerate(q):
@@ -306,13 +338,15 @@ def _part_planes(
             continue
         speed = c.vertical_rate / min(Fraction(1), c.lift_time)
         heights.append(_toward(up[leg], new_up[leg], speed * middle))
-    backs = None
-    if shifted:
-        backs = tuple(
-            _toward(back[leg], new_back[leg], q[leg].horizontal_rate * middle)
-            for leg in range(len(q))
-        )
-    return supporting_planes(tuple(heights), backs)
+    if rule not in ("shift", "moving"):
+        return supporting_planes(tuple(heights)), None
+    backs = tuple(
+        _toward(back[leg], new_back[leg], q[leg].horizontal_rate * middle) for leg in range(len(q))
+    )
+    if rule == "shift":
+        return supporting_planes(tuple(heights), backs), None
+    footprints = moving_footprints(backs)
+    return supporting_planes(tuple(heights), footprints=footprints), footprints
 
 
 def carriers(planes: tuple[frozenset[int], ...], rule: str) -> list[frozenset[int]]:
@@ -325,7 +359,7 @@ def carriers(planes: tuple[frozenset[int], ...], rule: str) -> list[frozenset[in
     if rule == "most":
         most = max(len(p) for p in planes)
         return [frozenset.intersection(*(p for p in planes if len(p) == most))]
-    if rule in ("inter", "shift", "elastic"):
+    if rule in ("inter", "shift", "elastic", "moving"):
         return [frozenset.intersection(*planes)]
     raise ValueError(f"unknown reading of tied planes {rule!r}; expected one of {READINGS}")
 
@@ -347,7 +381,7 @@ def _transit_move(
     turn = Fraction(0)
     for part in range(samples):
         start, end = Fraction(part, samples), Fraction(part + 1, samples)
-        planes = _part_planes(q, up, new_up, back, new_back, samples, part, rule == "shift")
+        planes, footprints = _part_planes(q, up, new_up, back, new_back, samples, part, rule)
         sets = carriers(planes, rule)
         for feet in sets:
             travel = {
@@ -355,7 +389,8 @@ def _transit_move(
                 - _toward(back[leg], new_back[leg], q[leg].horizontal_rate * start)
                 for leg in feet
             }
-            loads = elastic_loads(feet, len(q)) if rule == "elastic" and feet else None
+            weighted = rule in ("elastic", "moving") and feet
+            loads = elastic_loads(feet, len(q), footprints) if weighted else None
             if loads is not None:
                 total += sum(loads.get(leg, 0) * t for leg, t in travel.items()) / len(sets)
             elif travel:
@@ -442,7 +477,7 @@ def transit_planes(
     q = _axes(caps)
     for up, new_up, back, new_back in _states(words, q):
         yield [
-            _part_planes(q, up, new_up, back, new_back, samples, part, False)
+            _part_planes(q, up, new_up, back, new_back, samples, part, "inter")[0]
             for part in range(samples)
         ]
 

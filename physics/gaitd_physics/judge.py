@@ -915,6 +915,7 @@ def main(argv: list[str] | None = None) -> int:
             "transit-robustness",
             "v3",
             "v4",
+            "v5",
             "v3-turning",
             "v3-ties",
             "damages",
@@ -978,7 +979,7 @@ def main(argv: list[str] | None = None) -> int:
             value = robustness(bins, physics, args.random, args.generations, log)
         elif args.part == "transit":
             value = transit(repo, physics, args.random, log)
-        elif args.part in ("v3", "v4"):
+        elif args.part in ("v3", "v4", "v5"):
             value = transit_model(bins, repo, log, args.part)
         else:
             value = _phase_rows(bins, physics)

@@ -50,6 +50,9 @@ pub enum ModelVersion {
     /// Model version 4: version 3's carrying feet, each carrying its elastic share of the weight
     /// (docs/model.md section 15): the body moves with their load-weighted travel.
     V4,
+    /// Model version 5: version 4 with every footprint where its stroke has carried it along the
+    /// body (docs/model.md section 16), for the carrying feet and their shares alike.
+    V5,
     /// The model of Parker et al. as docs/model.md states it for the paper (model version 1):
     /// vertical movement before horizontal, an unstable stance scores exactly 0.
     Paper,
@@ -61,6 +64,7 @@ impl ModelVersion {
             ModelVersion::V2 => "v2",
             ModelVersion::V3 => "v3",
             ModelVersion::V4 => "v4",
+            ModelVersion::V5 => "v5",
             ModelVersion::Paper => "paper",
         }
     }
@@ -79,9 +83,10 @@ impl std::str::FromStr for ModelVersion {
             "v2" => Ok(ModelVersion::V2),
             "v3" => Ok(ModelVersion::V3),
             "v4" => Ok(ModelVersion::V4),
+            "v5" => Ok(ModelVersion::V5),
             "paper" => Ok(ModelVersion::Paper),
             other => Err(format!(
-                "model {other:?}, expected \"v2\", \"v3\", \"v4\" or \"paper\""
+                "model {other:?}, expected \"v2\", \"v3\", \"v4\", \"v5\" or \"paper\""
             )),
         }
     }
@@ -166,7 +171,7 @@ impl Weights {
     pub const fn of(version: ModelVersion, plan: BodyPlan, reading: StabilityReading) -> Weights {
         let mut weights = match version {
             ModelVersion::Paper => Weights::paper(plan),
-            ModelVersion::V2 | ModelVersion::V3 | ModelVersion::V4 => Weights {
+            ModelVersion::V2 | ModelVersion::V3 | ModelVersion::V4 | ModelVersion::V5 => Weights {
                 version,
                 bank_milli: 0,
                 pitch_milli: 0,
@@ -174,7 +179,7 @@ impl Weights {
                 asymmetry_permille: match version {
                     // docs/reality.md ("Model version 3 in gaitd"): any such deduction lowered
                     // the ranking against physics, so version 3 scores the travel alone.
-                    ModelVersion::V3 | ModelVersion::V4 => 0,
+                    ModelVersion::V3 | ModelVersion::V4 | ModelVersion::V5 => 0,
                     _ => V2_TURNING_PERMILLE,
                 },
                 missing_extreme_milli: 0,
@@ -240,7 +245,9 @@ fn part_multipliers(weights: Weights, s: &StanceInfo) -> StanceScore {
     let (grounded, right, left) = (s.grounded as i64, s.right as i64, s.left as i64);
     let share = match (s.stable, weights.version) {
         // Version 3 scores moves from its contact planes (`transit`), not from the stance.
-        (_, ModelVersion::V3 | ModelVersion::V4) => return StanceScore::default(),
+        (_, ModelVersion::V3 | ModelVersion::V4 | ModelVersion::V5) => {
+            return StanceScore::default();
+        }
         (true, _) => 1,
         (false, ModelVersion::V2) if grounded > 0 => 2,
         (false, _) => return StanceScore::default(),
@@ -567,7 +574,13 @@ impl Model {
             }
         }
 
-        let transit_version = matches!(weights.version, ModelVersion::V3 | ModelVersion::V4);
+        let carriers = match weights.version {
+            ModelVersion::V3 => Some(transit::Carriers::Mean),
+            ModelVersion::V4 => Some(transit::Carriers::Elastic),
+            ModelVersion::V5 => Some(transit::Carriers::Moving),
+            ModelVersion::V2 | ModelVersion::Paper => None,
+        };
+        let transit_version = carriers.is_some();
         let transit = transit_version.then(|| {
             let rates: Vec<(i64, i64, i64)> = capabilities
                 .legs()
@@ -586,7 +599,7 @@ impl Model {
                 &horizontal,
                 &rates,
                 weights.asymmetry_permille,
-                weights.version == ModelVersion::V4,
+                carriers.expect("a transit version"),
             )
         });
         let mut model = Model {
@@ -787,13 +800,18 @@ impl Model {
         applied: Activation,
     ) -> [transit::TenthScore; transit::TENTHS] {
         let mut combination = 0usize;
+        let mut horizontal = 0usize;
         let mut travel = [[0i32; transit::TENTHS]; MAX_LEGS];
         for (leg, leg_travel) in travel.iter_mut().enumerate().take(self.tables.plan.legs()) {
             let local = (before[leg] - self.tables.leg_base_row[leg]) as usize;
             let h_len = self.tables.horizontal[leg].len();
             let action = applied.leg_action(leg);
             combination += transit.combination(leg, local / h_len, action & 1);
+            horizontal += transit.horizontal(leg, local % h_len, action >> 1);
             *leg_travel = *transit.travel(leg, local % h_len, action >> 1);
+        }
+        if transit.is_moving() {
+            return transit.moving_tenths(combination, horizontal, &travel);
         }
         let carrying = transit.carrying(combination);
         std::array::from_fn(|tenth| {

@@ -13,8 +13,12 @@
 
 use std::sync::OnceLock;
 
+use std::collections::HashMap;
+use std::sync::RwLock;
+
 use super::automaton::Axis;
 use crate::body::{BodyPlan, MAX_LEGS};
+use crate::capabilities::QUANTA_PER_UNIT;
 
 /// Parts of a move: feet are placed at each part's middle and travel in each part.
 pub const TENTHS: usize = 10;
@@ -42,6 +46,19 @@ struct Triangle {
     weights: Vec<[i64; 4]>,
 }
 
+/// Version 5's body (docs/model.md, section 16): a half body-unit along the body, in u, as
+/// (numerator, denominator): half the distance between two leg pairs.
+pub(crate) const fn half_unit_along(plan: BodyPlan) -> (i64, i64) {
+    match plan {
+        BodyPlan::Six => (100, 3),
+        BodyPlan::Eight => (175, 6),
+    }
+}
+
+/// Version 5: how far ahead of its nominal position a foot sits when it is all the way forward
+/// (`back = 0`), in quanta: half the default stroke, so the stroke is centred on the segment.
+pub(crate) const RELAXED_AHEAD_QUANTA: i64 = 10 * QUANTA_PER_UNIT;
+
 /// Twice the signed area of the triangle `p q r`.
 fn area2(p: (i64, i64), q: (i64, i64), r: (i64, i64)) -> i64 {
     (q.0 - p.0) * (r.1 - p.1) - (q.1 - p.1) * (r.0 - p.0)
@@ -66,8 +83,16 @@ pub(crate) struct Geometry {
 
 impl Geometry {
     pub(crate) fn of(plan: BodyPlan) -> Geometry {
-        let legs = plan.legs();
-        let feet: Vec<(i64, i64)> = (0..legs).map(|leg| plan.foot_half_units(leg)).collect();
+        let feet: Vec<(i64, i64)> = (0..plan.legs())
+            .map(|leg| plan.foot_half_units(leg))
+            .collect();
+        Geometry::at(&feet)
+    }
+
+    /// The carrying triangles of feet standing at these footprints (any integer scale: only the
+    /// footprints' positions against the centre of gravity, the origin, matter).
+    pub(crate) fn at(feet: &[(i64, i64)]) -> Geometry {
+        let legs = feet.len();
         let centre = (0, 0);
         let mut triangles = Vec::new();
         for a in 0..legs {
@@ -122,8 +147,9 @@ impl Geometry {
     /// supporting plane (docs/model.md, section 14); 0 when no foot is common to all of them.
     pub(crate) fn carrying(&self, heights: &[Height]) -> u8 {
         debug_assert_eq!(heights.len(), self.legs);
-        // Over a common denominator every test is a few 64-bit products (heights are at most
-        // 10^6 quanta, the weights at most 64); the general path multiplies the denominators out.
+        // Over a common denominator every test is a few 128-bit products (heights are at most
+        // 10^6 quanta over a denominator of at most 2^24, the weights those of the footprints);
+        // the general path multiplies the denominators out.
         let common = heights.iter().try_fold(1i64, |lcm, h| {
             let lcm = lcm / gcd(lcm, h.den) * h.den;
             (lcm <= 1 << 24).then_some(lcm)
@@ -138,10 +164,11 @@ impl Geometry {
             }
             return self.carrying_with(&scaled[..self.legs], |weights, corners, point| {
                 let [a, b, c] = corners;
-                (weights[0] * point.num
-                    - weights[1] * a.num
-                    - weights[2] * b.num
-                    - weights[3] * c.num)
+                let w = weights.map(|w| w as i128);
+                (w[0] * point.num as i128
+                    - w[1] * a.num as i128
+                    - w[2] * b.num as i128
+                    - w[3] * c.num as i128)
                     .cmp(&0)
             });
         }
@@ -189,84 +216,161 @@ impl Geometry {
 /// `shares[j] / den` of the body's weight (0 for a foot outside the set).
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub(crate) struct Loads {
-    shares: [i64; MAX_LEGS],
-    den: i64,
+    shares: [i128; MAX_LEGS],
+    den: i128,
 }
 
 impl Loads {
     /// Foot `leg`'s share of the weight, as (numerator, denominator).
     #[cfg(test)]
-    pub(crate) fn share(&self, leg: usize) -> (i64, i64) {
+    pub(crate) fn share(&self, leg: usize) -> (i128, i128) {
         (self.shares[leg], self.den)
     }
 
-    /// `sum_j shares_j^2 / den^2`, the elastic energy up to a constant, as a fraction.
+    /// `sum_j shares_j^2 / den^2`, the elastic energy up to a constant, as a fraction (for the
+    /// nominal footprints, whose shares are small: version 5 does not compare energies).
     fn energy(&self) -> (i128, i128) {
-        let squares = self.shares.iter().map(|&s| s as i128 * s as i128).sum();
-        (squares, self.den as i128 * self.den as i128)
+        let squares = self.shares.iter().map(|&s| s * s).sum();
+        (squares, self.den * self.den)
     }
 }
 
-/// The least-norm shares on exactly the feet of `subset` that hold the centre (sum 1, no moment
-/// about the origin), if they are all non-negative; `None` when that set of feet cannot hold it.
-fn least_norm_shares(feet: &[(i64, i64)], subset: u16) -> Option<Loads> {
-    let members: Vec<usize> = (0..feet.len()).filter(|&j| subset >> j & 1 == 1).collect();
-    let mut shares = [0i64; MAX_LEGS];
-    // Rows of the balance constraints over the subset: 1 (weight), x and y (moments).
-    let row = |r: usize, j: usize| match r {
-        0 => 1,
-        1 => feet[j].0,
-        _ => feet[j].1,
-    };
-    let mut gram = [[0i64; 3]; 3];
-    for (r, gram_row) in gram.iter_mut().enumerate() {
-        for (c, entry) in gram_row.iter_mut().enumerate() {
-            *entry = members.iter().map(|&j| row(r, j) * row(c, j)).sum();
+/// The balance constraints' least-norm solution on exactly the feet of `subset`: the shares
+/// that hold the centre (sum 1, no moment about the origin) with the least sum of squares, not
+/// yet required to be non-negative, and the multipliers that give them (`shares_j = m . (1, x_j,
+/// y_j) / den` for every foot `j`, in or out of the subset). `None` when the subset's footprints
+/// are collinear.
+struct Balance {
+    /// `den` times the multipliers.
+    multipliers: [i128; 3],
+    den: i128,
+}
+
+impl Balance {
+    fn of(feet: &[(i64, i64)], subset: u16) -> Option<Balance> {
+        let members = (0..feet.len()).filter(|&j| subset >> j & 1 == 1);
+        // Rows of the balance constraints over the subset: 1 (weight), x and y (moments).
+        let row = |r: usize, j: usize| -> i128 {
+            match r {
+                0 => 1,
+                1 => feet[j].0 as i128,
+                _ => feet[j].1 as i128,
+            }
+        };
+        let mut gram = [[0i128; 3]; 3];
+        for j in members {
+            for (r, gram_row) in gram.iter_mut().enumerate() {
+                for (c, entry) in gram_row.iter_mut().enumerate() {
+                    *entry += row(r, j) * row(c, j);
+                }
+            }
         }
-    }
-    let cofactor = |r: usize, c: usize| {
-        let (r0, r1) = ([1, 0, 0][r], [2, 2, 1][r]);
-        let (c0, c1) = ([1, 0, 0][c], [2, 2, 1][c]);
-        let minor = gram[r0][c0] * gram[r1][c1] - gram[r0][c1] * gram[r1][c0];
-        if (r + c).is_multiple_of(2) {
-            minor
-        } else {
-            -minor
-        }
-    };
-    let det: i64 = (0..3).map(|c| gram[0][c] * cofactor(0, c)).sum();
-    let den = if det == 0 {
-        // Every foot sits at x = +-2 (docs/model.md section 1), so a set whose footprints are
-        // collinear is one side's feet, which cannot hold the centre, or a pair, which holds it
-        // only when it is symmetric about it, half each.
-        let [a, b] = members[..] else { return None };
-        if feet[a].0 + feet[b].0 != 0 || feet[a].1 + feet[b].1 != 0 {
+        let cofactor = |r: usize, c: usize| {
+            let (r0, r1) = ([1, 0, 0][r], [2, 2, 1][r]);
+            let (c0, c1) = ([1, 0, 0][c], [2, 2, 1][c]);
+            let minor = gram[r0][c0] * gram[r1][c1] - gram[r0][c1] * gram[r1][c0];
+            if (r + c).is_multiple_of(2) {
+                minor
+            } else {
+                -minor
+            }
+        };
+        let det: i128 = (0..3).map(|c| gram[0][c] * cofactor(0, c)).sum();
+        if det == 0 {
             return None;
         }
-        shares[a] = 1;
-        shares[b] = 1;
-        2
-    } else {
         // The least-norm solution lies in the constraints' row space: shares = rows^T m with
         // gram m = (1, 0, 0), so m is the first column of the adjugate over the determinant.
         let sign = det.signum();
-        for &j in &members {
-            shares[j] =
-                sign * (cofactor(0, 0) + cofactor(0, 1) * feet[j].0 + cofactor(0, 2) * feet[j].1);
+        Some(Balance {
+            multipliers: [0, 1, 2].map(|c| sign * cofactor(0, c)),
+            den: det.abs(),
+        })
+    }
+
+    /// `den` times foot `j`'s share (or, outside the subset, its multiplier).
+    fn at(&self, foot: (i64, i64)) -> i128 {
+        self.multipliers[0]
+            + self.multipliers[1] * foot.0 as i128
+            + self.multipliers[2] * foot.1 as i128
+    }
+}
+
+/// The shares of the feet of `subset` alone, if they hold the centre and are all non-negative;
+/// `None` when that set of feet cannot hold it.
+fn least_norm_shares(feet: &[(i64, i64)], subset: u16) -> Option<Loads> {
+    let members: Vec<usize> = (0..feet.len()).filter(|&j| subset >> j & 1 == 1).collect();
+    let mut shares = [0i128; MAX_LEGS];
+    let den = match Balance::of(feet, subset) {
+        Some(balance) => {
+            for &j in &members {
+                shares[j] = balance.at(feet[j]);
+            }
+            balance.den
         }
-        det.abs()
+        None => {
+            // Every foot sits at x = +-c (docs/model.md sections 1 and 16), so a set whose
+            // footprints are collinear is one side's feet, which cannot hold the centre, or a
+            // pair, which holds it only when it is symmetric about it, half each.
+            let [a, b] = members[..] else { return None };
+            if feet[a].0 + feet[b].0 != 0 || feet[a].1 + feet[b].1 != 0 {
+                return None;
+            }
+            shares[a] = 1;
+            shares[b] = 1;
+            2
+        }
     };
     if members.iter().any(|&j| shares[j] < 0) {
         return None;
     }
-    let common = shares.iter().fold(den, |g, &s| gcd(g, s));
+    Some(reduced(shares, den))
+}
+
+/// The shares over their greatest common divisor with the denominator.
+fn reduced(mut shares: [i128; MAX_LEGS], den: i128) -> Loads {
+    let common = shares.iter().fold(den, |g, &s| gcd128(g, s));
     for share in &mut shares {
         *share /= common;
     }
-    Some(Loads {
+    Loads {
         shares,
         den: den / common,
-    })
+    }
+}
+
+/// Version 5's load shares of the carrying feet `carrying` at these footprints: the same
+/// elastic solution as version 4's, found without comparing energies (their squares outgrow 128
+/// bits at these scales) by its optimality conditions: the subset whose balanced least-norm
+/// shares are all non-negative and whose multipliers give no other carrying foot a positive
+/// share. The objective is strictly convex, so that solution is the only one. A symmetric pair
+/// (the centre on a knife edge) carries half each. `None` when no shares hold the centre.
+pub(crate) fn elastic_shares_at(feet: &[(i64, i64)], carrying: u8) -> Option<Loads> {
+    let carrying = carrying as u16;
+    let mut subset = carrying;
+    while subset != 0 {
+        if let Some(balance) = Balance::of(feet, subset) {
+            let mut shares = [0i128; MAX_LEGS];
+            let optimal = (0..feet.len())
+                .filter(|&j| carrying >> j & 1 == 1)
+                .all(|j| {
+                    let value = balance.at(feet[j]);
+                    if subset >> j & 1 == 1 {
+                        shares[j] = value;
+                        value >= 0
+                    } else {
+                        value <= 0
+                    }
+                });
+            if optimal {
+                return Some(reduced(shares, balance.den));
+            }
+        }
+        subset = (subset - 1) & carrying;
+    }
+    // No three feet of the set span the plane: a pair, holding the centre when symmetric about
+    // it (docs/model.md section 15's rule, which version 4's table applies too).
+    least_norm_shares(feet, carrying)
 }
 
 /// Version 4's load shares of every set of feet, by leg mask: the non-negative shares that hold
@@ -307,6 +411,14 @@ pub(crate) fn elastic_loads(plan: BodyPlan) -> Vec<Option<Loads>> {
 fn round_half_away(numerator: i128, den: i128) -> i64 {
     let magnitude = (2 * numerator.abs() + den) / (2 * den);
     (numerator.signum() * magnitude) as i64
+}
+
+fn gcd128(a: i128, b: i128) -> i128 {
+    let (mut a, mut b) = (a.abs(), b.abs());
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
 }
 
 fn gcd(a: i64, b: i64) -> i64 {
@@ -376,6 +488,118 @@ pub(crate) fn leg_travel(axis: &Axis, horizontal_rate_quanta: i64) -> Vec<[i32; 
     travel
 }
 
+/// One leg's backward position at the middle of each tenth, per (horizontal position index,
+/// command), in twentieths of a quantum: where version 5 places its footprint.
+pub(crate) fn leg_back_middles(axis: &Axis, horizontal_rate_quanta: i64) -> Vec<[i64; TENTHS]> {
+    let mut middles = Vec::with_capacity(axis.len() * 2);
+    for (index, &back) in axis.positions.iter().enumerate() {
+        for command in 0..2 {
+            let new_back = axis.positions[axis.next[index][command] as usize];
+            middles.push(std::array::from_fn(|tenth| {
+                toward(
+                    20 * back,
+                    20 * new_back,
+                    horizontal_rate_quanta * (2 * tenth as i64 + 1),
+                )
+            }));
+        }
+    }
+    middles
+}
+
+/// How the carrying feet share the body's weight: versions 3, 4 and 5.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub(crate) enum Carriers {
+    /// Version 3: the body moves with the carrying feet's plain mean travel.
+    Mean,
+    /// Version 4: each carrying foot weighted by its elastic share, at the nominal footprints.
+    Elastic,
+    /// Version 5: the footprints where the strokes have carried them, for the carrying feet and
+    /// for their elastic shares.
+    Moving,
+}
+
+/// Largest number of moves whose tenths version 5 keeps (about 320 bytes each); the cache is
+/// emptied when it is full, which changes no score (each is a function of the model's tables).
+pub const MAX_CACHED_MOVES: usize = 1 << 15;
+
+/// Version 5's footprints, and the tenths of the moves scored so far.
+#[derive(Debug)]
+struct Moving {
+    /// Per leg, by `horizontal index * 2 + command`: the foot's backward position at the middle
+    /// of each tenth (twentieths of a quantum).
+    backs: Vec<Vec<[i64; TENTHS]>>,
+    /// Per leg, the stride of its digit (`horizontal index * 2 + command`) in a move's index.
+    stride: [usize; MAX_LEGS],
+    /// Per leg: the footprint's x (+-1: the sides' half-width, a scale that changes nothing) and
+    /// its y at `back = RELAXED_AHEAD_QUANTA`, the nominal place, over the common scale.
+    nominal: [(i64, i64); MAX_LEGS],
+    /// `20 x den` of the half body-unit along the body: y's scale per quantum of back.
+    per_quantum: i64,
+    cache: RwLock<HashMap<(usize, usize), [TenthScore; TENTHS]>>,
+}
+
+impl Clone for Moving {
+    fn clone(&self) -> Moving {
+        Moving {
+            backs: self.backs.clone(),
+            stride: self.stride,
+            nominal: self.nominal,
+            per_quantum: self.per_quantum,
+            cache: RwLock::new(HashMap::new()),
+        }
+    }
+}
+
+impl Moving {
+    fn build(plan: BodyPlan, horizontal: &[Axis], rates: &[(i64, i64, i64)]) -> Moving {
+        let legs = plan.legs();
+        let backs: Vec<_> = (0..legs)
+            .map(|leg| leg_back_middles(&horizontal[leg], rates[leg].1))
+            .collect();
+        let mut stride = [0usize; MAX_LEGS];
+        let mut moves = 1usize;
+        for leg in 0..legs {
+            stride[leg] = moves;
+            moves = moves.saturating_mul(backs[leg].len());
+        }
+        // y in u = y_half x num / den + (RELAXED_AHEAD - back); over 20 000 den (twentieths of a
+        // quantum, the backs' unit) every footprint is a whole number.
+        let (num, den) = half_unit_along(plan);
+        let per_unit = 20 * QUANTA_PER_UNIT;
+        let nominal = std::array::from_fn(|leg| {
+            if leg >= legs {
+                return (0, 0);
+            }
+            let (x, y) = plan.foot_half_units(leg);
+            (
+                x.signum(),
+                y * num * per_unit + den * 20 * RELAXED_AHEAD_QUANTA,
+            )
+        });
+        Moving {
+            backs,
+            stride,
+            nominal,
+            per_quantum: den,
+            cache: RwLock::new(HashMap::new()),
+        }
+    }
+
+    /// The footprints of every foot in one tenth of a move.
+    fn footprints(&self, legs: usize, digits: &[usize; MAX_LEGS], tenth: usize) -> Vec<(i64, i64)> {
+        (0..legs)
+            .map(|leg| {
+                let (x, y) = self.nominal[leg];
+                (
+                    x,
+                    y - self.per_quantum * self.backs[leg][digits[leg]][tenth],
+                )
+            })
+            .collect()
+    }
+}
+
 /// Everything version 3 needs to score a move, built once per model.
 #[derive(Clone, Debug)]
 pub(crate) struct Transit {
@@ -400,6 +624,8 @@ pub(crate) struct Transit {
     /// Version 4: the elastic load shares of every carrying set (by leg mask); the body moves
     /// with its feet's load-weighted travel instead of their plain mean.
     loads: Option<Vec<Option<Loads>>>,
+    /// Version 5: footprints that move with the feet (then `table` and `loads` are unused).
+    moving: Option<Moving>,
 }
 
 /// Two transit tables score alike when their heights, travel and weights are equal: the geometry
@@ -412,6 +638,7 @@ impl PartialEq for Transit {
             && self.forward_per_tenth_quantum == other.forward_per_tenth_quantum
             && self.side_per_tenth_quantum == other.side_per_tenth_quantum
             && self.loads.is_some() == other.loads.is_some()
+            && self.moving.is_some() == other.moving.is_some()
     }
 }
 
@@ -435,7 +662,7 @@ impl Transit {
         horizontal: &[Axis],
         rates: &[(i64, i64, i64)],
         turning_permille: i64,
-        elastic: bool,
+        carriers: Carriers,
     ) -> Transit {
         let legs = plan.legs();
         let heights: Vec<_> = (0..legs)
@@ -463,7 +690,8 @@ impl Transit {
                 0
             };
         }
-        let table = (combinations <= MAX_TABLED_COMBINATIONS)
+        let moving = (carriers == Carriers::Moving).then(|| Moving::build(plan, horizontal, rates));
+        let table = (combinations <= MAX_TABLED_COMBINATIONS && moving.is_none())
             .then(|| (0..combinations).map(|_| OnceLock::new()).collect());
         Transit {
             legs,
@@ -474,8 +702,60 @@ impl Transit {
             geometry,
             forward_per_tenth_quantum,
             side_per_tenth_quantum,
-            loads: elastic.then(|| elastic_loads(plan)),
+            loads: (carriers == Carriers::Elastic).then(|| elastic_loads(plan)),
+            moving,
         }
+    }
+
+    /// Whether the footprints move with the feet (version 5).
+    #[inline(always)]
+    pub(crate) fn is_moving(&self) -> bool {
+        self.moving.is_some()
+    }
+
+    /// Version 5: the index of a leg's horizontal digit in a move's index.
+    #[inline(always)]
+    pub(crate) fn horizontal(&self, leg: usize, horizontal_index: usize, command: usize) -> usize {
+        self.moving.as_ref().map_or(0, |moving| {
+            (horizontal_index * 2 + command) * moving.stride[leg]
+        })
+    }
+
+    /// Version 5: every tenth of a move, from its vertical `combination`, its `horizontal` index
+    /// and every leg's travel (a function of the two indices, passed in to save the lookup).
+    pub(crate) fn moving_tenths(
+        &self,
+        combination: usize,
+        horizontal: usize,
+        travel: &[[i32; TENTHS]; MAX_LEGS],
+    ) -> [TenthScore; TENTHS] {
+        let moving = self.moving.as_ref().expect("version 5's footprints");
+        let key = (combination, horizontal);
+        if let Some(tenths) = moving.cache.read().expect("cache lock").get(&key) {
+            return *tenths;
+        }
+        let mut vertical_digits = [0usize; MAX_LEGS];
+        let mut horizontal_digits = [0usize; MAX_LEGS];
+        for leg in 0..self.legs {
+            vertical_digits[leg] = combination / self.stride[leg] % self.heights[leg].len();
+            horizontal_digits[leg] = horizontal / moving.stride[leg] % moving.backs[leg].len();
+        }
+        let tenths = std::array::from_fn(|tenth| {
+            let heights: Vec<Height> = (0..self.legs)
+                .map(|leg| self.heights[leg][vertical_digits[leg]][tenth])
+                .collect();
+            let feet = moving.footprints(self.legs, &horizontal_digits, tenth);
+            let carrying = Geometry::at(&feet).carrying(&heights);
+            let loads = elastic_shares_at(&feet, carrying);
+            let per_leg: [i32; MAX_LEGS] = std::array::from_fn(|leg| travel[leg][tenth]);
+            self.score_tenth(carrying, &per_leg, loads.as_ref())
+        });
+        let mut cache = moving.cache.write().expect("cache lock");
+        if cache.len() >= MAX_CACHED_MOVES {
+            cache.clear();
+        }
+        cache.insert(key, tenths);
+        tenths
     }
 
     /// The carrying sets of every tenth for one combination, from the geometry.
@@ -517,6 +797,22 @@ impl Transit {
     /// One tenth's score from its carrying set and every leg's travel in it.
     #[inline(always)]
     pub(crate) fn tenth(&self, carrying: u8, travel: &[i32; MAX_LEGS]) -> TenthScore {
+        let loaded = self
+            .loads
+            .as_ref()
+            .and_then(|loads| loads[carrying as usize].as_ref());
+        self.score_tenth(carrying, travel, loaded)
+    }
+
+    /// One tenth's score from its carrying set, every leg's travel in it and, for versions 4 and
+    /// 5, the carrying feet's shares of the weight (the plain mean without them).
+    #[inline(always)]
+    fn score_tenth(
+        &self,
+        carrying: u8,
+        travel: &[i32; MAX_LEGS],
+        loaded: Option<&Loads>,
+    ) -> TenthScore {
         let (mut right_sum, mut left_sum) = (0i64, 0i64);
         let (mut right, mut left) = (0usize, 0usize);
         for (leg, &leg_travel) in travel.iter().enumerate().take(self.legs) {
@@ -542,20 +838,13 @@ impl Transit {
                 sum * (840 / count as i64)
             }
         };
-        let loaded = self
-            .loads
-            .as_ref()
-            .and_then(|loads| loads[carrying as usize].as_ref());
         let forward_ticks = match loaded {
             Some(loads) => {
                 let numerator: i128 = (0..self.legs)
                     .filter(|&leg| carrying >> leg & 1 == 1)
-                    .map(|leg| travel[leg] as i128 * loads.shares[leg] as i128)
+                    .map(|leg| travel[leg] as i128 * loads.shares[leg])
                     .sum();
-                round_half_away(
-                    numerator * TICKS_PER_TENTH_QUANTUM as i128,
-                    loads.den as i128,
-                )
+                round_half_away(numerator * TICKS_PER_TENTH_QUANTUM as i128, loads.den)
             }
             None => (right_sum + left_sum) * self.forward_per_tenth_quantum[carriers],
         };
@@ -633,12 +922,12 @@ mod tests {
     }
 
     /// The shares of a leg mask as fractions of the weight, per leg.
-    fn shares(loads: &[Option<Loads>], mask: u16, legs: usize) -> Option<Vec<(i64, i64)>> {
+    fn shares(loads: &[Option<Loads>], mask: u16, legs: usize) -> Option<Vec<(i128, i128)>> {
         loads[mask as usize].map(|l| {
             (0..legs)
                 .map(|leg| {
                     let (num, den) = l.share(leg);
-                    let common = gcd(num, den).max(1);
+                    let common = gcd128(num, den).max(1);
                     (num / common, den / common)
                 })
                 .collect()
@@ -700,8 +989,8 @@ mod tests {
                     assert!(share == 0 || mask >> leg & 1 == 1, "{mask:#b}: {loads:?}");
                     let (x, y) = plan.foot_half_units(leg);
                     weight += share;
-                    moment_x += share * x;
-                    moment_y += share * y;
+                    moment_x += share * x as i128;
+                    moment_y += share * y as i128;
                     assert_eq!(den, loads.den);
                 }
                 assert_eq!((weight, moment_x, moment_y), (loads.den, 0, 0), "{mask:#b}");
@@ -716,6 +1005,82 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Version 5 finds the elastic shares by their optimality conditions, version 4 by comparing
+    /// energies: at the nominal footprints the two agree on every set of feet.
+    #[test]
+    fn optimality_conditions_find_the_least_energy_shares() {
+        for plan in [BodyPlan::Six, BodyPlan::Eight] {
+            let feet: Vec<(i64, i64)> = (0..plan.legs()).map(|l| plan.foot_half_units(l)).collect();
+            for (mask, loads) in elastic_loads(plan).iter().enumerate() {
+                assert_eq!(
+                    elastic_shares_at(&feet, mask as u8),
+                    *loads,
+                    "{plan:?} {mask:#b}"
+                );
+            }
+        }
+    }
+
+    /// Version 5's footprints at the tenths of a move, in the model's integer scale.
+    fn moving_feet(plan: BodyPlan, backs_quanta: &[i64]) -> Vec<(i64, i64)> {
+        let axis = Axis::build(0, 20_000, 10_000).unwrap();
+        let rates: Vec<(i64, i64, i64)> = vec![(10_000, 10_000, 1000); plan.legs()];
+        let moving = Moving::build(plan, &vec![axis; plan.legs()], &rates);
+        (0..plan.legs())
+            .map(|leg| {
+                let (x, y) = moving.nominal[leg];
+                (x, y - moving.per_quantum * 20 * backs_quanta[leg])
+            })
+            .collect()
+    }
+
+    #[test]
+    fn moving_footprints_follow_the_strokes_along_the_body() {
+        // Six legs: a half body-unit along the body is 100 / 3 u, so over 20 000 x 3 a foot's
+        // nominal y of 2 half units is 4 000 000, and all the way forward it sits 10 u (600 000)
+        // ahead of that; at the middle of its 20 u stroke it is at its nominal place.
+        let forward = moving_feet(BodyPlan::Six, &[0; 6]);
+        assert_eq!(forward[0], (1, 4_000_000 + 600_000));
+        assert_eq!(forward[5], (-1, -4_000_000 + 600_000));
+        let middle = moving_feet(BodyPlan::Six, &[10_000; 6]);
+        assert_eq!(middle[0], (1, 4_000_000));
+        assert_eq!(middle[3], (-1, 0));
+    }
+
+    #[test]
+    fn a_diagonal_off_the_centre_tips_the_body_onto_a_third_foot() {
+        let plan = BodyPlan::Six;
+        // Legs 1 and 4 (the front-left and rear-right feet) down, the rest lifted. At mid-stroke
+        // the diagonal passes through the centre: a knife edge, half each.
+        let down = 0b01_0010u8;
+        let heights: Vec<Height> = flat(plan, !down as u16 & 0b11_1111);
+        let middle = moving_feet(plan, &[10_000; 6]);
+        let at_middle = Geometry::at(&middle).carrying(&heights);
+        assert_eq!(at_middle, down);
+        let loads = elastic_shares_at(&middle, at_middle).unwrap();
+        assert_eq!((loads.share(1), loads.share(4)), ((1, 2), (1, 2)));
+        // Both pushed back 5 u: the diagonal now passes behind the centre, so the body tips
+        // forward onto the lowest lifted feet ahead of it, the front-right foot 0 (the middle-left
+        // foot 3 is equally high, and all the lifted feet lie on one plane).
+        let mut backs = [10_000; 6];
+        backs[1] = 15_000;
+        backs[4] = 15_000;
+        let pushed = moving_feet(plan, &backs);
+        let carrying = Geometry::at(&pushed).carrying(&heights);
+        assert_eq!(carrying & down, down, "{carrying:#b}");
+        assert_ne!(carrying, down, "{carrying:#b}");
+        let loads = elastic_shares_at(&pushed, carrying).unwrap();
+        let (mut weight, mut moment_x, mut moment_y) = (0i128, 0i128, 0i128);
+        for (leg, &(x, y)) in pushed.iter().enumerate() {
+            let (share, den) = loads.share(leg);
+            assert!(share >= 0 && den > 0);
+            weight += share;
+            moment_x += share * x as i128;
+            moment_y += share * y as i128;
+        }
+        assert_eq!((weight, moment_x, moment_y), (loads.den, 0, 0));
     }
 
     #[test]

@@ -195,7 +195,9 @@ impl DutyData {
 pub fn upper_bound(model: &Model) -> UpperBound {
     if matches!(
         model.weights().version,
-        crate::model::ModelVersion::V3 | crate::model::ModelVersion::V4
+        crate::model::ModelVersion::V3
+            | crate::model::ModelVersion::V4
+            | crate::model::ModelVersion::V5
     ) {
         // Versions 3 and 4: stances carry no multipliers (contacts decide each tenth), so only the
         // per-move bound holds.
