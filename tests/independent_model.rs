@@ -178,7 +178,7 @@ struct Case {
     moves: u32,
     /// `gaitd evaluate --stability` (docs/model.md, "The eight-legged optimum").
     stability: &'static str,
-    /// `gaitd evaluate --model`: `v2`, `v3`, `v4` or `paper`.
+    /// `gaitd evaluate --model`: `v2`, `v3`, `v4`, `v5` or `paper`.
     model: &'static str,
 }
 
@@ -328,6 +328,17 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
                     moves,
                     "standard",
                     "v4",
+                ));
+            }
+            // Version 5 (section 16, moving footprints) on the defaults and on uneven rates
+            // (backs at tenths' middles that are not whole quanta).
+            if [0, 5].contains(&index) {
+                groups.push((
+                    gait_paths.clone(),
+                    capabilities_path.clone(),
+                    moves,
+                    "standard",
+                    "v5",
                 ));
             }
             if index < 6 || index == 9 {

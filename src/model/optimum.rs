@@ -123,7 +123,7 @@ impl std::fmt::Display for NotExact {
         match self {
             NotExact::ContactPlanes => write!(
                 f,
-                "models v3 and v4 score a move from the planes its feet rest on, which the exact \
+                "models v3, v4 and v5 score a move from the planes its feet rest on, which the exact \
                  solver does not express"
             ),
             NotExact::TooManyMoves { moves, limit } => write!(

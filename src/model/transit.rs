@@ -13,8 +13,9 @@
 
 use std::sync::OnceLock;
 
-use std::collections::HashMap;
 use std::sync::RwLock;
+
+use rustc_hash::FxHashMap;
 
 use super::automaton::Axis;
 use crate::body::{BodyPlan, MAX_LEGS};
@@ -35,15 +36,22 @@ pub(crate) struct Height {
     den: i64,
 }
 
-/// A triangle of feet whose footprint contains the centre of gravity, with the integer weights
-/// that place any other foot against its plane.
-#[derive(Clone, Debug)]
+/// A triangle of feet whose footprint contains the centre of gravity (corners positively
+/// oriented), and its corners' footprints.
+#[derive(Copy, Clone, Debug)]
 struct Triangle {
     corners: [usize; 3],
-    /// Per foot `k`: `(A, A_a, A_b, A_c)` with `A` twice the triangle's area (positive) and `A_a`
-    /// twice the signed area of the triangle with corner `a` replaced by `k`, so the plane's height
-    /// under `k` is `(A_a z_a + A_b z_b + A_c z_c) / A`.
-    weights: Vec<[i64; 4]>,
+    points: [(i64, i64); 3],
+}
+
+impl Triangle {
+    /// Foot `k`'s weights against this triangle's plane: `(A, A_a, A_b, A_c)` with `A` twice the
+    /// triangle's area (positive) and `A_a` twice the signed area of the triangle with corner `a`
+    /// replaced by `k`, so the plane's height under `k` is `(A_a z_a + A_b z_b + A_c z_c) / A`.
+    fn weights(&self, foot: (i64, i64)) -> [i64; 4] {
+        let [a, b, c] = self.points;
+        plane_weights(a, b, c, foot)
+    }
 }
 
 /// Version 5's body (docs/model.md, section 16): a half body-unit along the body, in u, as
@@ -78,7 +86,10 @@ fn plane_weights(a: (i64, i64), b: (i64, i64), c: (i64, i64), point: (i64, i64))
 #[derive(Clone, Debug)]
 pub(crate) struct Geometry {
     legs: usize,
+    feet: [(i64, i64); MAX_LEGS],
     triangles: Vec<Triangle>,
+    /// A bound on every plane weight's magnitude (twice a triangle's area): `8 max|x| max|y|`.
+    largest_weight: i128,
 }
 
 impl Geometry {
@@ -94,7 +105,7 @@ impl Geometry {
     pub(crate) fn at(feet: &[(i64, i64)]) -> Geometry {
         let legs = feet.len();
         let centre = (0, 0);
-        let mut triangles = Vec::new();
+        let mut triangles = Vec::with_capacity(16);
         for a in 0..legs {
             for b in a + 1..legs {
                 for c in b + 1..legs {
@@ -116,12 +127,20 @@ impl Geometry {
                     }
                     triangles.push(Triangle {
                         corners,
-                        weights: feet.iter().map(|&k| plane_weights(pa, pb, pc, k)).collect(),
+                        points: [pa, pb, pc],
                     });
                 }
             }
         }
-        Geometry { legs, triangles }
+        let mut at = [(0, 0); MAX_LEGS];
+        at[..legs].copy_from_slice(feet);
+        let largest = |of: fn(&(i64, i64)) -> i64| feet.iter().map(of).max().unwrap_or(0) as i128;
+        Geometry {
+            legs,
+            feet: at,
+            triangles,
+            largest_weight: 8 * largest(|f| f.0.abs()) * largest(|f| f.1.abs()),
+        }
     }
 
     /// Sign of `A z_k - (A_a z_a + A_b z_b + A_c z_c)`: the height of `z_k` above the plane, times
@@ -162,6 +181,18 @@ impl Geometry {
                     den: 1,
                 };
             }
+            let largest_height = scaled.iter().map(|h| h.num.abs()).max().unwrap_or(0) as i128;
+            if 4 * self.largest_weight * largest_height < i64::MAX as i128 {
+                // Four products that cannot overflow 64 bits.
+                return self.carrying_with(&scaled[..self.legs], |weights, corners, point| {
+                    let [a, b, c] = corners;
+                    (weights[0] * point.num
+                        - weights[1] * a.num
+                        - weights[2] * b.num
+                        - weights[3] * c.num)
+                        .cmp(&0)
+                });
+            }
             return self.carrying_with(&scaled[..self.legs], |weights, corners, point| {
                 let [a, b, c] = corners;
                 let w = weights.map(|w| w as i128);
@@ -186,7 +217,7 @@ impl Geometry {
             let corners = triangle.corners.map(|leg| heights[leg]);
             let mut tight = 0u8;
             let supporting = heights.iter().enumerate().all(|(leg, &height)| {
-                match above(&triangle.weights[leg], corners, height) {
+                match above(&triangle.weights(self.feet[leg]), corners, height) {
                     std::cmp::Ordering::Less => false,
                     std::cmp::Ordering::Equal => {
                         tight |= 1 << leg;
@@ -363,7 +394,11 @@ pub(crate) fn elastic_shares_at(feet: &[(i64, i64)], carrying: u8) -> Option<Loa
                     }
                 });
             if optimal {
-                return Some(reduced(shares, balance.den));
+                // Not reduced: a tenth's score rounds the same fraction either way.
+                return Some(Loads {
+                    shares,
+                    den: balance.den,
+                });
             }
         }
         subset = (subset - 1) & carrying;
@@ -536,7 +571,7 @@ struct Moving {
     nominal: [(i64, i64); MAX_LEGS],
     /// `20 x den` of the half body-unit along the body: y's scale per quantum of back.
     per_quantum: i64,
-    cache: RwLock<HashMap<(usize, usize), [TenthScore; TENTHS]>>,
+    cache: RwLock<FxHashMap<(usize, usize), [TenthScore; TENTHS]>>,
 }
 
 impl Clone for Moving {
@@ -546,7 +581,7 @@ impl Clone for Moving {
             stride: self.stride,
             nominal: self.nominal,
             per_quantum: self.per_quantum,
-            cache: RwLock::new(HashMap::new()),
+            cache: RwLock::new(FxHashMap::default()),
         }
     }
 }
@@ -582,21 +617,19 @@ impl Moving {
             stride,
             nominal,
             per_quantum: den,
-            cache: RwLock::new(HashMap::new()),
+            cache: RwLock::new(FxHashMap::default()),
         }
     }
 
     /// The footprints of every foot in one tenth of a move.
-    fn footprints(&self, legs: usize, digits: &[usize; MAX_LEGS], tenth: usize) -> Vec<(i64, i64)> {
-        (0..legs)
-            .map(|leg| {
-                let (x, y) = self.nominal[leg];
-                (
-                    x,
-                    y - self.per_quantum * self.backs[leg][digits[leg]][tenth],
-                )
-            })
-            .collect()
+    fn footprints(&self, digits: &[usize; MAX_LEGS], tenth: usize) -> [(i64, i64); MAX_LEGS] {
+        std::array::from_fn(|leg| {
+            let (x, y) = self.nominal[leg];
+            match self.backs.get(leg) {
+                Some(backs) => (x, y - self.per_quantum * backs[digits[leg]][tenth]),
+                None => (x, y),
+            }
+        })
     }
 }
 
@@ -741,12 +774,17 @@ impl Transit {
             horizontal_digits[leg] = horizontal / moving.stride[leg] % moving.backs[leg].len();
         }
         let tenths = std::array::from_fn(|tenth| {
-            let heights: Vec<Height> = (0..self.legs)
-                .map(|leg| self.heights[leg][vertical_digits[leg]][tenth])
-                .collect();
-            let feet = moving.footprints(self.legs, &horizontal_digits, tenth);
-            let carrying = Geometry::at(&feet).carrying(&heights);
-            let loads = elastic_shares_at(&feet, carrying);
+            let heights: [Height; MAX_LEGS] = std::array::from_fn(|leg| {
+                if leg < self.legs {
+                    self.heights[leg][vertical_digits[leg]][tenth]
+                } else {
+                    Height { num: 0, den: 1 }
+                }
+            });
+            let feet = moving.footprints(&horizontal_digits, tenth);
+            let (heights, feet) = (&heights[..self.legs], &feet[..self.legs]);
+            let carrying = Geometry::at(feet).carrying(heights);
+            let loads = elastic_shares_at(feet, carrying);
             let per_leg: [i32; MAX_LEGS] = std::array::from_fn(|leg| travel[leg][tenth]);
             self.score_tenth(carrying, &per_leg, loads.as_ref())
         });
@@ -1014,11 +1052,8 @@ mod tests {
         for plan in [BodyPlan::Six, BodyPlan::Eight] {
             let feet: Vec<(i64, i64)> = (0..plan.legs()).map(|l| plan.foot_half_units(l)).collect();
             for (mask, loads) in elastic_loads(plan).iter().enumerate() {
-                assert_eq!(
-                    elastic_shares_at(&feet, mask as u8),
-                    *loads,
-                    "{plan:?} {mask:#b}"
-                );
+                let found = elastic_shares_at(&feet, mask as u8).map(|l| reduced(l.shares, l.den));
+                assert_eq!(found, *loads, "{plan:?} {mask:#b}");
             }
         }
     }

@@ -6,7 +6,7 @@ next to `gaitd evaluate` on many gaits and capability files and compares the fit
 Standard library only (Python 3.11+); all arithmetic on lengths and scores is exact.
 
 Usage: model.py GAIT_FILE... [--capabilities FILE] [--moves N] [--json] [--trace]
-                [--model v2|v3|v4|paper] [--stability standard|spread]
+                [--model v2|v3|v4|v5|paper] [--stability standard|spread]
 With one gait file it prints `fitness X` (six decimals); with several, one line per file,
 `PATH<TAB>fitness X`, or one JSON object per line with --json.
 """
@@ -282,14 +282,37 @@ def toward(position: int, target: int, reach: int) -> int:
     return max(target, position - reach)
 
 
+# Section 16: a half body-unit along the body, in u, and how far ahead of its nominal place a foot
+# sits at back = 0, in u.
+HALF_UNIT_ALONG = {6: Fraction(100, 3), 8: Fraction(175, 6)}
+RELAXED_AHEAD = 10
+
+
 @cache
-def carrying(heights: tuple[Fraction, ...]) -> frozenset[int]:
+def carrying(
+    heights: tuple[Fraction, ...],
+    footprints: tuple[tuple[Fraction, Fraction], ...] | None = None,
+) -> frozenset[int]:
     """Section 14 step 2, read literally: every plane through three feet with non-collinear
     footprints and no foot below it; those highest at the origin; the feet on all of them.
-    Heights are brought to a common denominator so the planes are integer combinations."""
+    Heights (and section 16's footprints) are brought to a common denominator so the planes are
+    integer combinations."""
     legs = len(heights)
     scale = math.lcm(*(h.denominator for h in heights))
-    points = [(*foot(leg, legs), int(heights[leg] * scale)) for leg in range(legs)]
+    if footprints is None:
+        footprints = tuple(
+            (Fraction(x), Fraction(y))
+            for x, y in (foot(leg, legs) for leg in range(legs))
+        )
+    flat = math.lcm(*(v.denominator for xy in footprints for v in xy))
+    points = [
+        (
+            int(footprints[leg][0] * flat),
+            int(footprints[leg][1] * flat),
+            int(heights[leg] * scale),
+        )
+        for leg in range(legs)
+    ]
     # The best plane's height at the origin as the fraction best_num / best_den (best_den > 0).
     best: tuple[int, int] | None = None
     common: frozenset[int] = frozenset(range(legs))
@@ -326,25 +349,44 @@ def carrying(heights: tuple[Fraction, ...]) -> frozenset[int]:
     return common
 
 
+def tenth_heights(
+    caps: tuple[Leg, ...], up: tuple[int, ...], new_up: tuple[int, ...], k: int
+) -> tuple[Fraction, ...]:
+    """Section 14 step 1: every foot's height (quanta) at the middle of tenth `k`."""
+    heights = []
+    for leg, c in enumerate(caps):
+        if c.lift_time == 0:
+            heights.append(Fraction(new_up[leg]))
+            continue
+        den = 20 * min(1000, c.lift_time)
+        reach = c.vertical_rate * 1000 * (2 * k + 1)
+        heights.append(Fraction(toward(up[leg] * den, new_up[leg] * den, reach), den))
+    return tuple(heights)
+
+
 @cache
 def tenth_carrying(
     caps: tuple[Leg, ...], up: tuple[int, ...], new_up: tuple[int, ...]
 ) -> tuple[frozenset[int], ...]:
     """Section 14 steps 1 and 2: the carrying feet of each tenth of a move."""
-    result = []
-    for k in range(10):
-        heights = []
-        for leg, c in enumerate(caps):
-            if c.lift_time == 0:
-                heights.append(Fraction(new_up[leg]))
-                continue
-            den = 20 * min(1000, c.lift_time)
-            reach = c.vertical_rate * 1000 * (2 * k + 1)
-            heights.append(
-                Fraction(toward(up[leg] * den, new_up[leg] * den, reach), den)
-            )
-        result.append(carrying(tuple(heights)))
-    return tuple(result)
+    return tuple(carrying(tenth_heights(caps, up, new_up, k)) for k in range(10))
+
+
+def moving_footprints(
+    caps: tuple[Leg, ...], back: tuple[int, ...], new_back: tuple[int, ...], k: int
+) -> tuple[tuple[Fraction, Fraction], ...]:
+    """Section 16 step 1: every footprint (half body-units) at the middle of tenth `k`: the
+    foot's back position there, in u, moves it from RELAXED_AHEAD ahead of its nominal place."""
+    legs = len(caps)
+    out = []
+    for leg, c in enumerate(caps):
+        twentieths = toward(
+            20 * back[leg], 20 * new_back[leg], c.horizontal_rate * (2 * k + 1)
+        )
+        back_u = Fraction(twentieths, 20 * 1000)
+        x, y = foot(leg, legs)
+        out.append((Fraction(x), y + (RELAXED_AHEAD - back_u) / HALF_UNIT_ALONG[legs]))
+    return tuple(out)
 
 
 def solve(rows: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | None:
@@ -373,17 +415,25 @@ def solve(rows: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | N
 
 
 @cache
-def elastic_shares(feet: frozenset[int], legs: int) -> dict[int, Fraction] | None:
+def elastic_shares(
+    feet: frozenset[int],
+    legs: int,
+    footprints: tuple[tuple[Fraction, Fraction], ...] | None = None,
+) -> dict[int, Fraction] | None:
     """Section 15: the non-negative shares of `feet` with sum 1 and no moment about the origin
-    whose sum of squares is least; over every subset, the least-norm solution on it."""
+    whose sum of squares is least; over every subset, the least-norm solution on it. At the
+    nominal footprints, or (section 16) at `footprints`."""
     best = None
     members = sorted(feet)
+
+    def at(j: int) -> tuple[Fraction, Fraction]:
+        if footprints is not None:
+            return footprints[j]
+        return Fraction(foot(j, legs)[0]), Fraction(foot(j, legs)[1])
+
     for size in range(1, len(members) + 1):
         for subset in itertools.combinations(members, size):
-            cols = [
-                (Fraction(1), Fraction(foot(j, legs)[0]), Fraction(foot(j, legs)[1]))
-                for j in subset
-            ]
+            cols = [(Fraction(1), *at(j)) for j in subset]
             gram = [
                 [sum(c[r] * c[s] for c in cols) for s in range(3)] for r in range(3)
             ]
@@ -407,15 +457,26 @@ def transit_move(
     back: list[int],
     new_back: list[int],
     turning_permille: int,
-    elastic: bool = False,
+    model: str = "v3",
 ) -> tuple[int, Fraction, list[int]]:
-    """Section 14 (section 15 with `elastic`): one move in tenths. Returns its ticks, its
-    turning push (quanta) and the carrying leg mask of each tenth."""
+    """Section 14 (section 15 for `v4`, 16 for `v5`): one move in tenths. Returns its ticks,
+    its turning push (quanta) and the carrying leg mask of each tenth."""
     ticks = 0
     # The push difference in 1/8400 quanta (tenths of a quantum, side means times 840).
     turn_8400 = 0
     masks = []
-    for k, on in enumerate(tenth_carrying(tuple(caps), tuple(up), tuple(new_up))):
+    key = tuple(caps)
+    if model == "v5":
+        footprints = [
+            moving_footprints(key, tuple(back), tuple(new_back), k) for k in range(10)
+        ]
+        tenths = [
+            carrying(tenth_heights(key, tuple(up), tuple(new_up), k), footprints[k])
+            for k in range(10)
+        ]
+    else:
+        tenths = list(tenth_carrying(key, tuple(up), tuple(new_up)))
+    for k, on in enumerate(tenths):
         masks.append(sum(1 << leg for leg in on))
         if not on:
             continue
@@ -430,8 +491,9 @@ def transit_move(
         right = [t for leg, t in travel.items() if leg % 2 == 0]
         left = [t for leg, t in travel.items() if leg % 2 == 1]
         # Ticks per tenth of a quantum: 840000 / 10.
-        if elastic:
-            shares = elastic_shares(frozenset(on), len(caps))
+        if model in ("v4", "v5"):
+            where = footprints[k] if model == "v5" else None
+            shares = elastic_shares(frozenset(on), len(caps), where)
             assert shares is not None, (
                 f"carrying set {sorted(on)} cannot hold the centre"
             )
@@ -521,7 +583,7 @@ def evaluate(
         # Sections 13 and 14: versions 2 and 3 deduct nothing for a stable stance's balance;
         # version 3 deducts nothing for turning either.
         bank_quanta = pitch_quanta = missing_pair_quanta = 0
-        turning_permille = 0 if model in ("v3", "v4") else 62
+        turning_permille = 0 if model in ("v3", "v4", "v5") else 62
     # The `spread` stability reading: 250 quanta per extreme leg off the ground, eight legs only.
     missing_extreme_quanta = 250 if stability == "spread" and legs == 8 else 0
     for index in range(moves):
@@ -560,10 +622,10 @@ def evaluate(
             late[leg] = d - first if stance >> leg & 1 else 0
         facts = stance_facts(stance, legs)
         carrying_masks = None
-        if model in ("v3", "v4"):
-            # Sections 14 and 15: the move in tenths, from the positions before and after it.
+        if model in ("v3", "v4", "v5"):
+            # Sections 14 to 16: the move in tenths, from the positions before and after it.
             ticks, move_turn, carrying_masks = transit_move(
-                caps, up_before, up, back_before, back, turning_permille, model == "v4"
+                caps, up_before, up, back_before, back, turning_permille, model
             )
             balance = 0
         else:
@@ -632,7 +694,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument(
         "--stability", choices=["standard", "spread"], default="standard"
     )
-    parser.add_argument("--model", choices=["v2", "v3", "v4", "paper"], default="v2")
+    parser.add_argument(
+        "--model", choices=["v2", "v3", "v4", "v5", "paper"], default="v2"
+    )
     args = parser.parse_args(argv)
     if args.moves < 1:
         parser.error(f"--moves is {args.moves}, expected at least 1")

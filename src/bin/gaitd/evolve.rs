@@ -61,7 +61,8 @@ pub struct Args {
     #[arg(long)]
     pub reference: Option<f64>,
     /// Walking model (docs/model.md): `v2` (the default), `v3` (the transit plane, section 14),
-    /// `v4` (its feet weighted by their elastic loads, section 15) or `paper` (the paper's model,
+    /// `v4` (its feet weighted by their elastic loads, section 15), `v5` (those feet and loads
+    /// where the strokes have carried them, section 16) or `paper` (the paper's model,
     /// version 1).
     #[arg(long, default_value = "v2")]
     pub model: ModelVersion,

@@ -43,8 +43,8 @@ pub struct Args {
     /// docs/results.md "Readings"); `--readings ""` skips the table.
     #[arg(long, default_value = "docs/paper-readings.toml")]
     readings: PathBuf,
-    /// Walking model the runs are scored by (docs/model.md): `v2` (the default), `v3`, `v4` or
-    /// `paper`.
+    /// Walking model the runs are scored by (docs/model.md): `v2` (the default), `v3`, `v4`,
+    /// `v5` or `paper`.
     #[arg(long, default_value = "v2")]
     model: ModelVersion,
 }
