@@ -622,3 +622,27 @@ fn on_model_versions_3_and_4_a_gait_at_the_bound_is_certified_and_the_learner_id
         assert!(text.contains("certified optimal; learner idle"), "{text}");
     }
 }
+
+/// Model version 5 (docs/model.md section 16) runs in the daemon like versions 3 and 4: bounded,
+/// not solved, its learner publishing better gaits as it goes. (A debug build evaluates version 5
+/// tens of times slower than release, so this waits for generations, not for the bound.)
+#[test]
+fn on_model_version_5_the_daemon_reports_the_bound_and_learns() {
+    let daemon = Daemon::start("v5", "[robot]\nmodel = \"v5\"\n");
+    let first = wait_status(&daemon, Duration::from_secs(60), |s| {
+        s["active_gait_fitness"].as_f64().is_some()
+    });
+    let status = wait_status(&daemon, Duration::from_secs(120), |s| {
+        s["generation"].as_u64().is_some_and(|g| g >= 20)
+    });
+    let (before, fitness) = (
+        first["active_gait_fitness"].as_f64().unwrap(),
+        status["active_gait_fitness"].as_f64().unwrap(),
+    );
+    assert!(fitness >= before && fitness > 0.0, "{first} then {status}");
+    let optimum = &status["optimum"];
+    assert_eq!(optimum["state"], "bound", "{status}");
+    assert_eq!(optimum["horizon_fitness"], 10.0, "{status}");
+    let gap = optimum["gap"].as_f64().expect("a gap");
+    assert!((gap - (10.0 - fitness)).abs() < 1e-9, "{status}");
+}

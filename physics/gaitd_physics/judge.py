@@ -354,14 +354,24 @@ def reference_ranking(repo: Path) -> dict[str, Any]:
     return result
 
 
-def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, Any]:
+def transit(
+    repo: Path, physics: Physics, n_random: int, log: Log, bins: Binaries | None = None
+) -> dict[str, Any]:
     """The transit-plane rule (contacts.transit_walk) against version 2, first on section 1's
     distinct gaits (the sample the rule was chosen on; physics saved in docs/reality/points.json),
     then held out: robots and gaits it was not chosen on. Each robot of the robustness variants
     (healthy and with leg 0 disabled) and of the damage catalogue, plus the nominal eight-legged
     one, is calibrated; both rules score new random gaits (another seed than section 1's) and the
-    references on that measurement, and physics walks them."""
+    references on that measurement, and physics walks them. With `bins`, gaitd's model version 5
+    (`gaitd evaluate --model v5`, the `moving` reading) scores them too, and each held-out robot
+    keeps its gaits with what physics measured (`points`), so a later model can be ranked on them
+    without walking them again."""
     from .contacts import transit_trace
+
+    def moving(gait: Gait, caps: str | None) -> tuple[float, float]:
+        assert bins is not None
+        result = _evaluate(bins, gait, "v5", caps)
+        return float(result["fitness"]), float(result["turn"])
 
     reference = load_reference_model(repo)
     saved = reference_ranking(repo)
@@ -375,6 +385,8 @@ def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, 
             row["transit"], row["transit_turn"] = walk.forward, walk.turn
             walk = transit_trace(list(gait.activations(MOVES)), defaults, rule="elastic")
             row["elastic"], row["elastic_turn"] = walk.forward, walk.turn
+            if bins is not None:
+                row["moving"], row["moving_turn"] = moving(gait, None)
         in_sample[str(legs)] = _rule_figures(rows)
         log(f"in sample, {legs} legs: {in_sample[str(legs)]}")
     robots: list[tuple[int, str, list[str], dict[str, float]]] = [
@@ -389,6 +401,10 @@ def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, 
         use_variant(changes)
         measured = calibrate(legs, parse_damages(damage, legs))
         caps = reference.parse_capabilities(capability_toml(legs, measured), legs)
+        caps_path = None
+        if bins is not None:
+            caps_path = bins.work / f"held-out-{index}.toml"
+            caps_path.write_text(capability_toml(legs, measured))
         gaits = random_gaits(legs, n_random, RANDOM_SEED + 1000 * (index + 1))
         gaits += list(reference_gaits(legs).values())
         outcomes = physics.run(legs, gaits, damage, changes)
@@ -398,20 +414,30 @@ def transit(repo: Path, physics: Physics, n_random: int, log: Log) -> dict[str, 
             v2 = reference.evaluate(model_gait, caps, MOVES, model="v2")
             walk = transit_trace(list(gait.activations(MOVES)), measured)
             loaded = transit_trace(list(gait.activations(MOVES)), measured, rule="elastic")
-            rows.append(
-                {
-                    "model": float(v2["fitness"]),
-                    "turn": float(v2["turn"]),
-                    "transit": walk.forward,
-                    "transit_turn": walk.turn,
-                    "elastic": loaded.forward,
-                    "elastic_turn": loaded.turn,
-                    "mm_s": mm_s(outcome),
-                    "heading_deg": float(outcome["heading_deg"]),
-                }
-            )
+            row = {
+                "model": float(v2["fitness"]),
+                "turn": float(v2["turn"]),
+                "transit": walk.forward,
+                "transit_turn": walk.turn,
+                "elastic": loaded.forward,
+                "elastic_turn": loaded.turn,
+                "mm_s": mm_s(outcome),
+                "heading_deg": float(outcome["heading_deg"]),
+            }
+            if caps_path is not None:
+                row["moving"], row["moving_turn"] = moving(gait, str(caps_path))
+            rows.append(row)
         figures = {"legs": legs, "robot": label, "damage": damage, "changes": changes}
         figures.update(_rule_figures(rows))
+        if bins is not None:
+            figures["points"] = [
+                {
+                    "gait": json.loads(gait.to_json()),
+                    "mm_s": row["mm_s"],
+                    "heading_deg": row["heading_deg"],
+                }
+                for gait, row in zip(gaits, rows, strict=True)
+            ]
         log(f"held out: {figures}")
         held_out.append(figures)
     use_variant({})
@@ -867,7 +893,7 @@ def turning_forms(repo: Path, weight: float = 0.062) -> dict[str, Any]:
 def _rule_figures(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Spearman of each rule against physics, over all gaits and over each rule's own top tenth."""
     out: dict[str, Any] = {"gaits": len(rows)}
-    for rule in ("model", "transit", "elastic"):
+    for rule in ("model", "transit", "elastic", "moving"):
         if rule not in rows[0]:
             continue
         top = sorted(rows, key=lambda r: -r[rule])[: max(5, math.ceil(len(rows) / 10))]
@@ -877,8 +903,9 @@ def _rule_figures(rows: list[dict[str, Any]]) -> dict[str, Any]:
     # The turning pushes against the heading physics measured.
     out["v2_heading"] = _rho(rows, "turn", "heading_deg")
     out["transit_heading"] = _rho(rows, "transit_turn", "heading_deg")
-    if "elastic_turn" in rows[0]:
-        out["elastic_heading"] = _rho(rows, "elastic_turn", "heading_deg")
+    for rule in ("elastic", "moving"):
+        if f"{rule}_turn" in rows[0]:
+            out[f"{rule}_heading"] = _rho(rows, f"{rule}_turn", "heading_deg")
     return out
 
 
@@ -978,7 +1005,7 @@ def main(argv: list[str] | None = None) -> int:
         elif args.part == "robustness":
             value = robustness(bins, physics, args.random, args.generations, log)
         elif args.part == "transit":
-            value = transit(repo, physics, args.random, log)
+            value = transit(repo, physics, args.random, log, bins)
         elif args.part in ("v3", "v4", "v5"):
             value = transit_model(bins, repo, log, args.part)
         else:

@@ -167,3 +167,50 @@ def test_the_elastic_walk_weighs_a_lone_pushing_foot_by_its_share() -> None:
     word = 1 << (2 * 3 + 1)
     assert [m for m, _ in transit_moves([word], legs)] == [2]
     assert [m for m, _ in transit_moves([word], legs, rule="elastic")] == [3]
+
+
+def test_moving_footprints_are_the_physics_robots_feet() -> None:
+    from gaitd_physics.contacts import HALF_UNIT_ALONG_U, RELAXED_AHEAD_U, moving_footprints
+    from gaitd_physics.params import METRES_PER_UNIT, NOMINAL_CAPABILITIES, parameters
+
+    for legs in (6, 8):
+        # The model's body (docs/model.md section 16) is the robot's: half its segment spacing,
+        # and the stroke centred on the segment.
+        spacing_u = parameters(legs).segment_spacing / 2 / METRES_PER_UNIT
+        assert abs(float(HALF_UNIT_ALONG_U[legs]) - spacing_u) < 1e-9
+        assert RELAXED_AHEAD_U == NOMINAL_CAPABILITIES["max_back"] / 2
+    # Mid-stroke every foot stands at its nominal place; all the way forward 0.3 half units ahead.
+    assert moving_footprints([Fraction(10)] * 6)[0] == (2, 2)
+    assert moving_footprints([Fraction(0)] * 6)[5] == (-2, Fraction(-2) + Fraction(3, 10))
+
+
+def test_a_diagonal_behind_the_centre_tips_the_moving_body_forward() -> None:
+    from gaitd_physics.contacts import elastic_loads, moving_footprints
+
+    # Legs 1 and 4 down, the others lifted alike (gaitd's transit.rs has the same case).
+    heights = tuple(Fraction(0 if leg in (1, 4) else 10) for leg in range(6))
+    middle = moving_footprints([Fraction(10)] * 6)
+    edge = supporting_planes(heights, footprints=middle)
+    assert frozenset.intersection(*edge) == {1, 4}
+    assert elastic_loads(frozenset({1, 4}), 6, middle) == {1: Fraction(1, 2), 4: Fraction(1, 2)}
+    backs = [Fraction(15) if leg in (1, 4) else Fraction(10) for leg in range(6)]
+    pushed = moving_footprints(backs)
+    carrying = frozenset.intersection(*supporting_planes(heights, footprints=pushed))
+    assert {1, 4} < carrying
+    shares = elastic_loads(carrying, 6, pushed)
+    assert shares is not None and sum(shares.values()) == 1
+    assert sum(w * pushed[leg][1] for leg, w in shares.items()) == 0
+
+
+def test_a_lone_pulling_foot_moves_the_body_by_its_share_where_it_stands() -> None:
+    from gaitd_physics.contacts import transit_moves
+
+    # docs/model.md section 16's example: leg 5 never grounds, legs 0-4 carry and only one of
+    # them pulls back 10 u from the front of its stroke; the shares follow the moving footprints.
+    legs = nominal_capabilities(6)
+    legs[5] = replace(legs[5], max_down=10.0)
+    expected = {0: 0.103380, 1: 1.773734, 2: 1.743116, 3: 3.293846, 4: 3.199702}
+    for leg, body in expected.items():
+        word = 1 << (2 * leg + 1)
+        moved = [float(m) for m, _ in transit_moves([word], legs, rule="moving")]
+        assert abs(moved[0] - body) < 5e-7, (leg, moved)

@@ -15,6 +15,7 @@ fn both_versions(caps: &Capabilities) -> Vec<Model> {
         ModelVersion::V2,
         ModelVersion::V3,
         ModelVersion::V4,
+        ModelVersion::V5,
         ModelVersion::Paper,
     ]
     .into_iter()
@@ -525,6 +526,53 @@ fn version_4_weighs_each_carrying_foot_by_its_elastic_share() {
     // The bound is version 3's: the loads are a convex combination of the feet's travel.
     assert_eq!(v4.per_move_bound_ticks(), v3.per_move_bound_ticks());
     assert_eq!(v4.max_abs_move_ticks(), v3.max_abs_move_ticks());
+}
+
+/// Version 5 (docs/model.md, section 16): version 4 with every footprint where its stroke has
+/// carried it, so the shares follow the feet (the section's worked examples).
+#[test]
+fn version_5_moves_the_footprints_with_the_strokes() {
+    let version_5 = |caps: &Capabilities| {
+        let weights = Weights::of(ModelVersion::V5, caps.plan(), StabilityReading::Standard);
+        Model::with_weights(caps, weights).unwrap()
+    };
+    let six = Capabilities::defaults(BodyPlan::Six);
+    let word = |text: &str| Gait::parse(&format!("-1\n{text}\n")).unwrap().iterative()[0].0;
+    let (a, b) = (word("100101101001"), word("011010010110"));
+    let v5 = version_5(&six);
+    assert!((moves_fitness(&v5, &[a, a, b, b].repeat(25)) - 5.1).abs() < 1e-12);
+    assert!((moves_fitness(&v5, &[a, b].repeat(50)) - 0.1).abs() < 1e-12);
+    let jammed = six
+        .patched(
+            LegSelector::One(5),
+            &LegPatch {
+                max_down: Some(10.0),
+                ..LegPatch::default()
+            },
+        )
+        .unwrap();
+    let (v4, v5) = (version_4(&jammed), version_5(&jammed));
+    let pull_only = |leg: usize| 1u16 << (2 * leg + 1);
+    for (leg, body) in [
+        (0, 0.103380),
+        (1, 1.773734),
+        (2, 1.743116),
+        (3, 3.293846),
+        (4, 3.199702),
+    ] {
+        let moved = moves_fitness(&v5, &[pull_only(leg)]);
+        assert!((moved - body).abs() < 5e-7, "leg {leg}: {moved}");
+        assert_ne!(moved, moves_fitness(&v4, &[pull_only(leg)]), "leg {leg}");
+        let trace = v5.trace_sections(&[], &[Activation(pull_only(leg))], 1, 0);
+        assert_eq!(trace[0].carrying, [0b01_1111; 10]);
+    }
+    assert_eq!(v5.per_move_bound_ticks(), v4.per_move_bound_ticks());
+    // Memoised moves score as fresh ones: a second model, and the first again, agree.
+    let again = version_5(&jammed);
+    for leg in 0..5 {
+        let words = [pull_only(leg), pull_only((leg + 1) % 5)];
+        assert_eq!(moves_fitness(&again, &words), moves_fitness(&v5, &words));
+    }
 }
 
 /// Version 3 has no exact solution: the solver says why and bounds the optimum by the largest
