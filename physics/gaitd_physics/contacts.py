@@ -395,6 +395,12 @@ def _transit_move(
                 total += sum(loads.get(leg, 0) * t for leg, t in travel.items()) / len(sets)
             elif travel:
                 total += sum(travel.values()) / len(travel) / len(sets)
+            if rule == "moving" and loads is not None:
+                # Version 5's push: the carrying feet's load-weighted yaw push, right minus left.
+                turn += 2 * sum(
+                    loads.get(leg, 0) * t * (1 if leg % 2 == 0 else -1) for leg, t in travel.items()
+                )
+                continue
             sides = [[t for leg, t in travel.items() if leg % 2 == side] for side in (0, 1)]
             right, left = (sum(side) / len(side) if side else Fraction(0) for side in sides)
             turn += (right - left) / len(sets)

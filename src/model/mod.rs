@@ -972,13 +972,20 @@ impl Model {
     /// none), halved like the motion when the part's stance is unstable (version 2).
     fn move_turn(&self, before: &RobotState, applied: Activation) -> f64 {
         if let Some(transit) = &self.tables.transit {
-            let turn_840: i64 = self
-                .transit_tenths(transit, before, applied)
-                .iter()
-                .map(|t| t.turn_840)
-                .sum();
-            let per_unit = 840 * transit::TENTHS as i64 * QUANTA_PER_UNIT;
-            return turn_840 as f64 / per_unit as f64;
+            let tenths = self.transit_tenths(transit, before, applied);
+            let tenth_quanta_per_unit = (transit::TENTHS as i64 * QUANTA_PER_UNIT) as f64;
+            if transit.is_moving() {
+                // Version 5: the load-weighted yaw push, a report (no score depends on it), summed
+                // in floating point from each tenth's exact fraction.
+                return tenths
+                    .iter()
+                    .filter(|t| t.weighted_turn.1 != 0)
+                    .map(|t| t.weighted_turn.0 as f64 / t.weighted_turn.1 as f64)
+                    .sum::<f64>()
+                    / tenth_quanta_per_unit;
+            }
+            let turn_840: i64 = tenths.iter().map(|t| t.turn_840).sum();
+            return turn_840 as f64 / (840.0 * tenth_quanta_per_unit);
         }
         let (late, early) = self.part_sums(before, applied);
         let mut after = *before;

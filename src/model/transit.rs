@@ -685,6 +685,10 @@ pub(crate) struct TenthScore {
     pub forward_ticks: i64,
     pub turning_ticks: i64,
     pub turn_840: i64,
+    /// Version 5's turning push instead: `2 sum_j side_j w_j t_k,j` (side +1 right, -1 left; the
+    /// load-weighted yaw push of the carrying feet) in tenths of a quantum, as (numerator,
+    /// denominator); `(0, 0)` in the other versions.
+    pub weighted_turn: (i128, i128),
     pub carrying: u8,
 }
 
@@ -886,12 +890,26 @@ impl Transit {
             }
             None => (right_sum + left_sum) * self.forward_per_tenth_quantum[carriers],
         };
+        let weighted_turn = match (loaded, self.moving.is_some()) {
+            (Some(loads), true) => {
+                let numerator: i128 = (0..self.legs)
+                    .filter(|&leg| carrying >> leg & 1 == 1)
+                    .map(|leg| {
+                        let side = if leg.is_multiple_of(2) { 2 } else { -2 };
+                        side * travel[leg] as i128 * loads.shares[leg]
+                    })
+                    .sum();
+                (numerator, loads.den)
+            }
+            _ => (0, 0),
+        };
         TenthScore {
             forward_ticks,
             turning_ticks: (right_sum * self.side_per_tenth_quantum[right]
                 - left_sum * self.side_per_tenth_quantum[left])
                 .abs(),
             turn_840: mean_840(right_sum, right) - mean_840(left_sum, left),
+            weighted_turn,
             carrying,
         }
     }

@@ -505,6 +505,17 @@ def transit_move(
         m_right = exact_div(side_unit * sum(right), len(right)) if right else 0
         m_left = exact_div(side_unit * sum(left), len(left)) if left else 0
         ticks += forward - abs(m_right - m_left)
+        if model == "v5":
+            # Section 16: the load-weighted yaw push, 2 x sum of side x share x travel.
+            turn_8400 += (
+                2
+                * 840
+                * sum(
+                    shares.get(leg, 0) * t * (1 if leg % 2 == 0 else -1)
+                    for leg, t in travel.items()
+                )
+            )
+            continue
         if right:
             turn_8400 += sum(right) * (840 // len(right))
         if left:
