@@ -444,6 +444,54 @@ def transit(
     return {"in_sample": in_sample, "held_out": held_out}
 
 
+def rescore(bins: Binaries, repo: Path, log: Log, model: str) -> dict[str, Any]:
+    """gaitd's `model` ranked against physics on the gaits `--part transit` walked, without
+    walking them again: section 1's gaits (docs/reality/points.json) and every held-out robot's
+    `points` in docs/reality/judge-transit.json, each robot calibrated again (the same
+    measurement, so the same capabilities) and every gait scored by `gaitd evaluate --model`."""
+    saved = json.loads((repo / "docs/reality/judge-transit.json").read_text())
+
+    def figures(rows: list[dict[str, Any]]) -> dict[str, Any]:
+        top = _top_tenth(rows)
+        return {
+            "gaits": len(rows),
+            "all": _rho(rows, "model", "mm_s"),
+            "top": _rho(top, "model", "mm_s"),
+            "heading": _rho(rows, "turn", "heading_deg"),
+        }
+
+    def scored(gait: Gait, caps: str | None, point: dict[str, Any]) -> dict[str, Any]:
+        result = _evaluate(bins, gait, model, caps)
+        return {
+            "model": float(result["fitness"]),
+            "turn": float(result["turn"]),
+            "mm_s": point["mm_s"],
+            "heading_deg": point["heading_deg"],
+        }
+
+    in_sample = {}
+    for legs in (6, 8):
+        rows = [
+            scored(gait, None, {"mm_s": p["speed_m_s"] * 1000, "heading_deg": p["heading_deg"]})
+            for p, gait in section_one_gaits(repo, legs)
+        ]
+        in_sample[str(legs)] = figures(rows)
+        log(f"in sample, {legs} legs: {in_sample[str(legs)]}")
+    held_out = []
+    for index, robot in enumerate(saved["held_out"]):
+        use_variant(robot["changes"])
+        legs = robot["legs"]
+        measured = calibrate(legs, parse_damages(robot["damage"], legs))
+        caps = bins.work / f"rescore-{index}.toml"
+        caps.write_text(capability_toml(legs, measured))
+        rows = [scored(parse_json(json.dumps(p["gait"])), str(caps), p) for p in robot["points"]]
+        entry = {"legs": legs, "robot": robot["robot"], **figures(rows)}
+        held_out.append(entry)
+        log(f"held out: {entry}")
+    use_variant({})
+    return {"model": model, "in_sample": in_sample, "held_out": held_out}
+
+
 # The search under the transit-plane rule: population, children per generation, generations per
 # body plan (eight legs cost about three times as much per evaluation).
 TRANSIT_POPULATION = 24
@@ -943,6 +991,7 @@ def main(argv: list[str] | None = None) -> int:
             "v3",
             "v4",
             "v5",
+            "rescore",
             "v3-turning",
             "v3-ties",
             "damages",
@@ -957,6 +1006,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--random", type=int, default=30)
     parser.add_argument("--generations", type=int, default=3)
     parser.add_argument("--out", required=True)
+    parser.add_argument("--model", default="v5", help="the model `--part rescore` scores")
     args = parser.parse_args(argv)
     repo = Path(args.repo).resolve()
     if args.part == "v3-turning":
@@ -1008,6 +1058,8 @@ def main(argv: list[str] | None = None) -> int:
             value = transit(repo, physics, args.random, log, bins)
         elif args.part in ("v3", "v4", "v5"):
             value = transit_model(bins, repo, log, args.part)
+        elif args.part == "rescore":
+            value = rescore(bins, repo, log, args.model)
         else:
             value = _phase_rows(bins, physics)
         physics.close()

@@ -451,15 +451,7 @@ fn version_3_moves_with_the_feet_on_its_plane() {
     // A jammed-up leg 4 carries once the body tips back onto it: legs 2, 3, 5 lift, the front
     // pair stays down, leg 4 pulls back. Move 2 rests on legs 0, 1, 4, 5: leg 4's 10 u over
     // four feet, and on the right side (legs 0 and 4) a mean push of 5 u against 0 on the left.
-    let jammed = six
-        .patched(
-            LegSelector::One(4),
-            &LegPatch {
-                max_down: Some(10.0),
-                ..LegPatch::default()
-            },
-        )
-        .unwrap();
+    let jammed = jammed_up(&six, 4);
     let (v3_jammed, turning_jammed) = version_3(&jammed);
     let lift_2_3_5_pull_4 = word("000010100110");
     // The tripod's side means are equal in every tenth: a turning weight changes nothing.
@@ -477,6 +469,18 @@ fn version_3_moves_with_the_feet_on_its_plane() {
     let trace = turning_jammed.trace_sections(&[], &[Activation(lift_2_3_5_pull_4)], 2, 0);
     assert!((trace[1].asymmetry_deduction - 0.31).abs() < 1e-12);
     assert!((trace[1].score - 2.19).abs() < 1e-12);
+}
+
+/// `caps` with leg `leg` jammed up: it never reaches the ground (`max_down = 10`).
+fn jammed_up(caps: &Capabilities, leg: usize) -> Capabilities {
+    caps.patched(
+        LegSelector::One(leg),
+        &LegPatch {
+            max_down: Some(10.0),
+            ..LegPatch::default()
+        },
+    )
+    .unwrap()
 }
 
 fn version_4(caps: &Capabilities) -> Model {
@@ -499,15 +503,7 @@ fn version_4_weighs_each_carrying_foot_by_its_elastic_share() {
     // Rear-left leg 5 jammed up: the other five carry in every tenth, with shares 1/15, 1/5,
     // 1/6, 3/10 and 4/15 (legs 0-4). One of them pulls back 10 u; version 3 moves the body by
     // a fifth of it, version 4 by the foot's share.
-    let jammed = six
-        .patched(
-            LegSelector::One(5),
-            &LegPatch {
-                max_down: Some(10.0),
-                ..LegPatch::default()
-            },
-        )
-        .unwrap();
+    let jammed = jammed_up(&six, 5);
     let (v3, v4) = (version_3(&jammed).0, version_4(&jammed));
     let pull_only = |leg: usize| 1u16 << (2 * leg + 1);
     for (leg, share) in [
@@ -542,15 +538,7 @@ fn version_5_moves_the_footprints_with_the_strokes() {
     let v5 = version_5(&six);
     assert!((moves_fitness(&v5, &[a, a, b, b].repeat(25)) - 5.1).abs() < 1e-12);
     assert!((moves_fitness(&v5, &[a, b].repeat(50)) - 0.1).abs() < 1e-12);
-    let jammed = six
-        .patched(
-            LegSelector::One(5),
-            &LegPatch {
-                max_down: Some(10.0),
-                ..LegPatch::default()
-            },
-        )
-        .unwrap();
+    let jammed = jammed_up(&six, 5);
     let (v4, v5) = (version_4(&jammed), version_5(&jammed));
     let pull_only = |leg: usize| 1u16 << (2 * leg + 1);
     for (leg, body) in [
