@@ -330,9 +330,11 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
                     "v4",
                 ));
             }
-            // Version 5 (section 16, moving footprints) on the defaults and on uneven rates
-            // (backs at tenths' middles that are not whole quanta).
-            if [0, 5].contains(&index) {
+            // Version 5 (section 16, moving footprints) on uneven rates (backs at tenths'
+            // middles that are not whole quanta; the defaults are section 16's worked examples
+            // and a third of tests/physics.rs's random legs). One group: the literal Python
+            // reading recomputes every tenth's hull and shares at its footprints.
+            if index == 5 {
                 groups.push((
                     gait_paths.clone(),
                     capabilities_path.clone(),
