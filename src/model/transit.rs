@@ -1,6 +1,8 @@
 //! Model version 3's contacts (docs/model.md, section 14): which feet carry the body in each tenth
 //! of a move, from where every foot's wires have carried it by the middle of that tenth, in exact
-//! integer geometry; and the move's score from them.
+//! integer geometry; and the move's score from them (version 4: weighted by the feet's elastic
+//! shares, section 15; version 5: with the footprints where the strokes have carried them,
+//! section 16).
 //!
 //! The body is rigid and rests on the highest plane under its feet at the centre of gravity (the
 //! "transit plane"): a lifting or lowering foot is part way up, so it carries while it is the
@@ -11,9 +13,7 @@
 //! combination of heights, in 64 bits over a common denominator or in 128 bits with the
 //! denominators multiplied out, so ties are ties.
 
-use std::sync::OnceLock;
-
-use std::sync::RwLock;
+use std::sync::{OnceLock, RwLock};
 
 use rustc_hash::FxHashMap;
 
