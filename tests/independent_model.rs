@@ -332,11 +332,12 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
             }
             // Version 5 (section 16, moving footprints) on uneven rates (backs at tenths'
             // middles that are not whole quanta; the defaults are section 16's worked examples
-            // and a third of tests/physics.rs's random legs). One group: the literal Python
-            // reading recomputes every tenth's hull and shares at its footprints.
+            // and a third of tests/physics.rs's random legs), on the first 12 gaits: the literal
+            // Python reading recomputes every new tenth's hull and shares at its footprints, a
+            // hundred times version 4's cost.
             if index == 5 {
                 groups.push((
-                    gait_paths.clone(),
+                    gait_paths[..12].to_vec(),
                     capabilities_path.clone(),
                     moves,
                     "standard",
