@@ -122,6 +122,26 @@ impl Learner {
         matches!((ceiling, self.active_ticks), (Some(best), Some(active)) if active >= best)
     }
 
+    /// A gait judged `evaluation` on the current model replaces the active gait when it beats it
+    /// by more than `margin`, or by any amount when it scores the certificate's ceiling: the
+    /// margin is there against churn between near-equal gaits, and nothing can follow a gait
+    /// at the ceiling. Without that second clause a CGA gait at the optimum but within the
+    /// margin of the active gait was never published, and the daemon never certified.
+    fn replaces_active(&self, evaluation: &crate::model::Evaluation, margin: f64) -> bool {
+        let fitness = evaluation.fitness();
+        let at_ceiling = self.certificate.as_ref().is_some_and(|certificate| {
+            evaluation.total_ticks >= certificate.horizon_ceiling_ticks()
+        });
+        fitness > self.active_fitness + margin || (fitness > self.active_fitness && at_ceiling)
+    }
+
+    /// [`Learner::replaces_active`] for the engine's best individual. It is judged again only
+    /// when it beats the active gait at all, which is rare once the CGA has converged.
+    fn best_replaces_active(&self, margin: f64) -> bool {
+        let best = self.engine.best();
+        best.fitness > self.active_fitness && self.replaces_active(&self.judge(&best.gait), margin)
+    }
+
     /// Takes the solver's certificate of model version `version`, between two generations. A
     /// certificate of an older version is dropped. Its witness gaits join the population
     /// (`Engine::adopt`: in place of the worst individuals, no random number drawn), and the
@@ -181,7 +201,7 @@ impl Learner {
         let best = self.engine.best().fitness;
         let direct = unadopted.and_then(|gait| {
             let evaluation = self.judge(&gait);
-            (evaluation.fitness() > self.active_fitness + margin && evaluation.fitness() > best)
+            (self.replaces_active(&evaluation, margin) && evaluation.fitness() > best)
                 .then_some((gait, evaluation))
         });
         let publication = match direct {
@@ -214,8 +234,15 @@ impl Learner {
                 self.active = Some(published.clone());
                 Some(published)
             }
-            None if best > before && best > self.active_fitness + margin => {
-                Some(self.publish_best(now_unix_ns, GaitSource::Solver))
+            // The engine's best may have been held back by the margin before the offer (the CGA
+            // found it first): a certificate can make it replace the active gait all the same.
+            None if self.best_replaces_active(margin) => {
+                let source = if best > before {
+                    GaitSource::Solver
+                } else {
+                    GaitSource::Cga
+                };
+                Some(self.publish_best(now_unix_ns, source))
             }
             None => None,
         };
@@ -286,7 +313,8 @@ impl Learner {
         stop: &dyn Fn() -> bool,
     ) -> Option<(GenerationSummary, Option<PublishedGait>)> {
         let summary = self.engine.step_unless(stop)?;
-        let beats_active = summary.best_fitness > self.active_fitness + self.publish_margin;
+        let beats_active = summary.best_fitness > self.active_fitness
+            && self.best_replaces_active(self.publish_margin);
         let publication = (self.active.is_none() || beats_active)
             .then(|| self.publish_best(now_unix_ns, GaitSource::Cga));
         Some((summary, publication))
@@ -422,6 +450,90 @@ mod tests {
         .unwrap();
         let offered = learner.offer_interim(at_bound, 2, 3);
         assert_eq!(offered.publication.map(|p| p.fitness), Some(10.0));
+        assert!(learner.certified_optimal());
+    }
+
+    /// Regression (tests/daemon.rs, once its debug build ran faster): the CGA found the damaged
+    /// model's optimum before the solver did, but within the publish margin of the active gait,
+    /// so it was held back; the certificate's witness raised nothing, and nothing was published.
+    /// The daemon then never reported the gait certified.
+    #[test]
+    fn a_cga_gait_at_the_certified_optimum_replaces_the_active_gait_within_the_margin() {
+        let model = damaged();
+        let engine = Engine::new(
+            CgaSettings::improved(),
+            GuardLimits::default(),
+            model.clone(),
+            7,
+        );
+        // A margin wider than any improvement: only reaching the ceiling can publish.
+        let mut learner = Learner::new(engine, 1, None, 100.0, AdaptationPolicy::Continue);
+        learner.publish_if_none(0);
+        let certificate = certificate(&model);
+        let optimum = certificate.horizon_fitness();
+        let mut generations = 0;
+        while learner.engine().best().fitness < optimum {
+            assert_eq!(
+                learner.step(0).1,
+                None,
+                "the margin holds improvements back"
+            );
+            generations += 1;
+            assert!(generations < 5_000, "the CGA reaches the damaged optimum");
+        }
+        assert!(learner.active_fitness() < optimum);
+        assert!(!learner.certified_optimal());
+        let published = learner
+            .offer(certificate, 1, 9)
+            .publication
+            .expect("the CGA's gait at the optimum is published");
+        assert_eq!(published.source, GaitSource::Cga);
+        assert_eq!(published.fitness, optimum);
+        assert!(learner.certified_optimal());
+    }
+
+    /// The same on the learner's own step: with a bound as the certificate (model version 3, no
+    /// witness to publish), the CGA's first gait at the bound replaces the active gait although
+    /// it beats it by less than the margin.
+    #[test]
+    fn a_cga_gait_at_the_bound_is_published_by_the_step_within_the_margin() {
+        use crate::model::{ModelVersion, StabilityReading, Weights};
+        let v3 = Model::with_weights(
+            &Capabilities::defaults(BodyPlan::Six),
+            Weights::of(ModelVersion::V3, BodyPlan::Six, StabilityReading::Standard),
+        )
+        .unwrap();
+        let engine = Engine::new(
+            CgaSettings::improved(),
+            GuardLimits::default(),
+            v3.clone(),
+            8,
+        );
+        let mut learner = Learner::new(engine, 1, None, 100.0, AdaptationPolicy::Continue);
+        learner.publish_if_none(0);
+        let certificate = certificate(&v3);
+        let bound = certificate.horizon_fitness();
+        assert_eq!(
+            learner.offer(certificate, 1, 1).publication,
+            None,
+            "a bound has no witness"
+        );
+        let mut generations = 0;
+        let published = loop {
+            if let Some(published) = learner.step(0).1 {
+                break published;
+            }
+            generations += 1;
+            assert!(
+                generations < 5_000,
+                "the CGA reaches the bound on version 3"
+            );
+        };
+        assert_eq!(
+            published.fitness, bound,
+            "only a gait at the bound passes the margin"
+        );
+        assert_eq!(published.source, GaitSource::Cga);
         assert!(learner.certified_optimal());
     }
 
