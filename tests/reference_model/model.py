@@ -450,32 +450,33 @@ def elastic_shares(
     return None if best is None else best[1]
 
 
+# A pure function of its arguments, so it is memoised: a cyclic gait repeats its moves, and the
+# literal reading of sections 15 and 16 (a hull and a least-squares solve per tenth) is slow.
+@cache
 def transit_move(
-    caps: list[Leg],
-    up: list[int],
-    new_up: list[int],
-    back: list[int],
-    new_back: list[int],
+    caps: tuple[Leg, ...],
+    up: tuple[int, ...],
+    new_up: tuple[int, ...],
+    back: tuple[int, ...],
+    new_back: tuple[int, ...],
     turning_permille: int,
     model: str = "v3",
-) -> tuple[int, Fraction, list[int]]:
+) -> tuple[int, Fraction, tuple[int, ...]]:
     """Section 14 (section 15 for `v4`, 16 for `v5`): one move in tenths. Returns its ticks,
     its turning push (quanta) and the carrying leg mask of each tenth."""
     ticks = 0
     # The push difference in 1/8400 quanta (tenths of a quantum, side means times 840).
     turn_8400 = 0
     masks = []
-    key = tuple(caps)
+    key = caps
     if model == "v5":
-        footprints = [
-            moving_footprints(key, tuple(back), tuple(new_back), k) for k in range(10)
-        ]
+        footprints = [moving_footprints(key, back, new_back, k) for k in range(10)]
         tenths = [
-            carrying(tenth_heights(key, tuple(up), tuple(new_up), k), footprints[k])
+            carrying(tenth_heights(key, up, new_up, k), footprints[k])
             for k in range(10)
         ]
     else:
-        tenths = list(tenth_carrying(key, tuple(up), tuple(new_up)))
+        tenths = list(tenth_carrying(key, up, new_up))
     for k, on in enumerate(tenths):
         masks.append(sum(1 << leg for leg in on))
         if not on:
@@ -520,7 +521,7 @@ def transit_move(
             turn_8400 += sum(right) * (840 // len(right))
         if left:
             turn_8400 -= sum(left) * (840 // len(left))
-    return ticks, Fraction(turn_8400, 8400), masks
+    return ticks, Fraction(turn_8400, 8400), tuple(masks)
 
 
 def exact_div(numerator: int, denominator: int) -> int:
@@ -636,7 +637,13 @@ def evaluate(
         if model in ("v3", "v4", "v5"):
             # Sections 14 to 16: the move in tenths, from the positions before and after it.
             ticks, move_turn, carrying_masks = transit_move(
-                caps, up_before, up, back_before, back, turning_permille, model
+                tuple(caps),
+                tuple(up_before),
+                tuple(up),
+                tuple(back_before),
+                tuple(back),
+                turning_permille,
+                model,
             )
             balance = 0
         else:
@@ -677,7 +684,7 @@ def evaluate(
                 "score": ticks / (q * TICKS_PER_QUANTUM),
             }
             if carrying_masks is not None:
-                record["carrying"] = carrying_masks
+                record["carrying"] = list(carrying_masks)
             records.append(record)
     denominator = moves * TICKS_PER_QUANTUM * QUANTA_PER_UNIT
     # Python's int / int is the correctly rounded quotient, as is one IEEE-754 division of
