@@ -243,7 +243,7 @@ mod tests {
     use crate::model::MOVES_PER_EVALUATION;
 
     /// Model version 2 on six legs whose stroke takes one move (`max_back` 10): 4,096 states, so
-    /// a debug build certifies it in seconds (the defaults' 46,656 take minutes there).
+    /// a debug build certifies it in seconds (the defaults' 46,656 take about 15 s there).
     fn short_strokes() -> Model {
         let short = crate::capabilities::LegPatch {
             max_back: Some(10.0),

@@ -356,7 +356,7 @@ mod tests {
     use crate::model::optimum::OptimumLimits;
 
     // The paper's model: a debug build certifies it in a fraction of a second (version 2's
-    // six-legged defaults take minutes there), and taking a certificate does not depend on the
+    // six-legged defaults take about 15 s there), and taking a certificate does not depend on the
     // model version.
     fn healthy() -> Model {
         Model::paper(&Capabilities::defaults(BodyPlan::Six)).unwrap()

@@ -461,7 +461,7 @@ fn wait_status(daemon: &Daemon, within: Duration, ready: impl Fn(&Value) -> bool
 }
 
 /// The anytime machinery on the paper's model, whose six-legged optimum a debug build solves in
-/// about a second; model version 2's takes minutes there (docs/anytime.md measures it in release).
+/// about a second; model version 2's takes about 15 s there (docs/anytime.md measures it in release).
 const PAPER_MODEL: &str = "[robot]\nmodel = \"paper\"\n";
 
 #[test]
@@ -516,7 +516,7 @@ fn the_solver_certifies_the_gait_the_learner_idles_a_damage_is_certified_and_a_r
     );
 }
 
-/// Model version 2 at the six-legged defaults takes minutes to certify in a debug build (46,656
+/// Model version 2 at the six-legged defaults takes about 15 s to certify in a debug build (46,656
 /// states): long enough to read the bounds the status carries while the solver works.
 #[test]
 fn while_solving_the_status_carries_bounds_from_the_layers_so_far() {

@@ -63,7 +63,7 @@ fn out_directory_gets_the_gait_snapshots_and_curve() {
             "16",
         ])
         // A given reference: the default one is the model's certified optimum, which version 2's
-        // six legs take a minute to solve in a debug build.
+        // six legs take about 15 s to solve in a debug build.
         .args(["--reference", "5.0"])
         .args(["--runs", "2", "--no-dfs", "--out"])
         .arg(&out)
@@ -104,7 +104,7 @@ fn bad_flags_are_refused_with_the_value() {
 #[test]
 fn seed_optimum_puts_the_certified_witness_in_the_initial_population() {
     // The paper's model: a debug build solves its optimum in about a second, version 2's in
-    // minutes; seeding does not depend on the model.
+    // about 15 s; seeding does not depend on the model.
     let common = [
         "--model",
         "paper",
