@@ -580,8 +580,7 @@ impl Model {
             ModelVersion::V5 => Some(transit::Carriers::Moving),
             ModelVersion::V2 | ModelVersion::Paper => None,
         };
-        let transit_version = carriers.is_some();
-        let transit = transit_version.then(|| {
+        let transit = carriers.map(|carriers| {
             let rates: Vec<(i64, i64, i64)> = capabilities
                 .legs()
                 .iter()
@@ -599,7 +598,7 @@ impl Model {
                 &horizontal,
                 &rates,
                 weights.asymmetry_permille,
-                carriers.expect("a transit version"),
+                carriers,
             )
         });
         let mut model = Model {
