@@ -384,13 +384,13 @@ mod tests {
     }
 
     fn learner(seed: u64) -> Learner {
-        let engine = Engine::new(
-            CgaSettings::improved(),
-            GuardLimits::default(),
-            healthy(),
-            seed,
-        );
-        Learner::new(engine, 1, None, 0.01, AdaptationPolicy::Continue)
+        learner_on(healthy(), seed, 0.01)
+    }
+
+    /// A learner on `model` with no active gait yet.
+    fn learner_on(model: Model, seed: u64, publish_margin: f64) -> Learner {
+        let engine = Engine::new(CgaSettings::improved(), GuardLimits::default(), model, seed);
+        Learner::new(engine, 1, None, publish_margin, AdaptationPolicy::Continue)
     }
 
     #[test]
@@ -460,14 +460,8 @@ mod tests {
     #[test]
     fn a_cga_gait_at_the_certified_optimum_replaces_the_active_gait_within_the_margin() {
         let model = damaged();
-        let engine = Engine::new(
-            CgaSettings::improved(),
-            GuardLimits::default(),
-            model.clone(),
-            7,
-        );
         // A margin wider than any improvement: only reaching the ceiling can publish.
-        let mut learner = Learner::new(engine, 1, None, 100.0, AdaptationPolicy::Continue);
+        let mut learner = learner_on(model.clone(), 7, 100.0);
         learner.publish_if_none(0);
         let certificate = certificate(&model);
         let optimum = certificate.horizon_fitness();
@@ -503,13 +497,7 @@ mod tests {
             Weights::of(ModelVersion::V3, BodyPlan::Six, StabilityReading::Standard),
         )
         .unwrap();
-        let engine = Engine::new(
-            CgaSettings::improved(),
-            GuardLimits::default(),
-            v3.clone(),
-            8,
-        );
-        let mut learner = Learner::new(engine, 1, None, 100.0, AdaptationPolicy::Continue);
+        let mut learner = learner_on(v3.clone(), 8, 100.0);
         learner.publish_if_none(0);
         let certificate = certificate(&v3);
         let bound = certificate.horizon_fitness();
