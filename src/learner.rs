@@ -135,11 +135,25 @@ impl Learner {
         fitness > self.active_fitness + margin || (fitness > self.active_fitness && at_ceiling)
     }
 
-    /// [`Learner::replaces_active`] for the engine's best individual. It is judged again only
-    /// when it beats the active gait at all, which is rare once the CGA has converged.
+    /// [`Learner::replaces_active`] for the engine's best individual. The engine may hold a best
+    /// just above the active gait for as long as it runs, so the best is judged again (a clone
+    /// and an evaluation) only when its fitness could be the ceiling's: the conversion from
+    /// ticks to fitness is monotone, so a fitness below the ceiling's is below it in ticks too.
     fn best_replaces_active(&self, margin: f64) -> bool {
-        let best = self.engine.best();
-        best.fitness > self.active_fitness && self.replaces_active(&self.judge(&best.gait), margin)
+        let fitness = self.engine.best_fitness();
+        if fitness > self.active_fitness + margin {
+            return true;
+        }
+        let Some(certificate) = &self.certificate else {
+            return false;
+        };
+        let ceiling = crate::model::Evaluation {
+            moves: self.engine.settings().moves,
+            total_ticks: certificate.horizon_ceiling_ticks(),
+        };
+        fitness > self.active_fitness
+            && fitness >= ceiling.fitness()
+            && self.replaces_active(&self.judge(&self.engine.best().gait), margin)
     }
 
     /// Takes the solver's certificate of model version `version`, between two generations. A
@@ -313,8 +327,7 @@ impl Learner {
         stop: &dyn Fn() -> bool,
     ) -> Option<(GenerationSummary, Option<PublishedGait>)> {
         let summary = self.engine.step_unless(stop)?;
-        let beats_active = summary.best_fitness > self.active_fitness
-            && self.best_replaces_active(self.publish_margin);
+        let beats_active = self.best_replaces_active(self.publish_margin);
         let publication = (self.active.is_none() || beats_active)
             .then(|| self.publish_best(now_unix_ns, GaitSource::Cga));
         Some((summary, publication))

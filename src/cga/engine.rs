@@ -407,6 +407,11 @@ impl Engine {
             .collect()
     }
 
+    /// The best individual's fitness in u per move, without copying its gait.
+    pub fn best_fitness(&self) -> f64 {
+        self.to_units(self.best.fitness)
+    }
+
     pub fn best(&self) -> BestGait {
         BestGait {
             gait: self.best.gait.clone(),
