@@ -147,12 +147,8 @@ impl Learner {
         let Some(certificate) = &self.certificate else {
             return false;
         };
-        let ceiling = crate::model::Evaluation {
-            moves: self.engine.settings().moves,
-            total_ticks: certificate.horizon_ceiling_ticks(),
-        };
         fitness > self.active_fitness
-            && fitness >= ceiling.fitness()
+            && fitness >= certificate.horizon_fitness()
             && self.replaces_active(&self.judge(&self.engine.best().gait), margin)
     }
 
@@ -202,7 +198,7 @@ impl Learner {
         margin: f64,
         now_unix_ns: u64,
     ) -> Offered {
-        let before = self.engine.best().fitness;
+        let before = self.engine.best_fitness();
         let mut adopted = 0;
         let mut unadopted = None;
         for (index, gait) in gaits.iter().enumerate() {
@@ -212,7 +208,7 @@ impl Learner {
                 unadopted = Some(gait.clone());
             }
         }
-        let best = self.engine.best().fitness;
+        let best = self.engine.best_fitness();
         let direct = unadopted.and_then(|gait| {
             let evaluation = self.judge(&gait);
             (self.replaces_active(&evaluation, margin) && evaluation.fitness() > best)
@@ -375,6 +371,16 @@ mod tests {
         Model::paper(&Capabilities::defaults(BodyPlan::Six)).unwrap()
     }
 
+    /// Model version 3 at the six-legged defaults: the solver only bounds it (10 u per move).
+    fn version_3() -> Model {
+        use crate::model::{ModelVersion, StabilityReading, Weights};
+        Model::with_weights(
+            &Capabilities::defaults(BodyPlan::Six),
+            Weights::of(ModelVersion::V3, BodyPlan::Six, StabilityReading::Standard),
+        )
+        .unwrap()
+    }
+
     fn damaged() -> Model {
         let caps = Capabilities::defaults(BodyPlan::Six)
             .patched(
@@ -437,12 +443,7 @@ mod tests {
     /// is as optimal as an exact optimum's witness: the learner may idle.
     #[test]
     fn a_gait_that_reaches_the_bound_is_certified_too() {
-        use crate::model::{ModelVersion, StabilityReading, Weights};
-        let v3 = Model::with_weights(
-            &Capabilities::defaults(BodyPlan::Six),
-            Weights::of(ModelVersion::V3, BodyPlan::Six, StabilityReading::Standard),
-        )
-        .unwrap();
+        let v3 = version_3();
         let mut learner = learner(6);
         learner.publish_if_none(0);
         learner.change_model(v3.clone(), 2, 1).unwrap();
@@ -479,7 +480,7 @@ mod tests {
         let certificate = certificate(&model);
         let optimum = certificate.horizon_fitness();
         let mut generations = 0;
-        while learner.engine().best().fitness < optimum {
+        while learner.engine().best_fitness() < optimum {
             assert_eq!(
                 learner.step(0).1,
                 None,
@@ -504,12 +505,7 @@ mod tests {
     /// it beats it by less than the margin.
     #[test]
     fn a_cga_gait_at_the_bound_is_published_by_the_step_within_the_margin() {
-        use crate::model::{ModelVersion, StabilityReading, Weights};
-        let v3 = Model::with_weights(
-            &Capabilities::defaults(BodyPlan::Six),
-            Weights::of(ModelVersion::V3, BodyPlan::Six, StabilityReading::Standard),
-        )
-        .unwrap();
+        let v3 = version_3();
         let mut learner = learner_on(v3.clone(), 8, 100.0);
         learner.publish_if_none(0);
         let certificate = certificate(&v3);

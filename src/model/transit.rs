@@ -587,16 +587,16 @@ impl Clone for Moving {
 }
 
 /// The stride of each leg's digit in a mixed-radix index whose digit `leg` counts
-/// `radices[leg]` values, lowest leg first; saturating, as the products only size tables and
-/// caches that are refused or bounded when too large.
-fn digit_strides(radices: impl Iterator<Item = usize>) -> [usize; MAX_LEGS] {
+/// `radices[leg]` values, lowest leg first, and the number of indices; saturating, as the
+/// products only size tables and caches that are refused or bounded when too large.
+fn digit_strides(radices: impl Iterator<Item = usize>) -> ([usize; MAX_LEGS], usize) {
     let mut stride = [0usize; MAX_LEGS];
     let mut product = 1usize;
     for (leg, radix) in radices.enumerate() {
         stride[leg] = product;
         product = product.saturating_mul(radix);
     }
-    stride
+    (stride, product)
 }
 
 impl Moving {
@@ -605,7 +605,7 @@ impl Moving {
         let backs: Vec<_> = (0..legs)
             .map(|leg| leg_back_middles(&horizontal[leg], rates[leg].1))
             .collect();
-        let stride = digit_strides(backs.iter().map(Vec::len));
+        let (stride, _) = digit_strides(backs.iter().map(Vec::len));
         // y in u = y_half x num / den + (RELAXED_AHEAD - back); over 20 000 den (twentieths of a
         // quantum, the backs' unit) every footprint is a whole number.
         let (num, den) = half_unit_along(plan);
@@ -716,10 +716,7 @@ impl Transit {
         let travel: Vec<_> = (0..legs)
             .map(|leg| leg_travel(&horizontal[leg], rates[leg].1))
             .collect();
-        let stride = digit_strides(heights.iter().map(Vec::len));
-        let combinations = heights
-            .iter()
-            .fold(1usize, |product, leg| product.saturating_mul(leg.len()));
+        let (stride, combinations) = digit_strides(heights.iter().map(Vec::len));
         let geometry = Geometry::of(plan);
         let mut forward_per_tenth_quantum = [0i64; MAX_LEGS + 1];
         let mut side_per_tenth_quantum = [0i64; MAX_LEGS + 1];

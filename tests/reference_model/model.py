@@ -468,15 +468,14 @@ def transit_move(
     # The push difference in 1/8400 quanta (tenths of a quantum, side means times 840).
     turn_8400 = 0
     masks = []
-    key = caps
     if model == "v5":
-        footprints = [moving_footprints(key, back, new_back, k) for k in range(10)]
+        footprints = [moving_footprints(caps, back, new_back, k) for k in range(10)]
         tenths = [
-            carrying(tenth_heights(key, up, new_up, k), footprints[k])
+            carrying(tenth_heights(caps, up, new_up, k), footprints[k])
             for k in range(10)
         ]
     else:
-        tenths = list(tenth_carrying(key, up, new_up))
+        tenths = list(tenth_carrying(caps, up, new_up))
     for k, on in enumerate(tenths):
         masks.append(sum(1 << leg for leg in on))
         if not on:
