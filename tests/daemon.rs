@@ -628,7 +628,18 @@ fn on_model_versions_3_and_4_a_gait_at_the_bound_is_certified_and_the_learner_id
 /// tens of times slower than release, so this waits for generations, not for the bound.)
 #[test]
 fn on_model_version_5_the_daemon_reports_the_bound_and_learns() {
-    let daemon = Daemon::start("v5", "[robot]\nmodel = \"v5\"\n");
+    reports_the_bound_and_learns("v5");
+}
+
+/// Model version 6 (docs/model.md section 17) too: its factor never raises a score, so version
+/// 5's per-move bound still holds.
+#[test]
+fn on_model_version_6_the_daemon_reports_the_bound_and_learns() {
+    reports_the_bound_and_learns("v6");
+}
+
+fn reports_the_bound_and_learns(model: &str) {
+    let daemon = Daemon::start(model, &format!("[robot]\nmodel = \"{model}\"\n"));
     let first = wait_status(&daemon, Duration::from_secs(60), |s| {
         s["active_gait_fitness"].as_f64().is_some()
     });

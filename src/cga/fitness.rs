@@ -10,7 +10,7 @@ use super::convert::{Expression, Phenotype};
 use crate::activation::Activation;
 use crate::gait::{Gait, GaitError, MAX_SECTION_LEN};
 use crate::guard::{ActuatorGuard, GuardLimits, longest_hold};
-use crate::model::{Evaluation, Model};
+use crate::model::{Evaluation, Model, Tally};
 use rustc_hash::FxHashMap;
 
 /// Whether some actuator is contracted in more than `limit` consecutive activations among the
@@ -304,7 +304,7 @@ pub fn evaluate_guarded(model: &Model, play: Play<'_>, limits: &GuardLimits) -> 
     let mut guard = ActuatorGuard::new(*limits);
     let mut state = model.initial_state();
     let mut stance = model.initial_stance();
-    let mut total = 0i64;
+    let mut total = Tally::default();
     let mut done = 0u32;
     for &requested in start
         .iter()
@@ -313,13 +313,10 @@ pub fn evaluate_guarded(model: &Model, play: Play<'_>, limits: &GuardLimits) -> 
     {
         let inhibited = model.apply_inhibitors(requested, stance, inhibitor_bits);
         let (guarded, _) = guard.apply(inhibited);
-        total += model.step(&mut state, &mut stance, guarded, 0);
+        total += model.step_tally(&mut state, &mut stance, guarded, 0);
         done += 1;
     }
-    Evaluation {
-        moves: done,
-        total_ticks: total,
-    }
+    model.evaluation(done, total)
 }
 
 /// `evaluate_guarded` (inhibitors, then the guard, then the model), with repeated cycles
@@ -354,7 +351,7 @@ fn guarded_ticks_with(
         state: crate::model::RobotState,
         guard: SlicedGuard,
         t: u64,
-        total: i64,
+        total: Tally,
         /// AND of the inputs of the pass that starts here (actuators contracted throughout it).
         pass_held: u16,
     }
@@ -362,19 +359,16 @@ fn guarded_ticks_with(
     let mut state = model.initial_state();
     let mut stance = model.initial_stance();
     let moves = moves as u64;
-    let mut total = 0i64;
+    let mut total = Tally::default();
     let mut t = 0u64;
     for &requested in start.iter().take(moves as usize) {
         let input = model.apply_inhibitors(requested, stance, inhibitor_bits).0;
         let word = guard.apply(input);
-        total += model.step(&mut state, &mut stance, Activation(word), 0);
+        total += model.step_tally(&mut state, &mut stance, Activation(word), 0);
         t += 1;
     }
     if iterative.is_empty() {
-        return Evaluation {
-            moves: t as u32,
-            total_ticks: total,
-        };
+        return model.evaluation(t as u32, total);
     }
     let period = iterative.len() as u64;
     let mut boundaries: Vec<Boundary> = Vec::with_capacity(8);
@@ -403,7 +397,7 @@ fn guarded_ticks_with(
                 .min(moves);
             let cycles = horizon.saturating_sub(t) / cycle;
             if cycles > 0 {
-                total += cycles as i64 * (total - b.total);
+                total += (total - b.total) * cycles as i64;
                 t += cycles * cycle;
                 for bit in 0..crate::guard::ACTUATORS {
                     if held_through >> bit & 1 == 1 {
@@ -434,7 +428,7 @@ fn guarded_ticks_with(
             pass_held &= input;
             let word = guard.apply(input);
             relaxed_any |= input ^ word;
-            total += model.step(&mut state, &mut stance, Activation(word), 0);
+            total += model.step_tally(&mut state, &mut stance, Activation(word), 0);
             t += 1;
         }
         if relaxed_any != 0 {
@@ -447,10 +441,7 @@ fn guarded_ticks_with(
             unrecorded_held &= pass_held;
         }
     }
-    Evaluation {
-        moves: t as u32,
-        total_ticks: total,
-    }
+    model.evaluation(t as u32, total)
 }
 
 /// Most phenotypes the evaluator remembers; the memory is dropped when full.

@@ -53,6 +53,9 @@ pub enum ModelVersion {
     /// Model version 5: version 4 with every footprint where its stroke has carried it along the
     /// body (docs/model.md section 16), for the carrying feet and their shares alike.
     V5,
+    /// Model version 6: version 5 scored by the travel along the initial heading: the evaluation's
+    /// total times a rational form of `sin θ / θ` of its predicted turn (docs/model.md section 17).
+    V6,
     /// The model of Parker et al. as docs/model.md states it for the paper (model version 1):
     /// vertical movement before horizontal, an unstable stance scores exactly 0.
     Paper,
@@ -65,6 +68,7 @@ impl ModelVersion {
             ModelVersion::V3 => "v3",
             ModelVersion::V4 => "v4",
             ModelVersion::V5 => "v5",
+            ModelVersion::V6 => "v6",
             ModelVersion::Paper => "paper",
         }
     }
@@ -84,9 +88,10 @@ impl std::str::FromStr for ModelVersion {
             "v3" => Ok(ModelVersion::V3),
             "v4" => Ok(ModelVersion::V4),
             "v5" => Ok(ModelVersion::V5),
+            "v6" => Ok(ModelVersion::V6),
             "paper" => Ok(ModelVersion::Paper),
             other => Err(format!(
-                "model {other:?}, expected \"v2\", \"v3\", \"v4\", \"v5\" or \"paper\""
+                "model {other:?}, expected \"v2\", \"v3\", \"v4\", \"v5\", \"v6\" or \"paper\""
             )),
         }
     }
@@ -171,7 +176,11 @@ impl Weights {
     pub const fn of(version: ModelVersion, plan: BodyPlan, reading: StabilityReading) -> Weights {
         let mut weights = match version {
             ModelVersion::Paper => Weights::paper(plan),
-            ModelVersion::V2 | ModelVersion::V3 | ModelVersion::V4 | ModelVersion::V5 => Weights {
+            ModelVersion::V2
+            | ModelVersion::V3
+            | ModelVersion::V4
+            | ModelVersion::V5
+            | ModelVersion::V6 => Weights {
                 version,
                 bank_milli: 0,
                 pitch_milli: 0,
@@ -179,7 +188,7 @@ impl Weights {
                 asymmetry_permille: match version {
                     // docs/reality.md ("Model version 3 in gaitd"): any such deduction lowered
                     // the ranking against physics, so version 3 scores the travel alone.
-                    ModelVersion::V3 | ModelVersion::V4 | ModelVersion::V5 => 0,
+                    ModelVersion::V3 | ModelVersion::V4 | ModelVersion::V5 | ModelVersion::V6 => 0,
                     _ => V2_TURNING_PERMILLE,
                 },
                 missing_extreme_milli: 0,
@@ -245,7 +254,7 @@ fn part_multipliers(weights: Weights, s: &StanceInfo) -> StanceScore {
     let (grounded, right, left) = (s.grounded as i64, s.right as i64, s.left as i64);
     let share = match (s.stable, weights.version) {
         // Version 3 scores moves from its contact planes (`transit`), not from the stance.
-        (_, ModelVersion::V3 | ModelVersion::V4 | ModelVersion::V5) => {
+        (_, ModelVersion::V3 | ModelVersion::V4 | ModelVersion::V5 | ModelVersion::V6) => {
             return StanceScore::default();
         }
         (true, _) => 1,
@@ -337,6 +346,93 @@ impl Evaluation {
     }
 }
 
+/// A run's raw sums, in ticks: its moves' scores and their turning push (versions 5 and 6; 0 in
+/// the others). Version 6's evaluation is a function of both sums, not the sum of its moves'
+/// scores ([`Model::evaluation`]), so every path that plays moves adds tallies.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Tally {
+    pub ticks: i64,
+    pub turn_ticks: i64,
+}
+
+impl std::ops::Add for Tally {
+    type Output = Tally;
+    fn add(self, other: Tally) -> Tally {
+        Tally {
+            ticks: self.ticks + other.ticks,
+            turn_ticks: self.turn_ticks + other.turn_ticks,
+        }
+    }
+}
+
+impl std::ops::AddAssign for Tally {
+    fn add_assign(&mut self, other: Tally) {
+        *self = *self + other;
+    }
+}
+
+impl std::ops::Sub for Tally {
+    type Output = Tally;
+    fn sub(self, other: Tally) -> Tally {
+        Tally {
+            ticks: self.ticks - other.ticks,
+            turn_ticks: self.turn_ticks - other.turn_ticks,
+        }
+    }
+}
+
+impl std::ops::Mul<i64> for Tally {
+    type Output = Tally;
+    /// The tally of `repeats` repetitions of a run (cycles skipped by multiplication).
+    fn mul(self, repeats: i64) -> Tally {
+        Tally {
+            ticks: self.ticks * repeats,
+            turn_ticks: self.turn_ticks * repeats,
+        }
+    }
+}
+
+impl std::iter::Sum for Tally {
+    fn sum<I: Iterator<Item = Tally>>(tallies: I) -> Tally {
+        tallies.fold(Tally::default(), |sum, tally| sum + tally)
+    }
+}
+
+/// Version 6's track width `W`, in ticks: the feet of the two sides 700/3 u (70 mm) apart, Mills's
+/// Stiquito "70 mm wide over the legs" (docs/model.md section 17). A push difference of `W` ticks
+/// turns the robot by one radian.
+pub const TRACK_WIDTH_TICKS: i64 = 196_000_000_000;
+
+/// One in the fixed point of [`straightness_factor`]: `2^40`.
+pub const STRAIGHT_ONE: i128 = 1 << 40;
+
+/// Version 6's factor for an evaluation that turned by `turn_ticks`, in units of `2^-40`: the Padé
+/// form `(60 W^2 - 7 T^2) / (60 W^2 + 3 T^2)` of `sin θ / θ` (θ = T / W), rounded half up, held at
+/// 0 where it would go negative (θ beyond 2.93 rad). Exactly [`STRAIGHT_ONE`] at `T = 0`.
+pub fn straightness_factor(turn_ticks: i64) -> i128 {
+    let width = TRACK_WIDTH_TICKS as i128;
+    let turn = turn_ticks as i128;
+    // Past 3 W the numerator is negative anyway; the test keeps T^2 far inside 128 bits.
+    if turn.abs() >= 3 * width {
+        return 0;
+    }
+    let (width2, turn2) = (width * width, turn * turn);
+    let numerator = 60 * width2 - 7 * turn2;
+    if numerator <= 0 {
+        return 0;
+    }
+    let denominator = 60 * width2 + 3 * turn2;
+    (2 * STRAIGHT_ONE * numerator + denominator) / (2 * denominator)
+}
+
+/// Version 6's total: the moves' summed score times [`straightness_factor`] of their summed turn,
+/// rounded half away from zero to whole ticks.
+pub fn straightened_ticks(tally: Tally) -> i64 {
+    let product = tally.ticks as i128 * straightness_factor(tally.turn_ticks);
+    let magnitude = (2 * product.abs() + STRAIGHT_ONE) / (2 * STRAIGHT_ONE);
+    (product.signum() * magnitude) as i64
+}
+
 /// The start section once, then the iterative section until `moves`, with `run` playing a
 /// sequence from a state and returning its score. Once the state at the start of an iterative pass
 /// repeats, the rest is whole repetitions of the same passes, added by multiplication; Brent's
@@ -348,17 +444,14 @@ fn evaluate_with<S: Copy + PartialEq>(
     iterative: &[Activation],
     moves: u32,
     state: &mut S,
-    mut run: impl FnMut(&mut S, &[Activation]) -> i64,
-) -> Evaluation {
+    mut run: impl FnMut(&mut S, &[Activation]) -> Tally,
+) -> (u32, Tally) {
     let moves_total = moves as usize;
     let head = start.len().min(moves_total);
     let mut total = run(state, &start[..head]);
     let mut done = head;
     if done == moves_total || iterative.is_empty() {
-        return Evaluation {
-            moves: done as u32,
-            total_ticks: total,
-        };
+        return (done as u32, total);
     }
     let (mut checkpoint, mut checkpoint_done, mut checkpoint_total) = (*state, done, total);
     let (mut power, mut passes) = (1usize, 0usize);
@@ -369,9 +462,9 @@ fn evaluate_with<S: Copy + PartialEq>(
         passes += 1;
         if done < moves_total && *state == checkpoint {
             let period_moves = done - checkpoint_done;
-            let period_ticks = total - checkpoint_total;
+            let period = total - checkpoint_total;
             let repeats = (moves_total - done) / period_moves;
-            total += repeats as i64 * period_ticks;
+            total += period * repeats as i64;
             done += repeats * period_moves;
             while done < moves_total {
                 let n = iterative.len().min(moves_total - done);
@@ -386,10 +479,7 @@ fn evaluate_with<S: Copy + PartialEq>(
             passes = 0;
         }
     }
-    Evaluation {
-        moves: moves_total as u32,
-        total_ticks: total,
-    }
+    (moves_total as u32, total)
 }
 
 /// Ticks to model units.
@@ -577,7 +667,7 @@ impl Model {
         let carriers = match weights.version {
             ModelVersion::V3 => Some(transit::Carriers::Mean),
             ModelVersion::V4 => Some(transit::Carriers::Elastic),
-            ModelVersion::V5 => Some(transit::Carriers::Moving),
+            ModelVersion::V5 | ModelVersion::V6 => Some(transit::Carriers::Moving),
             ModelVersion::V2 | ModelVersion::Paper => None,
         };
         let transit = carriers.map(|carriers| {
@@ -735,15 +825,31 @@ impl Model {
         activation: Activation,
         inhibitor_bits: u16,
     ) -> i64 {
+        self.step_tally(state, stance, activation, inhibitor_bits)
+            .ticks
+    }
+
+    /// [`Model::step`] with the move's turning push in ticks beside its score (versions 5 and 6;
+    /// 0 in the others): what an evaluation adds up.
+    pub fn step_tally(
+        &self,
+        state: &mut RobotState,
+        stance: &mut u16,
+        activation: Activation,
+        inhibitor_bits: u16,
+    ) -> Tally {
         let word = self.apply_inhibitors(activation, *stance, inhibitor_bits);
         if let Some(transit) = &self.tables.transit {
-            let score = self
+            let tally = self
                 .transit_tenths(transit, state, word)
                 .iter()
-                .map(|tenth| tenth.forward_ticks - tenth.turning_ticks)
+                .map(|tenth| Tally {
+                    ticks: tenth.forward_ticks - tenth.turning_ticks,
+                    turn_ticks: tenth.turn_ticks,
+                })
                 .sum();
             self.advance(state, stance, word);
-            return score;
+            return tally;
         }
         let mut new_stance = 0u16;
         let (mut right_sum, mut left_sum) = (0i64, 0i64);
@@ -765,7 +871,7 @@ impl Model {
         let before = std::mem::replace(stance, new_stance);
         // The paper's unstable stance has all multipliers zero, so it scores exactly 0; its early
         // part is always 0.
-        kernel::score_ticks(
+        let ticks = kernel::score_ticks(
             &self.tables.stance_scores[new_stance as usize],
             right_sum,
             left_sum,
@@ -773,7 +879,21 @@ impl Model {
             &self.tables.early_scores[before as usize],
             early_right,
             early_left,
-        )
+        );
+        Tally {
+            ticks,
+            turn_ticks: 0,
+        }
+    }
+
+    /// The evaluation of a run of `moves` moves that added up to `tally`: its summed score, or in
+    /// version 6 that score straightened by the run's turn (docs/model.md section 17).
+    pub fn evaluation(&self, moves: u32, tally: Tally) -> Evaluation {
+        let total_ticks = match self.weights.version {
+            ModelVersion::V6 => straightened_ticks(tally),
+            _ => tally.ticks,
+        };
+        Evaluation { moves, total_ticks }
     }
 
     /// Moves every leg by the applied activation, without scoring (version 3 scores from the
@@ -826,10 +946,10 @@ impl Model {
         stance: &mut u16,
         sequence: &[Activation],
         inhibitor_bits: u16,
-    ) -> i64 {
+    ) -> Tally {
         sequence
             .iter()
-            .map(|&a| self.step(state, stance, a, inhibitor_bits))
+            .map(|&a| self.step_tally(state, stance, a, inhibitor_bits))
             .sum()
     }
 
@@ -847,11 +967,15 @@ impl Model {
         neighbour_inhibitors: u16,
     ) -> Evaluation {
         let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
-        match &self.kernel {
+        let (done, tally) = match &self.kernel {
             Some(kernel) => {
                 let mut state = kernel.initial();
                 evaluate_with(start, iterative, moves, &mut state, |state, sequence| {
-                    kernel.run(self.tables.plan, state, sequence, inhibitor_bits)
+                    Tally {
+                        ticks: kernel.run(self.tables.plan, state, sequence, inhibitor_bits),
+                        // The kernel serves only models without a turning push (no transit).
+                        turn_ticks: 0,
+                    }
                 })
             }
             None => {
@@ -860,7 +984,8 @@ impl Model {
                     self.run_reference(&mut state.0, &mut state.1, sequence, inhibitor_bits)
                 })
             }
-        }
+        };
+        self.evaluation(done, tally)
     }
 
     /// The same evaluation, move by move with no shortcuts: the reference the fast path must match.
@@ -874,20 +999,17 @@ impl Model {
         let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
         let mut state = self.tables.initial;
         let mut stance = self.tables.initial_stance;
-        let mut total = 0i64;
+        let mut total = Tally::default();
         let mut done = 0u32;
         for activation in start
             .iter()
             .chain(iterative.iter().cycle())
             .take(moves as usize)
         {
-            total += self.step(&mut state, &mut stance, *activation, inhibitor_bits);
+            total += self.step_tally(&mut state, &mut stance, *activation, inhibitor_bits);
             done += 1;
         }
-        Evaluation {
-            moves: done,
-            total_ticks: total,
-        }
+        self.evaluation(done, total)
     }
 
     /// Every move in detail (the `--trace` of `gaitd evaluate` and the worked examples).
@@ -973,6 +1095,11 @@ impl Model {
         if let Some(transit) = &self.tables.transit {
             let tenths = self.transit_tenths(transit, before, applied);
             let tenth_quanta_per_unit = (transit::TENTHS as i64 * QUANTA_PER_UNIT) as f64;
+            if self.weights.version == ModelVersion::V6 {
+                // Version 6: the same push, each tenth's in whole ticks, as the score sums it.
+                return tenths.iter().map(|t| t.turn_ticks).sum::<i64>() as f64
+                    / TICKS_PER_UNIT as f64;
+            }
             if transit.is_moving() {
                 // Version 5: the load-weighted yaw push, a report (no score depends on it), summed
                 // in floating point from each tenth's exact fraction.
@@ -1029,6 +1156,16 @@ impl Model {
         let inhibitor_bits = self.inhibitor_bits(neighbour_inhibitors);
         let mut state = self.tables.initial;
         let mut stance = self.tables.initial_stance;
+        if self.weights.version == ModelVersion::V6 {
+            // The exact sum the score straightens by, divided once.
+            let tally: Tally = start
+                .iter()
+                .chain(iterative.iter().cycle())
+                .take(moves as usize)
+                .map(|&a| self.step_tally(&mut state, &mut stance, a, inhibitor_bits))
+                .sum();
+            return tally.turn_ticks as f64 / TICKS_PER_UNIT as f64;
+        }
         let mut turn = 0.0;
         for &requested in start
             .iter()

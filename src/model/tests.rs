@@ -16,6 +16,7 @@ fn both_versions(caps: &Capabilities) -> Vec<Model> {
         ModelVersion::V3,
         ModelVersion::V4,
         ModelVersion::V5,
+        ModelVersion::V6,
         ModelVersion::Paper,
     ]
     .into_iter()
@@ -136,7 +137,11 @@ fn fast_evaluation_matches_naive_on_many_gaits() {
                         .iter()
                         .map(|t| t.score)
                         .sum();
-                    assert!((trace_total - naive.fitness() * 100.0).abs() < 1e-6);
+                    // Version 6's moves keep version 5's scores; only the whole run turns
+                    // (its own test checks the straightening).
+                    if m.weights().version != ModelVersion::V6 {
+                        assert!((trace_total - naive.fitness() * 100.0).abs() < 1e-6);
+                    }
                     let (baked_start, baked_cycle) =
                         m.bake_inhibitors(&start, &iterative, inhibitors);
                     assert_eq!(m.evaluate_naive(&baked_start, &baked_cycle, 100, 0), naive);
@@ -561,6 +566,137 @@ fn version_5_moves_the_footprints_with_the_strokes() {
         let words = [pull_only(leg), pull_only((leg + 1) % 5)];
         assert_eq!(moves_fitness(&again, &words), moves_fitness(&v5, &words));
     }
+}
+
+/// Version 6's factor (docs/model.md section 17): the section's arithmetic, its shape, and how
+/// close the rational form stays to `sin θ / θ`.
+#[test]
+fn version_6_straightening_factor_is_the_documented_pade_form() {
+    let width = TRACK_WIDTH_TICKS;
+    assert_eq!(straightness_factor(0), STRAIGHT_ONE);
+    assert_eq!(straightness_factor(width / 2), 1_054_264_235_686);
+    let example = Tally {
+        ticks: 420_000_000_000,
+        turn_ticks: width / 2,
+    };
+    assert_eq!(straightened_ticks(example), 402_716_049_383);
+    // Halves round away from zero on both signs; a straight run keeps its total exactly.
+    for ticks in [-7, 0, 1, 840_000_000, i64::MAX / 2] {
+        let straight = Tally {
+            ticks,
+            turn_ticks: 0,
+        };
+        assert_eq!(straightened_ticks(straight), ticks);
+    }
+    let negative = Tally {
+        ticks: -420_000_000_000,
+        turn_ticks: -width / 2,
+    };
+    assert_eq!(straightened_ticks(negative), -402_716_049_383);
+    let mut previous = STRAIGHT_ONE;
+    for step in 1..=400i64 {
+        let turn = width * step / 100;
+        let factor = straightness_factor(turn);
+        assert_eq!(factor, straightness_factor(-turn), "symmetric at {turn}");
+        assert!(factor <= previous, "falls with the turn at {turn}");
+        previous = factor;
+        let theta = turn as f64 / width as f64;
+        let exact = theta.sin() / theta;
+        let rational = factor as f64 / STRAIGHT_ONE as f64;
+        if theta <= 0.5 {
+            assert!(
+                (rational - exact).abs() < 4e-6,
+                "θ = {theta}: {rational} / {exact}"
+            );
+        } else if theta <= 1.0 {
+            assert!(
+                (rational - exact).abs() < 2.1e-4,
+                "θ = {theta}: {rational} / {exact}"
+            );
+        }
+        if theta >= (60.0f64 / 7.0).sqrt() {
+            assert_eq!(factor, 0, "held at 0 beyond 2.93 rad, θ = {theta}");
+        } else {
+            assert!(factor > 0, "θ = {theta}");
+        }
+    }
+    assert_eq!(straightness_factor(i64::MAX), 0);
+    assert_eq!(straightness_factor(i64::MIN + 1), 0);
+}
+
+/// Version 6 scores version 5's moves, straightened by the run's turn in whole ticks: equal to
+/// version 5 on a straight gait, below it on one that turns, by every evaluation path; a cycle
+/// that turns has no long-run gain.
+#[test]
+fn version_6_scores_version_5_straightened_by_the_turn() {
+    use crate::model::optimum::long_run_gain;
+    let of = |version: ModelVersion, caps: &Capabilities| {
+        let weights = Weights::of(version, caps.plan(), StabilityReading::Standard);
+        Model::with_weights(caps, weights).unwrap()
+    };
+    let six = Capabilities::defaults(BodyPlan::Six);
+    let (v5, v6) = (of(ModelVersion::V5, &six), of(ModelVersion::V6, &six));
+    let tripod = reference::tripod();
+    let tripod_v6 = v6.evaluate_sections(tripod.start(), tripod.iterative(), 100, 0);
+    assert_eq!(
+        tripod_v6,
+        v5.evaluate_sections(tripod.start(), tripod.iterative(), 100, 0)
+    );
+    assert!((tripod_v6.fitness() - 5.1).abs() < 1e-12);
+    assert_eq!(
+        v6.turn_sections(tripod.start(), tripod.iterative(), 100, 0),
+        0.0
+    );
+
+    let mut seed = 0x2545_F491_4F6C_DD1Du64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let limits = crate::guard::GuardLimits::uniform(3);
+    let mut turned_and_lost = 0;
+    for _ in 0..120 {
+        let iterative: Vec<Activation> = (0..1 + next() % 6)
+            .map(|_| Activation(next() as u16 & BodyPlan::Six.activation_mask()))
+            .collect();
+        let mut state = v5.initial_state();
+        let mut stance = v5.initial_stance();
+        let tally: Tally = iterative
+            .iter()
+            .cycle()
+            .take(100)
+            .map(|&a| v5.step_tally(&mut state, &mut stance, a, 0))
+            .sum();
+        let v5_total = v5.evaluate_sections(&[], &iterative, 100, 0).total_ticks;
+        assert_eq!(tally.ticks, v5_total);
+        let v6_eval = v6.evaluate_sections(&[], &iterative, 100, 0);
+        assert_eq!(v6_eval.total_ticks, straightened_ticks(tally));
+        assert_eq!(v6_eval, v6.evaluate_naive(&[], &iterative, 100, 0));
+        let play = crate::cga::fitness::Play {
+            start: &[],
+            iterative: &iterative,
+            moves: 100,
+            neighbour_inhibitors: 0,
+        };
+        let guarded = crate::cga::fitness::evaluate_guarded(&v6, play, &limits);
+        assert_eq!(
+            guarded,
+            crate::cga::fitness::guarded_ticks(&v6, play, &limits)
+        );
+        let turn = v6.turn_sections(&[], &iterative, 100, 0);
+        assert_eq!(turn, tally.turn_ticks as f64 / TICKS_PER_UNIT as f64);
+        if tally.turn_ticks != 0 && v5_total > 0 {
+            assert!(v6_eval.total_ticks < v5_total);
+            turned_and_lost += 1;
+        }
+        let gain = long_run_gain(&v6, &[], &iterative, 0);
+        let v5_gain = long_run_gain(&v5, &[], &iterative, 0);
+        assert_eq!(gain.cycle_moves, v5_gain.cycle_moves);
+        assert!(gain.cycle_ticks == 0 || gain.cycle_ticks == v5_gain.cycle_ticks);
+    }
+    assert!(turned_and_lost > 10, "{turned_and_lost} turning gaits");
 }
 
 /// Version 3 has no exact solution: the solver says why and bounds the optimum by the largest

@@ -697,6 +697,9 @@ pub(crate) struct TenthScore {
     /// load-weighted yaw push of the carrying feet) in tenths of a quantum, as (numerator,
     /// denominator); `(0, 0)` in the other versions.
     pub weighted_turn: (i128, i128),
+    /// That push in whole ticks, rounded half away from zero (version 6 sums it: docs/model.md
+    /// section 17); 0 in versions 3 and 4.
+    pub turn_ticks: i64,
     pub carrying: u8,
 }
 
@@ -906,6 +909,14 @@ impl Transit {
             }
             _ => (0, 0),
         };
+        let turn_ticks = if weighted_turn.1 == 0 {
+            0
+        } else {
+            round_half_away(
+                weighted_turn.0 * TICKS_PER_TENTH_QUANTUM as i128,
+                weighted_turn.1,
+            )
+        };
         TenthScore {
             forward_ticks,
             turning_ticks: (right_sum * self.side_per_tenth_quantum[right]
@@ -913,6 +924,7 @@ impl Transit {
                 .abs(),
             turn_840: mean_840(right_sum, right) - mean_840(left_sum, left),
             weighted_turn,
+            turn_ticks,
             carrying,
         }
     }

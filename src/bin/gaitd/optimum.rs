@@ -39,8 +39,8 @@ pub struct Args {
     moves: u32,
     /// Walking model (docs/model.md): `v2` (the default), `v3` (the transit plane, section 14),
     /// `v4` (its feet weighted by their elastic loads, section 15), `v5` (those feet and loads
-    /// where the strokes have carried them, section 16) or `paper` (the paper's model,
-    /// version 1).
+    /// where the strokes have carried them, section 16), `v6` (version 5 scored by the travel
+    /// along the initial heading, section 17) or `paper` (the paper's model, version 1).
     #[arg(long, default_value = "v2")]
     model: ModelVersion,
     /// Reading of the paper's stability deductions (docs/model.md, "The eight-legged optimum"):

@@ -44,7 +44,7 @@ pub struct Args {
     #[arg(long, default_value = "docs/paper-readings.toml")]
     readings: PathBuf,
     /// Walking model the runs are scored by (docs/model.md): `v2` (the default), `v3`, `v4`,
-    /// `v5` or `paper`.
+    /// `v5`, `v6` or `paper`.
     #[arg(long, default_value = "v2")]
     model: ModelVersion,
 }

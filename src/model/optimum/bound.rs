@@ -198,6 +198,7 @@ pub fn upper_bound(model: &Model) -> UpperBound {
         crate::model::ModelVersion::V3
             | crate::model::ModelVersion::V4
             | crate::model::ModelVersion::V5
+            | crate::model::ModelVersion::V6
     ) {
         // Versions 3 and 4: stances carry no multipliers (contacts decide each tenth), so only the
         // per-move bound holds.
