@@ -117,12 +117,13 @@ fn evaluation(c: &mut Criterion) {
                 )
             });
         }
-        // Model versions 3 to 5: the reference step with memoised carrying sets (no kernel);
-        // the sets (version 5: the moves) are computed before the timing starts.
+        // Model versions 3 to 6: the reference step with memoised carrying sets (no kernel);
+        // the sets (versions 5 and 6: the moves) are computed before the timing starts.
         for (version, name) in [
             (ModelVersion::V3, "random_v3"),
             (ModelVersion::V4, "random_v4"),
             (ModelVersion::V5, "random_v5"),
+            (ModelVersion::V6, "random_v6"),
         ] {
             let transit = Model::with_weights(
                 &Capabilities::defaults(plan),

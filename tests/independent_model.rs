@@ -178,11 +178,42 @@ struct Case {
     moves: u32,
     /// `gaitd evaluate --stability` (docs/model.md, "The eight-legged optimum").
     stability: &'static str,
-    /// `gaitd evaluate --model`: `v2`, `v3`, `v4`, `v5` or `paper`.
+    /// `gaitd evaluate --model`: `v2`, `v3`, `v4`, `v5`, `v6` or `paper`.
     model: &'static str,
 }
 
-fn binary_fitness(case: &Case) -> f64 {
+/// What one evaluation reports: the fitness, the exact total it is taken of (`"ticks"`, docs/model.md
+/// section 7) and the turning push (`"turn"`, u).
+#[derive(Clone, Copy)]
+struct Outcome {
+    fitness: f64,
+    ticks: i64,
+    turn: f64,
+}
+
+impl Outcome {
+    fn of(json: &serde_json::Value, who: &str) -> Outcome {
+        Outcome {
+            fitness: json["fitness"]
+                .as_f64()
+                .unwrap_or_else(|| panic!("a numeric \"fitness\" field from {who}")),
+            ticks: json["ticks"]
+                .as_i64()
+                .unwrap_or_else(|| panic!("an integer \"ticks\" field from {who}")),
+            turn: json["turn"]
+                .as_f64()
+                .unwrap_or_else(|| panic!("a numeric \"turn\" field from {who}")),
+        }
+    }
+
+    /// Version 6's turn in whole ticks (it is ticks over 840000000, docs/model.md section 17):
+    /// immune to a last-place difference in how the JSON double was printed or parsed.
+    fn turn_ticks(&self) -> i64 {
+        (self.turn * 840_000_000.0).round() as i64
+    }
+}
+
+fn binary_outcome(case: &Case) -> Outcome {
     let mut command = Command::new(env!("CARGO_BIN_EXE_gaitd"));
     command
         .arg("evaluate")
@@ -206,9 +237,7 @@ fn binary_fitness(case: &Case) -> f64 {
     );
     let json: serde_json::Value =
         serde_json::from_slice(&output.stdout).expect("gaitd evaluate --json output");
-    json["fitness"]
-        .as_f64()
-        .expect("a numeric \"fitness\" field")
+    Outcome::of(&json, "gaitd evaluate")
 }
 
 /// Starts one Python run for all gaits sharing capabilities and move count.
@@ -240,22 +269,22 @@ fn spawn_python(
         .expect("starting python3")
 }
 
-/// The six-decimal string and the exact value model.py computed for each gait, in order.
-fn python_results(child: Child, expected: usize) -> Vec<(String, f64)> {
+/// The six-decimal string and the outcome model.py computed for each gait, in order.
+fn python_results(child: Child, expected: usize) -> Vec<(String, Outcome)> {
     let output = child.wait_with_output().expect("waiting for python3");
     assert!(
         output.status.success(),
         "model.py failed: {}",
         String::from_utf8_lossy(&output.stderr)
     );
-    let results: Vec<(String, f64)> = String::from_utf8(output.stdout)
+    let results: Vec<(String, Outcome)> = String::from_utf8(output.stdout)
         .expect("UTF-8 from model.py")
         .lines()
         .map(|line| {
             let json: serde_json::Value =
                 serde_json::from_str(line).expect("a JSON line from model.py");
             let printed = json["fitness_6"].as_str().expect("fitness_6").to_owned();
-            (printed, json["fitness"].as_f64().expect("fitness"))
+            (printed, Outcome::of(&json, "model.py"))
         })
         .collect();
     assert_eq!(results.len(), expected, "model.py answered for every gait");
@@ -343,6 +372,17 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
                     "standard",
                     "v5",
                 ));
+                // Version 6 (section 17, the travel along the initial heading) on the same
+                // cases: version 5's moves, each tenth's turn rounded to ticks, the total
+                // straightened. Leg 0's and the last leg's own rates make even the symmetric
+                // gaits turn.
+                groups.push((
+                    gait_paths[..12].to_vec(),
+                    capabilities_path.clone(),
+                    moves,
+                    "standard",
+                    "v6",
+                ));
             }
             if index < 6 || index == 9 {
                 groups.push((
@@ -357,6 +397,27 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
         // The `spread` stability reading changes only eight-legged scores; six legs check that.
         for model in ["v2", "v3", "paper"] {
             groups.push((gait_paths.clone(), None, 100, "spread", model));
+        }
+        // Version 6's factor near and past its zero: the left feet cannot stroke, so the first
+        // three gaits (the tripods or quadripods) turn steadily, the four-move one by 680 u in
+        // 134 moves (just short of the Pade approximant's root, 683.4 u), 690 u in 136 (past it,
+        // within three track widths, 700 u) and 1010 u in 200 (beyond). Cheap: a handful of
+        // distinct moves.
+        let one_sided = dir.path().join(format!("one_sided{legs}.toml"));
+        let left: String = (1..legs)
+            .step_by(2)
+            .map(|leg| format!("[leg.{leg}]\nhorizontal_rate = 0\n"))
+            .collect();
+        std::fs::write(&one_sided, format!("legs = {legs}\n{left}"))
+            .expect("writing a capability file");
+        for moves in [134, 136, 200] {
+            groups.push((
+                gait_paths[..3].to_vec(),
+                Some(one_sided.clone()),
+                moves,
+                "standard",
+                "v6",
+            ));
         }
     }
 
@@ -389,17 +450,17 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
         .map_or(2, |n| n.get())
         .min(4);
     let chunk = cases.len().div_ceil(workers);
-    let from_binary: Vec<f64> = std::thread::scope(|scope| {
+    let from_binary: Vec<Outcome> = std::thread::scope(|scope| {
         let handles: Vec<_> = cases
             .chunks(chunk)
-            .map(|part| scope.spawn(move || part.iter().map(binary_fitness).collect::<Vec<_>>()))
+            .map(|part| scope.spawn(move || part.iter().map(binary_outcome).collect::<Vec<_>>()))
             .collect();
         handles
             .into_iter()
             .flat_map(|handle| handle.join().expect("worker thread"))
             .collect()
     });
-    let from_python: Vec<(String, f64)> = pythons
+    let from_python: Vec<(String, Outcome)> = pythons
         .into_iter()
         .zip(&groups)
         .flat_map(|(child, (gait_paths, _, _, _, _))| python_results(child, gait_paths.len()))
@@ -408,28 +469,41 @@ fn python_reimplementation_from_the_page_agrees_with_gaitd_evaluate() {
     let mut disagreements = Vec::new();
     let mut bit_exact = 0;
     let mut distinct = std::collections::BTreeSet::new();
-    for ((case, binary), (python_printed, python_exact)) in
+    for ((case, binary), (python_printed, python)) in
         cases.iter().zip(&from_binary).zip(&from_python)
     {
-        let binary_printed = format!("{binary:.6}");
+        let binary_printed = format!("{:.6}", binary.fitness);
         distinct.insert(binary_printed.clone());
-        if binary.to_bits() == python_exact.to_bits() {
+        if binary.fitness.to_bits() == python.fitness.to_bits() {
             bit_exact += 1;
         }
-        if &binary_printed != python_printed {
+        // Every version's total is compared in ticks; version 6's turn too, in whole ticks (the
+        // sum of every tenth's rounded push, docs/model.md section 17), which it is scored by.
+        let ticks_differ = binary.ticks != python.ticks;
+        let v6 = case.model == "v6";
+        let turn_differs = v6 && binary.turn_ticks() != python.turn_ticks();
+        if &binary_printed != python_printed || ticks_differ || turn_differs {
             disagreements.push(format!(
-                "{} (capabilities {:?}, {} moves, {} stability, model {}): gaitd {binary_printed}, model.py {python_printed}\n{}",
+                "{} (capabilities {:?}, {} moves, {} stability, model {}): gaitd {binary_printed} \
+                 (ticks {:?}, turn {:?}), model.py {python_printed} (ticks {:?}, turn {:?})\n{}",
                 case.gait.display(),
-                case.capabilities.as_ref().map(|path| std::fs::read_to_string(path).unwrap_or_default()),
+                case.capabilities
+                    .as_ref()
+                    .map(|path| std::fs::read_to_string(path).unwrap_or_default()),
                 case.moves,
                 case.stability,
                 case.model,
+                binary.ticks,
+                binary.turn,
+                python.ticks,
+                python.turn,
                 std::fs::read_to_string(&case.gait).unwrap_or_default(),
             ));
         }
     }
     eprintln!(
-        "{} cases, {} distinct fitness values, {bit_exact} bit-identical doubles",
+        "{} cases, {} distinct fitness values, {bit_exact} bit-identical doubles, every total \
+         equal in ticks",
         cases.len(),
         distinct.len()
     );

@@ -711,7 +711,7 @@ def transit_robustness(repo: Path, log: Log) -> list[dict[str, Any]]:
     return rows
 
 
-# gaitd's own search on model version 3 or 4: `gaitd evolve` with its default CGA (2000
+# gaitd's own search on model version 3, 4, 5 or 6: `gaitd evolve` with its default CGA (2000
 # generations of 64), seeds 1-4; the winner is the best model fitness over the runs (the first on
 # a tie).
 TRANSIT_MODEL_RUNS = 4
@@ -737,9 +737,9 @@ def _transit_evolve(
 
 
 def transit_model(bins: Binaries, repo: Path, log: Log, model: str = "v3") -> dict[str, Any]:
-    """gaitd's model version 3 (docs/model.md section 14; or version 4, section 15, with `model`
-    "v4") against the physics robot: its fitness (`gaitd evaluate --model v3`) ranking section
-    1's gaits, and gaitd's CGA on it adapting to
+    """gaitd's model version 3 (docs/model.md section 14; or, with `model` "v4", "v5" or "v6",
+    version 4, 5 or 6, sections 15 to 17) against the physics robot: its fitness (`gaitd evaluate
+    --model v3`) ranking section 1's gaits, and gaitd's CGA on it adapting to
     each damage of the catalogue and on each physics variant (healthy and with leg 0 disabled):
     the adapted gait (the CGA on the damaged robot's calibrated model) against the unadapted one
     (the CGA on the nominal healthy model), both walked on the damaged robot. Earlier figures
@@ -991,6 +991,7 @@ def main(argv: list[str] | None = None) -> int:
             "v3",
             "v4",
             "v5",
+            "v6",
             "rescore",
             "v3-turning",
             "v3-ties",
@@ -1056,7 +1057,7 @@ def main(argv: list[str] | None = None) -> int:
             value = robustness(bins, physics, args.random, args.generations, log)
         elif args.part == "transit":
             value = transit(repo, physics, args.random, log, bins)
-        elif args.part in ("v3", "v4", "v5"):
+        elif args.part in ("v3", "v4", "v5", "v6"):
             value = transit_model(bins, repo, log, args.part)
         elif args.part == "rescore":
             value = rescore(bins, repo, log, args.model)

@@ -6,9 +6,10 @@ next to `gaitd evaluate` on many gaits and capability files and compares the fit
 Standard library only (Python 3.11+); all arithmetic on lengths and scores is exact.
 
 Usage: model.py GAIT_FILE... [--capabilities FILE] [--moves N] [--json] [--trace]
-                [--model v2|v3|v4|v5|paper] [--stability standard|spread]
+                [--model v2|v3|v4|v5|v6|paper] [--stability standard|spread]
 With one gait file it prints `fitness X` (six decimals); with several, one line per file,
-`PATH<TAB>fitness X`, or one JSON object per line with --json.
+`PATH<TAB>fitness X`, or one JSON object per line with --json (with `ticks`, the exact total the
+fitness is taken of, and `turn`, the turning push in u).
 """
 
 from __future__ import annotations
@@ -43,6 +44,10 @@ DEFAULTS = {
 QUANTA_PER_UNIT = 1000
 # Section 4: 840000 x score (in quanta) is a whole number of ticks.
 TICKS_PER_QUANTUM = 840000
+# Sections 14 to 17: the versions that score a move from its tenths on the transit plane.
+TRANSIT_MODELS = ("v3", "v4", "v5", "v6")
+# Section 16: the versions whose footprints move with the strokes.
+MOVING_MODELS = ("v5", "v6")
 
 
 class ModelError(Exception):
@@ -462,13 +467,16 @@ def transit_move(
     turning_permille: int,
     model: str = "v3",
 ) -> tuple[int, Fraction, tuple[int, ...]]:
-    """Section 14 (section 15 for `v4`, 16 for `v5`): one move in tenths. Returns its ticks,
-    its turning push (quanta) and the carrying leg mask of each tenth."""
+    """Section 14 (section 15 for `v4`, 16 for `v5`, 17 for `v6`): one move in tenths. Returns
+    its ticks, its turning push (quanta; for `v6` its tenths' pushes each rounded to whole ticks)
+    and the carrying leg mask of each tenth."""
     ticks = 0
     # The push difference in 1/8400 quanta (tenths of a quantum, side means times 840).
     turn_8400 = 0
+    # Section 17: the sum of the tenths' load-weighted pushes, each rounded to whole ticks.
+    turn_ticks = 0
     masks = []
-    if model == "v5":
+    if model in MOVING_MODELS:
         footprints = [moving_footprints(caps, back, new_back, k) for k in range(10)]
         tenths = [
             carrying(tenth_heights(caps, up, new_up, k), footprints[k])
@@ -491,8 +499,8 @@ def transit_move(
         right = [t for leg, t in travel.items() if leg % 2 == 0]
         left = [t for leg, t in travel.items() if leg % 2 == 1]
         # Ticks per tenth of a quantum: 840000 / 10.
-        if model in ("v4", "v5"):
-            where = footprints[k] if model == "v5" else None
+        if model in ("v4", *MOVING_MODELS):
+            where = footprints[k] if model in MOVING_MODELS else None
             shares = elastic_shares(frozenset(on), len(caps), where)
             assert shares is not None, (
                 f"carrying set {sorted(on)} cannot hold the centre"
@@ -505,21 +513,22 @@ def transit_move(
         m_right = exact_div(side_unit * sum(right), len(right)) if right else 0
         m_left = exact_div(side_unit * sum(left), len(left)) if left else 0
         ticks += forward - abs(m_right - m_left)
-        if model == "v5":
-            # Section 16: the load-weighted yaw push, 2 x sum of side x share x travel.
-            turn_8400 += (
-                2
-                * 840
-                * sum(
-                    shares.get(leg, 0) * t * (1 if leg % 2 == 0 else -1)
-                    for leg, t in travel.items()
-                )
+        if model in MOVING_MODELS:
+            # Section 16: the load-weighted yaw push, 2 x sum of side x share x travel, in tenths
+            # of a quantum (an exact fraction).
+            push = 2 * sum(
+                shares.get(leg, 0) * t * bank(leg) for leg, t in travel.items()
             )
+            turn_8400 += 840 * push
+            # Section 17: rounded once per tenth, 84000 ticks per tenth of a quantum.
+            turn_ticks += round_half_away(84000 * push)
             continue
         if right:
             turn_8400 += sum(right) * (840 // len(right))
         if left:
             turn_8400 -= sum(left) * (840 // len(left))
+    if model == "v6":
+        return ticks, Fraction(turn_ticks, TICKS_PER_QUANTUM), tuple(masks)
     return ticks, Fraction(turn_8400, 8400), tuple(masks)
 
 
@@ -530,6 +539,30 @@ def exact_div(numerator: int, denominator: int) -> int:
             f"{numerator} / {denominator} is not a whole number of ticks"
         )
     return quotient
+
+
+# Section 17: the track width (700/3 u) in ticks, and the factor's scale Q.
+TRACK_WIDTH_TICKS = 196000000000
+FACTOR_ONE = 2**40
+
+
+def straightening_factor(turn_ticks: int) -> int:
+    """Section 17: Q x the Pade approximant (60 W^2 - 7 T^2) / (60 W^2 + 3 T^2) of
+    sin(theta) / theta, theta = T / W, rounded half up; 0 from its root on."""
+    w2 = TRACK_WIDTH_TICKS * TRACK_WIDTH_TICKS
+    t2 = turn_ticks * turn_ticks
+    if abs(turn_ticks) >= 3 * TRACK_WIDTH_TICKS or 7 * t2 >= 60 * w2:
+        return 0
+    d = 60 * w2 + 3 * t2
+    return (2 * FACTOR_ONE * (60 * w2 - 7 * t2) + d) // (2 * d)
+
+
+def straightened_total(score_ticks: int, turn_ticks: int) -> int:
+    """Section 17: the evaluation's total, its moves' scores S times F / Q, rounded half away
+    from zero."""
+    return round_half_away(
+        Fraction(score_ticks * straightening_factor(turn_ticks), FACTOR_ONE)
+    )
 
 
 def missing_extremes(stance: int, legs: int) -> int:
@@ -571,6 +604,14 @@ def part_ticks(
     return forward - abs(right_mean - left_mean), turn
 
 
+def turn_u(turn_quanta: Fraction, model: str) -> float:
+    """A turning push in u. Version 6's is whole ticks over 840000000, one correctly rounded
+    division (section 17); the others' the push in quanta as a double, over 1000."""
+    if model == "v6":
+        return float(turn_quanta / QUANTA_PER_UNIT)
+    return float(turn_quanta) / QUANTA_PER_UNIT
+
+
 def evaluate(
     gait: Gait,
     caps: list[Leg],
@@ -594,7 +635,7 @@ def evaluate(
         # Sections 13 and 14: versions 2 and 3 deduct nothing for a stable stance's balance;
         # version 3 deducts nothing for turning either.
         bank_quanta = pitch_quanta = missing_pair_quanta = 0
-        turning_permille = 0 if model in ("v3", "v4", "v5") else 62
+        turning_permille = 0 if model in TRANSIT_MODELS else 62
     # The `spread` stability reading: 250 quanta per extreme leg off the ground, eight legs only.
     missing_extreme_quanta = 250 if stability == "spread" and legs == 8 else 0
     for index in range(moves):
@@ -633,8 +674,8 @@ def evaluate(
             late[leg] = d - first if stance >> leg & 1 else 0
         facts = stance_facts(stance, legs)
         carrying_masks = None
-        if model in ("v3", "v4", "v5"):
-            # Sections 14 to 16: the move in tenths, from the positions before and after it.
+        if model in TRANSIT_MODELS:
+            # Sections 14 to 17: the move in tenths, from the positions before and after it.
             ticks, move_turn, carrying_masks = transit_move(
                 tuple(caps),
                 tuple(up_before),
@@ -679,12 +720,19 @@ def evaluate(
                 "up": [u / q for u in up],
                 "back": [b / q for b in back],
                 "balance_deduction": balance / (q * TICKS_PER_QUANTUM),
-                "turn": float(move_turn) / q,
+                "turn": turn_u(move_turn, model),
                 "score": ticks / (q * TICKS_PER_QUANTUM),
             }
             if carrying_masks is not None:
                 record["carrying"] = list(carrying_masks)
             records.append(record)
+    if model == "v6":
+        # Section 17: the moves' scores (version 5's) times the factor of the whole turn.
+        turn_ticks = turn_total * TICKS_PER_QUANTUM
+        assert turn_ticks.denominator == 1, (
+            f"{turn_ticks} is not a whole number of ticks"
+        )
+        total_ticks = straightened_total(total_ticks, int(turn_ticks))
     denominator = moves * TICKS_PER_QUANTUM * QUANTA_PER_UNIT
     # Python's int / int is the correctly rounded quotient, as is one IEEE-754 division of
     # two integers that are exact doubles.
@@ -693,7 +741,7 @@ def evaluate(
         "fitness": fitness,
         "fitness_6": f"{fitness:.6f}",
         "ticks": total_ticks,
-        "turn": float(turn_total) / QUANTA_PER_UNIT,
+        "turn": turn_u(turn_total, model),
         "legs": legs,
         "moves": moves,
         "model": model,
@@ -712,7 +760,7 @@ def main(argv: list[str]) -> int:
         "--stability", choices=["standard", "spread"], default="standard"
     )
     parser.add_argument(
-        "--model", choices=["v2", "v3", "v4", "v5", "paper"], default="v2"
+        "--model", choices=["v2", "v3", "v4", "v5", "v6", "paper"], default="v2"
     )
     args = parser.parse_args(argv)
     if args.moves < 1:

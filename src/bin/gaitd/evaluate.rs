@@ -110,6 +110,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "legs": gait.plan().legs(),
             "moves": evaluation.moves,
             "fitness": evaluation.fitness(),
+            "ticks": evaluation.total_ticks,
             "model": args.model,
             "turn": model.turn_sections(gait.start(), gait.iterative(), args.moves, 0),
             "class": class.to_string(),
