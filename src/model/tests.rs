@@ -27,6 +27,17 @@ fn both_versions(caps: &Capabilities) -> Vec<Model> {
     .collect()
 }
 
+/// A small deterministic generator (xorshift64) that keeps the model's tests free of the CGA and
+/// of any crate's stream changing under them.
+pub(crate) fn xorshift(mut seed: u64) -> impl FnMut() -> u64 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    }
+}
+
 fn fitness(model: &Model, gait: &Gait) -> f64 {
     model
         .evaluate_sections(gait.start(), gait.iterative(), MOVES_PER_EVALUATION, 0)
@@ -105,14 +116,7 @@ fn wave_scores_as_documented() {
 
 #[test]
 fn fast_evaluation_matches_naive_on_many_gaits() {
-    // A small deterministic generator keeps this test free of the CGA.
-    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        seed
-    };
+    let mut next = xorshift(0x9E37_79B9_7F4A_7C15u64);
     for plan in BodyPlan::ALL {
         let mut caps = Capabilities::defaults(plan);
         for variant in 0..3 {
@@ -648,13 +652,7 @@ fn version_6_scores_version_5_straightened_by_the_turn() {
         0.0
     );
 
-    let mut seed = 0x2545_F491_4F6C_DD1Du64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        seed
-    };
+    let mut next = xorshift(0x2545_F491_4F6C_DD1Du64);
     let limits = crate::guard::GuardLimits::uniform(3);
     let mut turned_and_lost = 0;
     for _ in 0..120 {

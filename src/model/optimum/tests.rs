@@ -126,15 +126,6 @@ fn short_strokes(patches: &[(usize, LegPatch)]) -> Capabilities {
     )
 }
 
-fn xorshift(mut seed: u64) -> impl FnMut() -> u64 {
-    move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        seed
-    }
-}
-
 #[test]
 fn tripod_is_the_six_legged_optimum_at_defaults_without_start_transient() {
     let six = model(&Capabilities::defaults(BodyPlan::Six));
@@ -190,7 +181,7 @@ fn witness_long_run_fitness_equals_the_gain() {
 
 #[test]
 fn optimum_beats_reference_and_random_gaits() {
-    let mut next = xorshift(0x5EED_0F00_714A_11AB);
+    let mut next = crate::model::tests::xorshift(0x5EED_0F00_714A_11AB);
     for (name, m) in test_models() {
         let optimum = exact_with(&m, 1);
         let plan = m.plan();

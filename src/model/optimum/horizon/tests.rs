@@ -71,13 +71,7 @@ fn leg_0_disabled_gains_from_the_start_transient() {
 
 #[test]
 fn horizon_optimum_beats_random_gaits_and_its_witness_scores_it() {
-    let mut seed = 0x0123_4567_89AB_CDEFu64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        seed
-    };
+    let mut next = crate::model::tests::xorshift(0x0123_4567_89AB_CDEFu64);
     let models = [
         model(&Capabilities::defaults(BodyPlan::Six)),
         model(&patched(BodyPlan::Six, &[(0, disabled())])),
