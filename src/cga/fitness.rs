@@ -645,7 +645,10 @@ impl Evaluator {
         key[1] = ((iterative_from - 2) / 2) as u16;
     }
 
-    /// Every move's score in ticks, as `evaluate` counts them (inhibitors, then guard, then model).
+    /// Every move's score in ticks, as `evaluate` plays them (inhibitors, then guard, then model).
+    /// Their sum is `evaluate`'s total except on model version 6, whose total is that sum
+    /// straightened by the run's turn (docs/model.md section 17); the gene-by-gene clean-up
+    /// judges each gene by its moves' own scores either way.
     pub fn move_scores(&mut self, model: &Model, chromosome: &Chromosome) -> Vec<i64> {
         self.expression
             .express_into(chromosome, Some(self.moves as usize), &mut self.scratch);
