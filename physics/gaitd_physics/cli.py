@@ -64,6 +64,11 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("gaits", nargs="+", metavar="GAIT")
     evaluate.add_argument("--moves", type=_positive_int, default=100)
     evaluate.add_argument("--json", action="store_true", help="one JSON object per line")
+    evaluate.add_argument(
+        "--tenths",
+        action="store_true",
+        help="also each move's tenths: the body's yaw and each foot's share of the load",
+    )
     _add_robot(evaluate, legs_default=None)
 
     calibrate = sub.add_parser("calibrate", help="measure each leg; write a capability file")
@@ -128,11 +133,20 @@ def _evaluate(args: argparse.Namespace) -> int:
             raise GaitError(f"{path}: gait is for {gait.legs} legs, the robot has {legs}")
     evaluator = Evaluator(legs, parse_damages(args.damage, legs))
     for path, gait in zip(args.gaits, gaits, strict=True):
-        outcome = evaluator.run(gait, args.moves)
-        record = {"gait": path, **outcome.to_dict()}
+        if args.tenths:
+            outcome, moves = evaluator.run_in_tenths(gait, args.moves)
+        else:
+            outcome, moves = evaluator.run(gait, args.moves), []
+        record: dict[str, object] = {"gait": path, **outcome.to_dict()}
+        if args.tenths:
+            record["tenths"] = [[tenth.to_dict() for tenth in move] for move in moves]
         if args.json:
             print(json.dumps(record), flush=True)
         else:
+            for index, move in enumerate(moves):
+                yaws = " ".join(f"{tenth.yaw_deg:+.3f}" for tenth in move)
+                turned = sum(tenth.yaw_deg for tenth in move)
+                print(f"{path} move {index}: yaw per tenth {yaws} (deg), move {turned:+.3f}")
             print(
                 f"{path}: {outcome.distance_m * 1000:.1f} mm forward "
                 f"({outcome.body_lengths:.2f} body lengths) in {outcome.seconds:g} s, "

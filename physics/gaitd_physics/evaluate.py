@@ -31,6 +31,22 @@ class Outcome:
         return asdict(self)
 
 
+TENTHS = 10
+
+
+@dataclass(frozen=True)
+class Tenth:
+    """One tenth of a move as the physics robot lived it: how far the body turned (degrees,
+    counter-clockwise positive, as `heading_deg`) and each foot's share of the floor's normal
+    force at the tenth's end (0 for a foot in the air; all 0 if no foot touches)."""
+
+    yaw_deg: float
+    shares: tuple[float, ...]
+
+    def to_dict(self) -> dict[str, object]:
+        return {"yaw_deg": self.yaw_deg, "shares": list(self.shares)}
+
+
 class Evaluator:
     """One robot (body plan and damage), reused for many gaits: each starts from the same rest."""
 
@@ -38,13 +54,43 @@ class Evaluator:
         self.robot = Robot(legs, dict(damages or {}))
 
     def run(self, gait: Gait, moves: int = 100) -> Outcome:
+        return self._play(gait, moves, None)
+
+    def run_in_tenths(self, gait: Gait, moves: int = 100) -> tuple[Outcome, list[list[Tenth]]]:
+        """`run`, with every move's tenths: what model versions 3 and later score a move by, so
+        a model's carrying feet and turn can be set against physics tenth by tenth. The robot
+        steps through the same timesteps as `run`, so the outcome's distance and heading are
+        `run`'s."""
+        moves_in_tenths: list[list[Tenth]] = []
+        outcome = self._play(gait, moves, moves_in_tenths)
+        return outcome, moves_in_tenths
+
+    def _play(self, gait: Gait, moves: int, tenths: list[list[Tenth]] | None) -> Outcome:
         if gait.legs != self.robot.legs:
             raise ValueError(f"gait is for {gait.legs} legs, the robot has {self.robot.legs}")
         robot = self.robot
         robot.reset()
         robot.settle(SETTLE_SECONDS)
+        steps = robot.params.steps_per_move
+        boundaries = [round(steps * k / TENTHS) for k in range(TENTHS + 1)]
         for word in gait.activations(moves):
-            robot.move(word)
+            if tenths is None:
+                robot.move(word)
+                continue
+            robot.set_activation(word)
+            move: list[Tenth] = []
+            for start, end in zip(boundaries, boundaries[1:], strict=False):
+                before = robot.pose().heading_deg
+                robot.step(end - start)
+                loads = robot.foot_loads()
+                total = sum(loads)
+                move.append(
+                    Tenth(
+                        yaw_deg=_wrapped(robot.pose().heading_deg - before),
+                        shares=tuple(load / total if total > 0 else 0.0 for load in loads),
+                    )
+                )
+            tenths.append(move)
         pose = robot.pose()
         seconds = moves * robot.params.move_seconds
         return Outcome(
@@ -60,3 +106,8 @@ class Evaluator:
             speed_m_s=pose.forward_m / seconds if seconds > 0 else 0.0,
             body_lengths=pose.forward_m / robot.params.body_length,
         )
+
+
+def _wrapped(degrees: float) -> float:
+    """An angle difference in (-180, 180]."""
+    return degrees - 360.0 * round(degrees / 360.0)
