@@ -212,6 +212,7 @@ def foot(leg: int, legs: int) -> tuple[int, int]:
 
 
 def bank(leg: int) -> int:
+    """Section 5's bank indicator, +1 right (even legs) and -1 left: also section 16's side sign."""
     return 1 if leg % 2 == 0 else -1
 
 
