@@ -976,6 +976,54 @@ def _phase_rows(bins: Binaries, physics: Physics) -> list[list[float]]:
     return rows
 
 
+# `--part tenths`: how long the physics robot takes to move its weight onto the next feet, and
+# where in a move it turns, for version 6's single-seed winners on every physics variant.
+TENTH_PROFILE = 5
+
+
+def move_tenths(repo: Path, log: Log) -> dict[str, Any]:
+    """Version 6's single-seed winners (docs/reality/judge-v6.json's `ties`) walked in tenths on
+    the healthy robot of every physics variant. Per robot: `leaving`, for tenths 0 to 4 of a
+    move, the mean share of the load still on the feet the body has left by the move's middle
+    (share below 0.05 at tenth 5; the statics of the transit plane put 0 on them from the move's
+    start); `early_yaw`, the share of the moves' summed |yaw| that falls in their first three
+    tenths (0.3 if turning were spread evenly); and the winners' headings."""
+    from .evaluate import Evaluator
+
+    winners = json.loads((repo / "docs/reality/judge-v6.json").read_text())["ties"]
+    rows: list[dict[str, Any]] = []
+    for label, changes in VARIANTS:
+        use_variant(changes)
+        for legs in (6, 8):
+            robot = Evaluator(legs)
+            leaving = [0.0] * TENTH_PROFILE
+            moves_seen = 0
+            early = late = 0.0
+            headings = []
+            for winner in (w for w in winners if w["legs"] == legs):
+                outcome, moves = robot.run_in_tenths(parse_json(json.dumps(winner["gait"])))
+                headings.append(outcome.heading_deg)
+                for move in moves:
+                    gone = [leg for leg, share in enumerate(move[5].shares) if share < 0.05]
+                    for k in range(TENTH_PROFILE):
+                        leaving[k] += sum(move[k].shares[leg] for leg in gone)
+                    moves_seen += 1
+                    early += abs(sum(tenth.yaw_deg for tenth in move[:3]))
+                    late += abs(sum(tenth.yaw_deg for tenth in move[3:]))
+            row = {
+                "label": label,
+                "changes": changes,
+                "legs": legs,
+                "leaving": [value / moves_seen for value in leaving],
+                "early_yaw": early / (early + late) if early + late > 0 else 0.0,
+                "headings_deg": headings,
+            }
+            log(f"{label}, {legs} legs: {row}")
+            rows.append(row)
+    use_variant({})
+    return {"rows": rows}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m gaitd_physics.judge", description=__doc__)
     parser.add_argument(
@@ -998,6 +1046,7 @@ def main(argv: list[str] | None = None) -> int:
             "damages",
             "robustness",
             "phases",
+            "tenths",
         ],
         required=True,
     )
@@ -1034,6 +1083,13 @@ def main(argv: list[str] | None = None) -> int:
         else:
             rows = transit_adaptation(repo, progress, args.part.endswith("straight"))
         Path(args.out).write_text(json.dumps(rows, indent=1))
+        return 0
+    if args.part == "tenths":
+
+        def note_tenths(message: str) -> None:
+            print(message, file=sys.stderr, flush=True)
+
+        Path(args.out).write_text(json.dumps(move_tenths(repo, note_tenths), indent=1))
         return 0
     if args.part == "contacts":
         from .contacts import report as contacts_report
