@@ -147,13 +147,16 @@ def supporting_planes(
     heights: tuple[Fraction, ...],
     backs: tuple[Fraction, ...] | None = None,
     footprints: tuple[tuple[Fraction, Fraction], ...] | None = None,
+    compliance: Fraction = Fraction(0),
 ) -> tuple[frozenset[int], ...]:
     """The feet on each highest supporting plane, for feet at these heights (u above the plane of
     the grounded feet; any unit, only their ratios matter): the planes `z = p x + q y + r` through
     three feet (or the level plane of height 0) with every foot on or above them, highest at the
     centre of mass `(0, 0)`. Where the body rests when it is rigid and nothing else touches the
     floor; several planes when the centre lies on an edge they share. Exact (rational arithmetic),
-    so ties are ties. The feet stand at their nominal footprints, or at `footprints`."""
+    so ties are ties. The feet stand at their nominal footprints, or at `footprints`. With a
+    `compliance` (same unit as the heights) a foot within it above a plane is on it too: the
+    contacts give that much before a foot lets go (the `compliant` reading)."""
     legs = len(heights)
     if footprints is None:
         footprints = tuple(
@@ -180,7 +183,7 @@ def supporting_planes(
     below = [(r, p, q) for p, q, r in planes if all(p * x + q * y + r <= z for x, y, z in points)]
     height = max(r for r, _, _ in below)
     tight = {
-        frozenset(i for i, (x, y, z) in enumerate(points) if p * x + q * y + r == z)
+        frozenset(i for i, (x, y, z) in enumerate(points) if z - (p * x + q * y + r) <= compliance)
         for r, p, q in below
         if r == height
     }
@@ -250,8 +253,16 @@ class Axes:
 # edges, then takes the feet common to the planes that remain highest; `elastic` is `inter`'s
 # feet, the body moving with their travel weighted by `elastic_loads` instead of its plain mean;
 # `moving` is `elastic` with every foot where its stroke has carried it (`moving_footprints`), for
-# the planes and for the loads alike (model version 5).
-READINGS = ("inter", "avg", "union", "most", "shift", "elastic", "moving")
+# the planes and for the loads alike (model version 5); `compliant` is `moving` with every foot
+# within `COMPLIANCE_U` above the highest plane carrying too (docs/reality.md, "Model version 6
+# in gaitd": the physics robot's contacts give about that much before a foot lets go).
+READINGS = ("inter", "avg", "union", "most", "shift", "elastic", "moving", "compliant")
+# 1 u = 0.3 mm: a foot whose lift takes a whole move has risen half of it at the middle of a
+# move's first tenth, and a third of the weight is still on such feet at the tenth's end
+# (judge --part tenths); a foot whose lift takes half a move has risen 1 u there, a quarter-move
+# one 2 u, and those carry under a tenth of it.
+COMPLIANCE_U = Fraction(1)
+MOVING_READINGS = ("moving", "compliant")
 
 
 def _solve(matrix: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | None:
@@ -338,7 +349,7 @@ def _part_planes(
             continue
         speed = c.vertical_rate / min(Fraction(1), c.lift_time)
         heights.append(_toward(up[leg], new_up[leg], speed * middle))
-    if rule not in ("shift", "moving"):
+    if rule not in ("shift", *MOVING_READINGS):
         return supporting_planes(tuple(heights)), None
     backs = tuple(
         _toward(back[leg], new_back[leg], q[leg].horizontal_rate * middle) for leg in range(len(q))
@@ -346,7 +357,9 @@ def _part_planes(
     if rule == "shift":
         return supporting_planes(tuple(heights), backs), None
     footprints = moving_footprints(backs)
-    return supporting_planes(tuple(heights), footprints=footprints), footprints
+    compliance = COMPLIANCE_U if rule == "compliant" else Fraction(0)
+    planes = supporting_planes(tuple(heights), footprints=footprints, compliance=compliance)
+    return planes, footprints
 
 
 def carriers(planes: tuple[frozenset[int], ...], rule: str) -> list[frozenset[int]]:
@@ -359,7 +372,7 @@ def carriers(planes: tuple[frozenset[int], ...], rule: str) -> list[frozenset[in
     if rule == "most":
         most = max(len(p) for p in planes)
         return [frozenset.intersection(*(p for p in planes if len(p) == most))]
-    if rule in ("inter", "shift", "elastic", "moving"):
+    if rule in ("inter", "shift", "elastic", *MOVING_READINGS):
         return [frozenset.intersection(*planes)]
     raise ValueError(f"unknown reading of tied planes {rule!r}; expected one of {READINGS}")
 
@@ -389,13 +402,13 @@ def _transit_move(
                 - _toward(back[leg], new_back[leg], q[leg].horizontal_rate * start)
                 for leg in feet
             }
-            weighted = rule in ("elastic", "moving") and feet
+            weighted = rule in ("elastic", *MOVING_READINGS) and feet
             loads = elastic_loads(feet, len(q), footprints) if weighted else None
             if loads is not None:
                 total += sum(loads.get(leg, 0) * t for leg, t in travel.items()) / len(sets)
             elif travel:
                 total += sum(travel.values()) / len(travel) / len(sets)
-            if rule == "moving" and loads is not None:
+            if rule in MOVING_READINGS and loads is not None:
                 # Version 5's push: the carrying feet's load-weighted yaw push, right minus left.
                 turn += 2 * sum(
                     loads.get(leg, 0) * t * (1 if leg % 2 == 0 else -1) for leg, t in travel.items()

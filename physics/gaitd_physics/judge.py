@@ -976,6 +976,79 @@ def _phase_rows(bins: Binaries, physics: Physics) -> list[list[float]]:
     return rows
 
 
+def compliance_ranking(repo: Path, log: Log, jobs: int = 1) -> dict[str, Any]:
+    """The `compliant` reading (contacts.COMPLIANCE_U) against `moving` (version 5's reading),
+    both in Python: each ranked against physics on section 1's gaits (nominal capabilities) and
+    on every held-out robot's `points` of docs/reality/judge-transit.json (each robot calibrated
+    anew, as `--part rescore` does), over all gaits and the reading's own top tenth, and its
+    turning push against the heading physics measured."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .contacts import COMPLIANCE_U
+
+    saved = json.loads((repo / "docs/reality/judge-transit.json").read_text())
+    jobs_in = [
+        (
+            legs,
+            "section 1",
+            [],
+            {},
+            None,
+            [_section_one_point(p, g) for p, g in section_one_gaits(repo, legs)],
+        )
+        for legs in (6, 8)
+    ]
+    jobs_in += [
+        (r["legs"], r["robot"], r["damage"], r["changes"], True, r["points"])
+        for r in saved["held_out"]
+    ]
+    rows = []
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        for row in pool.map(_compliance_robot, jobs_in):
+            log(f"{row['legs']} legs, {row['robot']}: {row}")
+            rows.append(row)
+    return {"compliance_u": float(COMPLIANCE_U), "rows": rows}
+
+
+def _section_one_point(point: dict[str, Any], gait: Gait) -> dict[str, Any]:
+    return {
+        "gait": json.loads(gait.to_json()),
+        "mm_s": point["speed_m_s"] * 1000,
+        "heading_deg": point["heading_deg"],
+    }
+
+
+def _compliance_robot(job: tuple[Any, ...]) -> dict[str, Any]:
+    from .contacts import transit_trace
+
+    legs, label, damage, changes, calibrated, points = job
+    use_variant(changes)
+    caps = (
+        calibrate(legs, parse_damages(damage, legs)) if calibrated else nominal_capabilities(legs)
+    )
+    out: dict[str, Any] = {"legs": legs, "robot": label, "gaits": len(points)}
+    for rule in ("moving", "compliant"):
+        rows = []
+        for point in points:
+            words = list(parse_json(json.dumps(point["gait"])).activations(MOVES))
+            walk = transit_trace(words, caps, rule=rule)
+            rows.append(
+                {
+                    "model": walk.forward,
+                    "turn": walk.turn,
+                    "mm_s": point["mm_s"],
+                    "heading_deg": point["heading_deg"],
+                }
+            )
+        out[rule] = {
+            "all": _rho(rows, "model", "mm_s"),
+            "top": _rho(_top_tenth(rows), "model", "mm_s"),
+            "heading": _rho(rows, "turn", "heading_deg"),
+        }
+    use_variant({})
+    return out
+
+
 # `--part tenths`: how long the physics robot takes to move its weight onto the next feet, and
 # where in a move it turns, for version 6's single-seed winners on every physics variant.
 TENTH_PROFILE = 5
@@ -1047,6 +1120,7 @@ def main(argv: list[str] | None = None) -> int:
             "robustness",
             "phases",
             "tenths",
+            "compliance",
         ],
         required=True,
     )
@@ -1083,6 +1157,14 @@ def main(argv: list[str] | None = None) -> int:
         else:
             rows = transit_adaptation(repo, progress, args.part.endswith("straight"))
         Path(args.out).write_text(json.dumps(rows, indent=1))
+        return 0
+    if args.part == "compliance":
+
+        def note_compliance(message: str) -> None:
+            print(message, file=sys.stderr, flush=True)
+
+        value = compliance_ranking(repo, note_compliance, args.jobs)
+        Path(args.out).write_text(json.dumps(value, indent=1))
         return 0
     if args.part == "tenths":
 

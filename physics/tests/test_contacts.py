@@ -214,3 +214,18 @@ def test_a_lone_pulling_foot_moves_the_body_by_its_share_where_it_stands() -> No
         word = 1 << (2 * leg + 1)
         moved = [float(m) for m, _ in transit_moves([word], legs, rule="moving")]
         assert abs(moved[0] - body) < 5e-7, (leg, moved)
+
+
+def test_a_compliant_contact_keeps_a_foot_that_has_just_left_the_plane() -> None:
+    # Five feet down and leg 2 risen a little: rigid, it has let go; within the compliance it
+    # still carries; risen past the compliance it has let go again.
+    down = Fraction(0)
+    just_risen = (down, down, Fraction(1, 2), down, down, down)
+    rigid = frozenset.intersection(*supporting_planes(just_risen))
+    assert 2 not in rigid
+    compliant = frozenset.intersection(*supporting_planes(just_risen, compliance=Fraction(1)))
+    assert compliant == rigid | {2}
+    risen = (down, down, Fraction(3, 2), down, down, down)
+    assert frozenset.intersection(*supporting_planes(risen, compliance=Fraction(1))) == rigid
+    # No compliance is the rigid plane exactly.
+    assert supporting_planes(just_risen, compliance=Fraction(0)) == supporting_planes(just_risen)
