@@ -1097,6 +1097,11 @@ def move_tenths(repo: Path, log: Log) -> dict[str, Any]:
     return {"rows": rows}
 
 
+def _to_stderr(message: str) -> None:
+    """Every part's progress log."""
+    print(message, file=sys.stderr, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m gaitd_physics.judge", description=__doc__)
     parser.add_argument(
@@ -1139,39 +1144,24 @@ def main(argv: list[str] | None = None) -> int:
     if args.part == "v3-ties":
         from .contacts import tie_loads
 
-        def note(message: str) -> None:
-            print(message, file=sys.stderr, flush=True)
-
-        Path(args.out).write_text(json.dumps(tie_loads(repo, note), indent=1))
+        Path(args.out).write_text(json.dumps(tie_loads(repo, _to_stderr), indent=1))
         return 0
     if args.part == "reference-ranking":
         Path(args.out).write_text(json.dumps(reference_ranking(repo), indent=1))
         return 0
     if args.part in ("transit-adaptation", "transit-adaptation-straight", "transit-robustness"):
-
-        def progress(message: str) -> None:
-            print(message, file=sys.stderr, flush=True)
-
         if args.part == "transit-robustness":
-            rows = transit_robustness(repo, progress)
+            rows = transit_robustness(repo, _to_stderr)
         else:
-            rows = transit_adaptation(repo, progress, args.part.endswith("straight"))
+            rows = transit_adaptation(repo, _to_stderr, args.part.endswith("straight"))
         Path(args.out).write_text(json.dumps(rows, indent=1))
         return 0
     if args.part == "compliance":
-
-        def note_compliance(message: str) -> None:
-            print(message, file=sys.stderr, flush=True)
-
-        value = compliance_ranking(repo, note_compliance, args.jobs)
+        value = compliance_ranking(repo, _to_stderr, args.jobs)
         Path(args.out).write_text(json.dumps(value, indent=1))
         return 0
     if args.part == "tenths":
-
-        def note_tenths(message: str) -> None:
-            print(message, file=sys.stderr, flush=True)
-
-        Path(args.out).write_text(json.dumps(move_tenths(repo, note_tenths), indent=1))
+        Path(args.out).write_text(json.dumps(move_tenths(repo, _to_stderr), indent=1))
         return 0
     if args.part == "contacts":
         from .contacts import report as contacts_report
@@ -1179,9 +1169,7 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.out).write_text(json.dumps(contacts_report(repo), indent=1))
         return 0
 
-    def log(message: str) -> None:
-        print(message, file=sys.stderr, flush=True)
-
+    log = _to_stderr
     with tempfile.TemporaryDirectory(prefix="gaitd-judge-") as work:
         bins = Binaries(
             str(repo / "target/release/gaitd"), str(repo / "target/release/gaitctl"), Path(work)
