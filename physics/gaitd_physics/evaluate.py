@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import asdict, dataclass
 
 from .damage import LegDamage
@@ -79,7 +80,7 @@ class Evaluator:
                 continue
             robot.set_activation(word)
             move: list[Tenth] = []
-            for start, end in zip(boundaries, boundaries[1:], strict=False):
+            for start, end in itertools.pairwise(boundaries):
                 before = robot.pose().heading_deg
                 robot.step(end - start)
                 loads = robot.foot_loads()

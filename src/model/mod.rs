@@ -429,8 +429,7 @@ pub fn straightness_factor(turn_ticks: i64) -> i128 {
 /// rounded half away from zero to whole ticks.
 pub fn straightened_ticks(tally: Tally) -> i64 {
     let product = tally.ticks as i128 * straightness_factor(tally.turn_ticks);
-    let magnitude = (2 * product.abs() + STRAIGHT_ONE) / (2 * STRAIGHT_ONE);
-    (product.signum() * magnitude) as i64
+    transit::round_half_away(product, STRAIGHT_ONE)
 }
 
 /// The start section once, then the iterative section until `moves`, with `run` playing a
@@ -894,6 +893,16 @@ impl Model {
             _ => tally.ticks,
         };
         Evaluation { moves, total_ticks }
+    }
+
+    /// What a cycle that repeats for ever gains per repetition, in ticks, given its tally: its
+    /// summed score, except that on version 6 a cycle that turns gains nothing (it walks a
+    /// circle, which gets no farther along any heading: docs/model.md section 17).
+    pub fn long_run_cycle_ticks(&self, cycle: Tally) -> i64 {
+        match self.weights.version {
+            ModelVersion::V6 if cycle.turn_ticks != 0 => 0,
+            _ => cycle.ticks,
+        }
     }
 
     /// Moves every leg by the applied activation, without scoring (version 3 scores from the

@@ -10,7 +10,7 @@
 pub mod bound;
 pub mod horizon;
 
-use super::{GROUNDED_BIT, Model, ModelVersion, RobotState, Tally};
+use super::{GROUNDED_BIT, Model, RobotState, Tally};
 use crate::activation::Activation;
 use crate::body::MAX_LEGS;
 use crate::gait::{Gait, GaitError};
@@ -281,16 +281,8 @@ pub fn long_run_gain(
     let (mut passes, mut total) = (0u64, Tally::default());
     loop {
         if let Some(&(passes_then, total_then)) = seen.get(&state) {
-            let cycle = total - total_then;
-            // Version 6 (docs/model.md section 17): a cycle that turns walks a circle, which gets
-            // no farther along any heading in the long run.
-            let straightens = model.weights().version == ModelVersion::V6;
             return Gain {
-                cycle_ticks: if straightens && cycle.turn_ticks != 0 {
-                    0
-                } else {
-                    cycle.ticks
-                },
+                cycle_ticks: model.long_run_cycle_ticks(total - total_then),
                 cycle_moves: (passes - passes_then) * iterative.len() as u64,
             };
         }

@@ -443,7 +443,7 @@ pub(crate) fn elastic_loads(plan: BodyPlan) -> Vec<Option<Loads>> {
 }
 
 /// `numerator / den` rounded to the nearest integer, halves away from zero (`den > 0`).
-fn round_half_away(numerator: i128, den: i128) -> i64 {
+pub(super) fn round_half_away(numerator: i128, den: i128) -> i64 {
     let magnitude = (2 * numerator.abs() + den) / (2 * den);
     (numerator.signum() * magnitude) as i64
 }
