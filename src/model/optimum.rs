@@ -782,6 +782,20 @@ impl Graph {
     }
 
     /// States a pass examines between two calls of the stop hook.
+    /// Most blocks [`Graph::for_each_move_group`] visits from one state: the product of the outer
+    /// legs' largest outcome lists.
+    fn blocks_per_state(&self) -> usize {
+        self.outer
+            .iter()
+            .map(|table| {
+                (0..table.states())
+                    .map(|class| table.of(class).len())
+                    .max()
+                    .unwrap_or(1)
+            })
+            .product()
+    }
+
     fn states_per_check(&self) -> usize {
         (MOVES_PER_CHECK >> (2 * self.legs.len())).max(1) as usize
     }

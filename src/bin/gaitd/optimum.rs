@@ -103,6 +103,8 @@ fn horizon_json(
         "witness": serde_json::from_str::<serde_json::Value>(&horizon.witness.to_json())?,
         "layers": horizon.layers,
         "period": horizon.repetition.map(|(period, _)| period),
+        "blocks_scanned": horizon.blocks.scanned,
+        "blocks_visited": horizon.blocks.visited,
         "long_run_fitness": horizon.long_run.gain.fitness(),
         "seconds": seconds,
         "interims": interims

@@ -12,6 +12,7 @@ use super::{
 };
 use crate::gait::Gait;
 use crate::model::{Evaluation, Model};
+use std::sync::atomic::{AtomicU32, Ordering};
 
 /// Most values (solved states times computed layers `value_k`) [`solve_horizon`] keeps; beyond
 /// it the answer is `NotExact::TooManyValues`. Each costs 10 bytes (the value and the best move's
@@ -38,10 +39,23 @@ pub struct HorizonOptimum {
     /// When `value_layers = value_{layers - period} + period_ticks` everywhere, every later layer
     /// repeats too: the period in moves and the ticks it adds.
     pub repetition: Option<(u32, i64)>,
+    /// How many blocks of moves the layers scanned, of how many they visited (docs/optimum.md,
+    /// "Blocks that cannot win").
+    pub blocks: BlockCounts,
     /// The long-run optimum: read off the repetition when there is one (see
     /// [`long_run_from_repetition`]), the same gain policy iteration finds without one of its
     /// passes; found by policy iteration on the same graph otherwise.
     pub long_run: super::Optimum,
+}
+
+/// Blocks of moves (one combination of the outer legs' outcomes with every inner entry) over all
+/// layers of a solve.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+pub struct BlockCounts {
+    /// Blocks whose moves were scored.
+    pub scanned: u64,
+    /// Blocks visited, scanned or skipped: every state's blocks at every layer.
+    pub visited: u64,
 }
 
 /// A gait the 100-move solver offers before it is done: after `layers` value functions, layer
@@ -119,7 +133,7 @@ pub fn solve_horizon(
     moves: u32,
     limits: &OptimumLimits,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
-    solve_horizon_with(model, moves, limits, true, &|| false, None, None)
+    solve_horizon_with(model, moves, limits, Shortcuts::ALL, &|| false, None, None)
 }
 
 /// [`solve_horizon`], abandoned with [`OptimumError::Stopped`] as soon as `stop` says so, handing
@@ -131,7 +145,7 @@ pub fn solve_horizon_unless(
     stop: StopHook,
     progress: Option<ProgressHook>,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
-    solve_horizon_with(model, moves, limits, true, stop, progress, None)
+    solve_horizon_with(model, moves, limits, Shortcuts::ALL, stop, progress, None)
 }
 
 /// [`solve_horizon_unless`] for a caller that has the model's long-run optimum already (`gaitd
@@ -146,63 +160,254 @@ pub fn solve_horizon_given_long_run(
     progress: Option<ProgressHook>,
     long_run: &super::Optimum,
 ) -> Result<Result<HorizonOptimum, NotExact>, OptimumError> {
-    solve_horizon_with(model, moves, limits, true, stop, progress, Some(long_run))
+    solve_horizon_with(
+        model,
+        moves,
+        limits,
+        Shortcuts::ALL,
+        stop,
+        progress,
+        Some(long_run),
+    )
 }
 
+/// What a layer may use to skip blocks of moves that cannot win (docs/optimum.md, "Blocks that
+/// cannot win"): the memory of each block's last scan, every value function so far, the next state
+/// of each state's best move one layer back, and the growth bounds since each remembered layer.
+struct Skipping<'a> {
+    blocks: &'a BlockMemory,
+    /// `value_0` to `value_{layer - 1}`.
+    values: &'a [Vec<i64>],
+    /// The next state of each state's best move at `layer - 1`.
+    best_next: &'a [u32],
+    /// `growth[k][o] = max_t (value_{layer-1}(t) - value_{k-1}(t))` over the states `t` whose
+    /// outer legs' digits are `o` (a block's moves all lead to such states), for the remembered
+    /// layers `k` (empty, never skipping, for layers too old to be remembered).
+    growth: &'a [Vec<i64>],
+    layer: usize,
+}
+
+/// The blocks of moves of every state, and what the last scan of each found. A block is one
+/// combination of the outer legs' outcomes with every inner entry (the moves
+/// [`Graph::for_each_move_group`] visits together); the blocks of a state depend only on its outer
+/// legs' digits, so they are listed once per outer digit combination, in the odometer's order
+/// (ties keep the first move enumerated, as without skipping).
+struct BlockMemory {
+    /// Per outer digit combination `o`: its blocks are `bases[offsets[o]..offsets[o + 1]]`.
+    offsets: Vec<u32>,
+    bases: Vec<super::Outcome>,
+    /// Per block: the outer digits of the states its moves lead to (`base.next / inner_span`).
+    groups: Vec<u32>,
+    blocks_per_state: usize,
+    /// Per state and block: the layer it was last scanned at and how far its best move fell below
+    /// the state's best there, saturated, packed `layer << 16 | gap` (0: never scanned).
+    entries: Vec<AtomicU32>,
+}
+
+/// Most entries a [`BlockMemory`] may hold (4 bytes each, 32 MiB): beyond it every block is
+/// scanned every layer.
+const MAX_BLOCK_MEMORY: usize = 1 << 23;
+
+/// Most blocks listed over all outer digit combinations (28 bytes each).
+const MAX_BLOCK_BASES: usize = 1 << 18;
+
+/// How many layers back a remembered scan may be used: older ones are scanned again.
+const BLOCK_MEMORY_LAYERS: usize = 32;
+
+impl BlockMemory {
+    fn for_graph(graph: &Graph, moves: u32) -> Option<BlockMemory> {
+        if moves > u16::MAX as u32 {
+            return None;
+        }
+        let outer_span = graph.states / graph.inner_span;
+        let blocks_per_state = graph.blocks_per_state();
+        let entries = graph.states.checked_mul(blocks_per_state)?;
+        if entries > MAX_BLOCK_MEMORY || outer_span.checked_mul(blocks_per_state)? > MAX_BLOCK_BASES
+        {
+            return None;
+        }
+        let mut offsets = vec![0u32];
+        let mut bases = Vec::new();
+        for outer in 0..outer_span {
+            graph.for_each_move_group(outer * graph.inner_span, |base, _| bases.push(base));
+            offsets.push(bases.len() as u32);
+        }
+        let groups = bases
+            .iter()
+            .map(|base| base.next / graph.inner_span as u32)
+            .collect();
+        Some(BlockMemory {
+            offsets,
+            bases,
+            groups,
+            blocks_per_state,
+            entries: (0..entries).map(|_| AtomicU32::new(0)).collect(),
+        })
+    }
+}
+
+/// What a layer finds for one state: its best value, the best move's activation and next state,
+/// and how many of its blocks of moves were scanned, of how many.
+#[derive(Copy, Clone)]
+struct StateBest {
+    value: i64,
+    action: u16,
+    next: u32,
+    scanned: u16,
+    blocks: u16,
+}
+
+/// The best value and move of each state of `range` at the next layer.
 fn layer_with<R: Rewards>(
     graph: &Graph,
     previous: &[i64],
     range: std::ops::Range<usize>,
     rewards: R,
-) -> Vec<(i64, u16)> {
+    skipping: Option<&Skipping>,
+) -> Vec<StateBest> {
+    let mut block_bests: Vec<i64> = Vec::new();
     range
         .map(|state| {
-            let (mut best_value, mut best_action) = (i64::MIN, 0u16);
-            graph.for_each_move_group(state, |base, inner| {
+            let mut best = StateBest {
+                value: i64::MIN,
+                action: 0,
+                next: 0,
+                scanned: 0,
+                blocks: 0,
+            };
+            let inner = graph.inner.of(state % graph.inner_span);
+            let scan = |base: &super::Outcome, best: &mut StateBest| -> i64 {
                 // Most blocks hold nothing better than the best so far: a plain maximum (no
                 // index kept, so no dependency between iterations beyond it) finds out, and only
                 // a block that beats it is scanned again for its first best move, which keeps
                 // the earliest move enumerated on ties, as one scan would.
                 let value = |e: &super::Outcome| {
-                    rewards.reward(&base, e) + previous[(base.next + e.next) as usize]
+                    rewards.reward(base, e) + previous[(base.next + e.next) as usize]
                 };
                 let block_best = inner.iter().map(value).max().unwrap_or(i64::MIN);
-                if block_best > best_value {
+                best.scanned += 1;
+                if block_best > best.value {
                     let first = inner
                         .iter()
                         .find(|e| value(e) == block_best)
                         .expect("the block's maximum is one of its moves");
-                    (best_value, best_action) = (block_best, base.action | first.action);
+                    best.value = block_best;
+                    best.action = base.action | first.action;
+                    best.next = base.next + first.next;
                 }
-            });
-            (best_value, best_action)
+                block_best
+            };
+            let Some(skip) = skipping else {
+                graph.for_each_move_group(state, |base, _| {
+                    scan(&base, &mut best);
+                });
+                best.blocks = best.scanned;
+                return best;
+            };
+            let blocks = skip.blocks;
+            let outer = state / graph.inner_span;
+            let (from, to) = (
+                blocks.offsets[outer] as usize,
+                blocks.offsets[outer + 1] as usize,
+            );
+            let memory = &blocks.entries[state * blocks.blocks_per_state..][..to - from];
+            // A move scoring at least this exists: the last layer's best move, played again.
+            // value_{L-1}(s) = score + value_{L-2}(next) for it, so now it scores that plus the
+            // growth of its next state's value.
+            let last = skip.layer - 1;
+            let next = skip.best_next[state] as usize;
+            let floor =
+                skip.values[last][state] + skip.values[last][next] - skip.values[last - 1][next];
+            block_bests.clear();
+            for ((base, &group), entry) in blocks.bases[from..to]
+                .iter()
+                .zip(&blocks.groups[from..to])
+                .zip(memory)
+            {
+                let entry = entry.load(Ordering::Relaxed);
+                if entry != 0 {
+                    // The block's best when last scanned, plus the most any state it leads to
+                    // has grown in value since, is all it can score now: below a move that
+                    // exists, it can be neither best nor tied.
+                    let (then, gap) = ((entry >> 16) as usize, (entry & 0xffff) as i64);
+                    let grown = skip.growth[then]
+                        .get(group as usize)
+                        .copied()
+                        .unwrap_or(i64::MAX);
+                    let ceiling = (skip.values[then][state] - gap).saturating_add(grown);
+                    if ceiling < floor.max(best.value) {
+                        block_bests.push(i64::MIN);
+                        continue;
+                    }
+                }
+                block_bests.push(scan(base, &mut best));
+            }
+            for (entry, &block_best) in memory.iter().zip(&block_bests) {
+                if block_best != i64::MIN {
+                    let gap = (best.value - block_best).min(0xffff) as u32;
+                    entry.store((skip.layer as u32) << 16 | gap, Ordering::Relaxed);
+                }
+            }
+            best.blocks = (to - from) as u16;
+            best
         })
         .collect()
 }
 
 /// `value_k` and its best moves from `value_{k-1}`; ties keep the first move enumerated, so the
-/// result does not depend on the thread count. `None` when `stop` abandoned it.
+/// result does not depend on the thread count, nor on which blocks `skipping` skips (only blocks
+/// strictly below a move that exists). `None` when `stop` abandoned it.
 fn layer(
     graph: &Graph,
     previous: &[i64],
     threads: usize,
     stop: StopHook,
-) -> Option<Vec<(i64, u16)>> {
+    skipping: Option<&Skipping>,
+) -> Option<Vec<StateBest>> {
     split_states(
         graph.states,
         threads,
         graph.states_per_check(),
         stop,
         |range| match &graph.reward_table {
-            Some((late, early)) => layer_with(graph, previous, range, RewardTable(late, early)),
+            Some((late, early)) => {
+                layer_with(graph, previous, range, RewardTable(late, early), skipping)
+            }
             None => layer_with(
                 graph,
                 previous,
                 range,
                 RewardArithmetic(&graph.scores, &graph.early_scores),
+                skipping,
             ),
         },
     )
+}
+
+/// `growth[k][o] = max_t (values[last](t) - values[k - 1](t))` over the states `t` whose outer
+/// digits are `o`, for the layers `k` a block memory may use at the layer after `last`; empty for
+/// the others.
+fn growth_since(values: &[Vec<i64>], inner_span: usize) -> Vec<Vec<i64>> {
+    let last = values.len() - 1;
+    let oldest = last.saturating_sub(BLOCK_MEMORY_LAYERS).max(1);
+    (0..=last)
+        .map(|k| {
+            if k < oldest {
+                return Vec::new();
+            }
+            values[last]
+                .chunks(inner_span)
+                .zip(values[k - 1].chunks(inner_span))
+                .map(|(now, then)| {
+                    now.iter()
+                        .zip(then)
+                        .map(|(now, then)| now - then)
+                        .max()
+                        .unwrap_or(0)
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// The smallest `p` with `values[k] = values[k - p] + c` for one constant `c`, and `c`.
@@ -295,12 +500,29 @@ fn interim_gait(
     super::gait_of(model, played, looped).map(Some)
 }
 
-/// [`solve_horizon`], with the repetition shortcut optional (tests compare both).
+/// The two ways [`solve_horizon`] saves work, each optional so that tests compare the answers with
+/// and without it.
+#[derive(Copy, Clone, Debug)]
+struct Shortcuts {
+    /// Stop once the value functions repeat up to a constant.
+    repetition: bool,
+    /// Skip blocks of moves that cannot win ([`BlockMemory`]).
+    skip_blocks: bool,
+}
+
+impl Shortcuts {
+    const ALL: Shortcuts = Shortcuts {
+        repetition: true,
+        skip_blocks: true,
+    };
+}
+
+/// [`solve_horizon`], with its shortcuts optional (tests compare the answers).
 fn solve_horizon_with(
     model: &Model,
     moves: u32,
     limits: &OptimumLimits,
-    shortcut: bool,
+    shortcuts: Shortcuts,
     stop: StopHook,
     mut progress: Option<ProgressHook>,
     known_long_run: Option<&super::Optimum>,
@@ -317,6 +539,12 @@ fn solve_horizon_with(
     let mut repeat: Option<(usize, i64)> = None;
     let mut best_interim: Option<i64> = None;
     let mut best_bound: Option<SolveBound> = None;
+    let memory = shortcuts
+        .skip_blocks
+        .then(|| BlockMemory::for_graph(&graph, moves))
+        .flatten();
+    let mut best_next: Vec<u32> = Vec::new();
+    let mut blocks = BlockCounts::default();
     for k in 1..=moves as usize {
         let kept = (k as u64 + 1) * n as u64;
         if kept > MAX_HORIZON_CELLS {
@@ -325,14 +553,32 @@ fn solve_horizon_with(
                 limit: MAX_HORIZON_CELLS,
             }));
         }
-        let (layer_values, layer_choices): (Vec<i64>, Vec<u16>) =
-            layer(&graph, &values[k - 1], threads, stop)
-                .ok_or(OptimumError::Stopped)?
-                .into_iter()
-                .unzip();
+        let growth = growth_since(&values, graph.inner_span);
+        let skipping = match (&memory, k) {
+            (Some(blocks), 2..) => Some(Skipping {
+                blocks,
+                values: &values,
+                best_next: &best_next,
+                growth: &growth,
+                layer: k,
+            }),
+            _ => None,
+        };
+        let layer = layer(&graph, &values[k - 1], threads, stop, skipping.as_ref())
+            .ok_or(OptimumError::Stopped)?;
+        let mut layer_values = Vec::with_capacity(n);
+        let mut layer_choices = Vec::with_capacity(n);
+        best_next.clear();
+        for best in layer {
+            layer_values.push(best.value);
+            layer_choices.push(best.action);
+            best_next.push(best.next);
+            blocks.scanned += best.scanned as u64;
+            blocks.visited += best.blocks as u64;
+        }
         values.push(layer_values);
         choices.push(layer_choices);
-        if shortcut && k < moves as usize {
+        if shortcuts.repetition && k < moves as usize {
             repeat = repetition(&values, k);
             if repeat.is_some() {
                 break;
@@ -417,6 +663,7 @@ fn solve_horizon_with(
         solved_states: n as u64,
         layers: computed as u32,
         repetition: repeat.map(|(p, c)| (p as u32, c * graph.score_unit)),
+        blocks,
         long_run,
     }))
 }

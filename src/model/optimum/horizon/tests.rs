@@ -108,12 +108,23 @@ fn horizon_optimum_beats_random_gaits_and_its_witness_scores_it() {
 fn the_repetition_shortcut_changes_nothing() {
     let m = model(&patched(BodyPlan::Six, &[(0, disabled())]));
     for moves in [0, 1, 2, 37, 100] {
-        let fast = solve_horizon_with(&m, moves, &limits(1), true, &|| false, None, None)
+        let fast = solve_horizon_with(&m, moves, &limits(1), Shortcuts::ALL, &|| false, None, None)
             .unwrap()
             .unwrap();
-        let plain = solve_horizon_with(&m, moves, &limits(1), false, &|| false, None, None)
-            .unwrap()
-            .unwrap();
+        let plain = solve_horizon_with(
+            &m,
+            moves,
+            &limits(1),
+            Shortcuts {
+                repetition: false,
+                skip_blocks: false,
+            },
+            &|| false,
+            None,
+            None,
+        )
+        .unwrap()
+        .unwrap();
         assert_eq!(fast.evaluation, plain.evaluation, "{moves} moves");
         assert_eq!(witness_total(&m, &fast), fast.evaluation.total_ticks);
         assert_eq!(witness_total(&m, &plain), plain.evaluation.total_ticks);
@@ -159,6 +170,64 @@ fn solved_test_models() -> &'static [Solved] {
             })
             .collect()
     })
+}
+
+#[test]
+fn skipping_blocks_that_cannot_win_changes_nothing_and_skips() {
+    // The same answer, witness, long-run optimum, interim gaits and bounds, layer by layer, as
+    // with every block scanned; some blocks skipped on every model, most on several.
+    let mut skipping_models = 0;
+    for solved in solved_test_models() {
+        let (mut interims, mut bounds) = (Vec::new(), Vec::new());
+        let every_block = Shortcuts {
+            repetition: true,
+            skip_blocks: false,
+        };
+        let plain = solve_horizon_with(
+            &solved.model,
+            MOVES_PER_EVALUATION,
+            &limits(2),
+            every_block,
+            &|| false,
+            Some(&mut |progress| match progress {
+                Progress::Interim(interim) => interims.push(interim),
+                Progress::Bound(bound) => bounds.push(bound),
+            }),
+            None,
+        )
+        .unwrap()
+        .expect("within the limits");
+        let (name, skipped) = (solved.name, &solved.horizon);
+        assert_eq!(skipped.evaluation, plain.evaluation, "{name}");
+        assert_eq!(skipped.witness, plain.witness, "{name}");
+        assert_eq!(
+            (skipped.layers, skipped.repetition),
+            (plain.layers, plain.repetition),
+            "{name}"
+        );
+        assert_eq!(skipped.long_run.witness, plain.long_run.witness, "{name}");
+        let offered = |list: &[Interim]| -> Vec<(u32, Gait, i64)> {
+            list.iter()
+                .map(|i| (i.layers, i.gait.clone(), i.evaluation.total_ticks))
+                .collect()
+        };
+        assert_eq!(offered(&solved.interims), offered(&interims), "{name}");
+        assert_eq!(solved.bounds, bounds, "{name}");
+        assert_eq!(plain.blocks.scanned, plain.blocks.visited, "{name}");
+        assert_eq!(skipped.blocks.visited, plain.blocks.visited, "{name}");
+        assert!(
+            skipped.blocks.scanned < skipped.blocks.visited,
+            "{name}: {:?}",
+            skipped.blocks
+        );
+        if skipped.blocks.scanned * 2 < skipped.blocks.visited {
+            skipping_models += 1;
+        }
+    }
+    assert!(
+        skipping_models >= 3,
+        "{skipping_models} models scanned fewer than half their blocks"
+    );
 }
 
 #[test]
