@@ -180,10 +180,7 @@ struct Skipping<'a> {
     values: &'a [Vec<i64>],
     /// The next state of each state's best move at `layer - 1`.
     best_next: &'a [u32],
-    /// `growth[k][o] = max_t (value_{layer-1}(t) - value_{k-1}(t))` over the states `t` whose
-    /// outer legs' digits are `o` (a block's moves all lead to such states), for the remembered
-    /// layers `k` (empty, never skipping, for layers too old to be remembered).
-    growth: &'a [Vec<i64>],
+    growth: &'a Growth,
     layer: usize,
 }
 
@@ -212,7 +209,7 @@ const MAX_BLOCK_MEMORY: usize = 1 << 23;
 const MAX_BLOCK_BASES: usize = 1 << 18;
 
 /// How many layers back a remembered scan may be used: older ones are scanned again.
-const BLOCK_MEMORY_LAYERS: usize = 32;
+const BLOCK_MEMORY_LAYERS: usize = 64;
 
 impl BlockMemory {
     fn for_graph(graph: &Graph, moves: u32) -> Option<BlockMemory> {
@@ -314,11 +311,18 @@ fn layer_with<R: Rewards>(
             // A move scoring at least this exists: the last layer's best move, played again.
             // value_{L-1}(s) = score + value_{L-2}(next) for it, so now it scores that plus the
             // growth of its next state's value.
-            let last = skip.layer - 1;
-            let next = skip.best_next[state] as usize;
-            let floor =
-                skip.values[last][state] + skip.values[last][next] - skip.values[last - 1][next];
+            // (Nothing is remembered at the first layer, and nothing skipped.)
+            let floor = match skip.layer - 1 {
+                0 => i64::MIN,
+                last => {
+                    let next = skip.best_next[state] as usize;
+                    skip.values[last][state] + skip.values[last][next] - skip.values[last - 1][next]
+                }
+            };
             block_bests.clear();
+            // value_k(state) for the remembered layers k, each read once (a state's blocks were
+            // mostly last scanned at a few layers).
+            let mut then_values = [i64::MIN; BLOCK_MEMORY_LAYERS + 1];
             for ((base, &group), entry) in blocks.bases[from..to]
                 .iter()
                 .zip(&blocks.groups[from..to])
@@ -330,14 +334,16 @@ fn layer_with<R: Rewards>(
                     // has grown in value since, is all it can score now: below a move that
                     // exists, it can be neither best nor tied.
                     let (then, gap) = ((entry >> 16) as usize, (entry & 0xffff) as i64);
-                    let grown = skip.growth[then]
-                        .get(group as usize)
-                        .copied()
-                        .unwrap_or(i64::MAX);
-                    let ceiling = (skip.values[then][state] - gap).saturating_add(grown);
-                    if ceiling < floor.max(best.value) {
-                        block_bests.push(i64::MIN);
-                        continue;
+                    if then >= skip.growth.oldest {
+                        let slot = &mut then_values[then - skip.growth.oldest];
+                        if *slot == i64::MIN {
+                            *slot = skip.values[then][state];
+                        }
+                        let grown = skip.growth.since(then, group);
+                        if *slot - gap + grown < floor.max(best.value) {
+                            block_bests.push(i64::MIN);
+                            continue;
+                        }
                     }
                 }
                 block_bests.push(scan(base, &mut best));
@@ -384,30 +390,47 @@ fn layer(
     )
 }
 
-/// `growth[k][o] = max_t (values[last](t) - values[k - 1](t))` over the states `t` whose outer
-/// digits are `o`, for the layers `k` a block memory may use at the layer after `last`; empty for
-/// the others.
-fn growth_since(values: &[Vec<i64>], inner_span: usize) -> Vec<Vec<i64>> {
-    let last = values.len() - 1;
-    let oldest = last.saturating_sub(BLOCK_MEMORY_LAYERS).max(1);
-    (0..=last)
-        .map(|k| {
-            if k < oldest {
-                return Vec::new();
-            }
-            values[last]
-                .chunks(inner_span)
-                .zip(values[k - 1].chunks(inner_span))
-                .map(|(now, then)| {
-                    now.iter()
-                        .zip(then)
-                        .map(|(now, then)| now - then)
-                        .max()
-                        .unwrap_or(0)
-                })
-                .collect()
-        })
-        .collect()
+/// How much the values have grown since each remembered layer, by outer digits:
+/// `since(k, o) = max_t (value_last(t) - value_{k-1}(t))` over the states `t` whose outer digits
+/// are `o` (a block's moves all lead to such states), for the layers `k` from `oldest` to `last`
+/// that a block memory may use at the layer after `last`.
+struct Growth {
+    oldest: usize,
+    groups: usize,
+    /// `(k - oldest) * groups + o`.
+    table: Vec<i64>,
+}
+
+impl Growth {
+    fn of(values: &[Vec<i64>], inner_span: usize) -> Growth {
+        let last = values.len() - 1;
+        let oldest = last.saturating_sub(BLOCK_MEMORY_LAYERS).max(1);
+        let groups = values[last].len() / inner_span;
+        let table = (oldest..=last)
+            .flat_map(|k| {
+                values[last]
+                    .chunks(inner_span)
+                    .zip(values[k - 1].chunks(inner_span))
+                    .map(|(now, then)| {
+                        now.iter()
+                            .zip(then)
+                            .map(|(now, then)| now - then)
+                            .max()
+                            .unwrap_or(0)
+                    })
+            })
+            .collect();
+        Growth {
+            oldest,
+            groups,
+            table,
+        }
+    }
+
+    #[inline(always)]
+    fn since(&self, layer: usize, group: u32) -> i64 {
+        self.table[(layer - self.oldest) * self.groups + group as usize]
+    }
 }
 
 /// The smallest `p` with `values[k] = values[k - p] + c` for one constant `c`, and `c`.
@@ -553,17 +576,14 @@ fn solve_horizon_with(
                 limit: MAX_HORIZON_CELLS,
             }));
         }
-        let growth = growth_since(&values, graph.inner_span);
-        let skipping = match (&memory, k) {
-            (Some(blocks), 2..) => Some(Skipping {
-                blocks,
-                values: &values,
-                best_next: &best_next,
-                growth: &growth,
-                layer: k,
-            }),
-            _ => None,
-        };
+        let growth = Growth::of(&values, graph.inner_span);
+        let skipping = memory.as_ref().map(|blocks| Skipping {
+            blocks,
+            values: &values,
+            best_next: &best_next,
+            growth: &growth,
+            layer: k,
+        });
         let layer = layer(&graph, &values[k - 1], threads, stop, skipping.as_ref())
             .ok_or(OptimumError::Stopped)?;
         let mut layer_values = Vec::with_capacity(n);
