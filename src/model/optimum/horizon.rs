@@ -196,6 +196,8 @@ struct BlockMemory {
     /// Per block: the outer digits of the states its moves lead to (`base.next / inner_span`).
     groups: Vec<u32>,
     blocks_per_state: usize,
+    /// The first layer's block bests, when the scores come from the reward tables.
+    first_layer: Option<FirstLayer>,
     /// Per state and block: the layer it was last scanned at and how far its best move fell below
     /// the state's best there, saturated, packed `layer << 16 | gap` (0: never scanned).
     entries: Vec<AtomicU32>,
@@ -233,13 +235,67 @@ impl BlockMemory {
             .iter()
             .map(|base| base.next / graph.inner_span as u32)
             .collect();
+        let first_layer = graph
+            .reward_table
+            .as_ref()
+            .map(|(late, early)| FirstLayer::of(graph, &bases, RewardTable(late, early)));
         Some(BlockMemory {
             offsets,
             bases,
             groups,
             blocks_per_state,
+            first_layer,
             entries: (0..entries).map(|_| AtomicU32::new(0)).collect(),
         })
+    }
+}
+
+/// The first layer's best move of every block without scanning each state's: with `value_0 = 0` a
+/// block's moves score their rewards alone, which depend only on the state's inner digits and the
+/// block's additive keys, and the 13,824 blocks of six legs have a few hundred distinct keys
+/// (880 for the halved stroke or rate), so each (inner digits, keys) block is scanned once.
+struct FirstLayer {
+    /// Per listed block: the index of its keys.
+    ids: Vec<u32>,
+    keys: usize,
+    /// `inner digits * keys + id`: the block's best reward and the index, among the inner
+    /// entries, of the first move that scores it.
+    best: Vec<(i64, u16)>,
+}
+
+impl FirstLayer {
+    fn of(graph: &Graph, bases: &[super::Outcome], rewards: RewardTable) -> FirstLayer {
+        let mut index: std::collections::HashMap<(i32, i32), u32> =
+            std::collections::HashMap::new();
+        let mut representatives = Vec::new();
+        let ids = bases
+            .iter()
+            .map(|base| {
+                *index.entry((base.key, base.early_key)).or_insert_with(|| {
+                    representatives.push(*base);
+                    representatives.len() as u32 - 1
+                })
+            })
+            .collect();
+        let best = (0..graph.inner_span)
+            .flat_map(|digits| {
+                let inner = graph.inner.of(digits);
+                representatives.iter().map(move |base| {
+                    inner
+                        .iter()
+                        .enumerate()
+                        .map(|(at, e)| (rewards.reward(base, e), at))
+                        // The first of the best: the largest reward, then the smallest index.
+                        .max_by_key(|&(reward, at)| (reward, std::cmp::Reverse(at)))
+                        .map_or((i64::MIN, 0), |(reward, at)| (reward, at as u16))
+                })
+            })
+            .collect();
+        FirstLayer {
+            ids,
+            keys: representatives.len(),
+            best,
+        }
     }
 }
 
@@ -320,6 +376,20 @@ fn layer_with<R: Rewards>(
                 }
             };
             block_bests.clear();
+            if let (1, Some(first)) = (skip.layer, &blocks.first_layer) {
+                let digits = state % graph.inner_span;
+                for (base, &id) in blocks.bases[from..to].iter().zip(&first.ids[from..to]) {
+                    let (block_best, at) = first.best[digits * first.keys + id as usize];
+                    best.scanned += 1;
+                    if block_best > best.value {
+                        let e = inner[at as usize];
+                        best.value = block_best;
+                        best.action = base.action | e.action;
+                        best.next = base.next + e.next;
+                    }
+                    block_bests.push(block_best);
+                }
+            }
             // value_k(state) for the remembered layers k, each read once (a state's blocks were
             // mostly last scanned at a few layers).
             let mut then_values = [i64::MIN; BLOCK_MEMORY_LAYERS + 1];
@@ -327,6 +397,7 @@ fn layer_with<R: Rewards>(
                 .iter()
                 .zip(&blocks.groups[from..to])
                 .zip(memory)
+                .skip(block_bests.len())
             {
                 let entry = entry.load(Ordering::Relaxed);
                 if entry != 0 {
