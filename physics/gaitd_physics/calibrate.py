@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from .damage import LegDamage
@@ -155,3 +156,95 @@ def capability_toml(legs: int, measured: list[LegCapabilities]) -> str:
             digits = 2 if f == "lift_time" else 1
             lines.append(f"{f} = {getattr(caps, f):.{digits}f}")
     return "\n".join(lines) + "\n"
+
+
+# How long the relaxed robot stands on the bench before its sink is read: the contacts and the
+# legs come to rest within a few tenths of a second (the body's speed is read back to show it).
+SPRING_SETTLE_SECONDS = 1.0
+
+
+@dataclass(frozen=True)
+class SpringMeasurement:
+    """The robot standing still on its feet on the bench (`measure_spring`): its compliance `s`
+    (u) as the `sprung` reading takes it, and what it was read from, per leg (legs in the air
+    carry 0 and sink nothing)."""
+
+    spring_u: float
+    # Each carrying foot's sink (u): how far below the floor its lowest point would be if the
+    # contact were rigid and the leg held at its servo's target, with the body where it rests.
+    sink_u: tuple[float, ...]
+    # Of it, the contact's own penetration (u): the foot's lowest point below the floor.
+    penetration_u: tuple[float, ...]
+    # Each foot's share of the floor's normal force.
+    shares: tuple[float, ...]
+    carrying: int
+    # The largest joint or body speed when read (m/s or rad/s): the robot stands still.
+    speed: float
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "spring_u": self.spring_u,
+            "sink_u": list(self.sink_u),
+            "penetration_u": list(self.penetration_u),
+            "shares": list(self.shares),
+            "carrying": self.carrying,
+            "speed": self.speed,
+        }
+
+
+def measure_spring(
+    legs: int, damages: dict[int, LegDamage] | None = None, lifted: tuple[int, ...] = ()
+) -> SpringMeasurement:
+    """The `sprung` reading's compliance `s`, measured on the bench: the robot (of the current
+    physics variant and these damages) stands relaxed on the floor, every wire off (or the lift
+    wires of `lifted` on, to check the springs' linearity on fewer feet), for
+    `SPRING_SETTLE_SECONDS`; then, for every foot the floor pushes on, its *sink* is read: the
+    body's pose is kept, every joint is put where its servo holds it (the activation the wire
+    has integrated to; rigid legs) and the foot's lowest point is read below the floor (a rigid
+    contact would put it on the floor). That sink is the contact's penetration (MuJoCo's soft
+    contact, `solref`/`solimp` at their defaults, about 90 % of it on the nominal robot; with the
+    default pyramidal friction cone its softness grows with the friction coefficient squared, so
+    the friction variants are other springs) plus the give of the lift hinge's servo under the
+    foot's load (`servo_gain`), the two things that let the body down below where rigid feet
+    would hold it; the swing hinge turns about the vertical and cannot.
+    `s` is the sum of the sinks over the carrying feet, in u (1 u = `METRES_PER_UNIT`).
+
+    Why that sum is `s`: the `sprung` reading's springs push with their penetration, and the
+    forces hold the body, so they sum to `s` on any stance, level or not (on `n` level feet each
+    sinks `s / n`); the sum of the sinks is the measured total penetration, which is what the
+    reading's one parameter means. Nothing is fitted: it is one bench reading per robot, before
+    and apart from any walk. What it does not measure, and the reading assumes, is that the
+    springs are equal and linear: `shares` against `sink_u` shows how far they are (each foot's
+    sink over its share is `s` for equal linear springs)."""
+    robot = Robot(legs, dict(damages or {}))
+    robot.reset()
+    robot.set_activation(sum(1 << (2 * leg) for leg in lifted))
+    robot.step(round(SPRING_SETTLE_SECONDS / robot.params.timestep))
+    model, data = robot.model, robot.data
+    rigid = mujoco.MjData(model)
+    rigid.qpos[:] = data.qpos
+    for actuator in range(model.nu):
+        joint = model.actuator_trnid[actuator, 0]
+        rigid.qpos[model.jnt_qposadr[joint]] = data.act[actuator]
+    mujoco.mj_kinematics(model, rigid)
+    loads = robot.foot_loads()
+    total = sum(loads)
+    radius = robot.params.foot_radius
+    sink, penetration = [], []
+    for leg in range(legs):
+        geom = robot.feet[leg]
+        carrying = loads[leg] > 0
+        sink.append(
+            -float(rigid.geom_xpos[geom][2] - radius) / METRES_PER_UNIT if carrying else 0.0
+        )
+        penetration.append(
+            -float(data.geom_xpos[geom][2] - radius) / METRES_PER_UNIT if carrying else 0.0
+        )
+    return SpringMeasurement(
+        spring_u=_round(sum(sink)),
+        sink_u=tuple(sink),
+        penetration_u=tuple(penetration),
+        shares=tuple(load / total if total > 0 else 0.0 for load in loads),
+        carrying=sum(load > 0 for load in loads),
+        speed=float(np.abs(data.qvel).max()),
+    )

@@ -23,14 +23,16 @@ from __future__ import annotations
 import itertools
 import json
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import cache
 from pathlib import Path
 from typing import Any
 
-from .calibrate import LegCapabilities, nominal_capabilities
+import numpy as np
+
+from .calibrate import LegCapabilities, measure_spring, nominal_capabilities
 from .evaluate import SETTLE_SECONDS
 from .gait import Gait, parse_json
 from .robot import Robot
@@ -255,14 +257,20 @@ class Axes:
 # `moving` is `elastic` with every foot where its stroke has carried it (`moving_footprints`), for
 # the planes and for the loads alike (model version 5); `compliant` is `moving` with every foot
 # within `COMPLIANCE_U` above the highest plane carrying too (docs/reality.md, "Model version 6
-# in gaitd": the physics robot's contacts give about that much before a foot lets go).
-READINGS = ("inter", "avg", "union", "most", "shift", "elastic", "moving", "compliant")
+# in gaitd": the physics robot's contacts give about that much before a foot lets go); `sprung`
+# is `moving`'s feet and footprints with the loads of a rigid body on equal linear springs
+# (`spring_loads`), every foot carrying as far as the sunk ground reaches it, with the springs'
+# compliance measured on the bench (`calibrate.measure_spring`).
+READINGS = ("inter", "avg", "union", "most", "shift", "elastic", "moving", "compliant", "sprung")
 # 1 u = 0.3 mm: a foot whose lift takes a whole move has risen half of it at the middle of a
 # move's first tenth, and a third of the weight is still on such feet at the tenth's end
 # (judge --part tenths); a foot whose lift takes half a move has risen 1 u there, a quarter-move
 # one 2 u, and those carry under a tenth of it.
 COMPLIANCE_U = Fraction(1)
-MOVING_READINGS = ("moving", "compliant")
+# The readings whose feet stand where their strokes have carried them (model version 5's body).
+MOVING_READINGS = ("moving", "compliant", "sprung")
+# The readings that need a measured spring compliance (`spring_u`, u) to score a walk.
+SPRUNG_READINGS = ("sprung",)
 
 
 def _solve(matrix: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | None:
@@ -328,6 +336,209 @@ def elastic_loads(
     return best[1] if best else None
 
 
+# Float tolerance of the guess that orders the exact checks of `spring_forces` (u): the guess only
+# decides which contact set is checked first, never the answer.
+_GUESS_TOLERANCE = 1e-9
+
+
+@cache
+def _subset_rows(legs: int) -> np.ndarray:
+    """Every non-empty subset of the legs as a row of 0/1 (row `k` is the subset whose bits are
+    `k + 1`), for the float guess of `spring_forces`."""
+    k = np.arange(1, 1 << legs)
+    return ((k[:, None] >> np.arange(legs)) & 1).astype(float)
+
+
+def _spring_order(
+    heights: tuple[Fraction, ...],
+    footprints: tuple[tuple[Fraction, Fraction], ...],
+    spring_u: Fraction,
+) -> list[int]:
+    """The contact sets (as bit masks) in the order `spring_forces` checks them exactly: every
+    subset's restricted spring solution in floating point, all at once, the feasible ones (no
+    negative force, equilibrium held) first, by their energy. The true contact set is the
+    feasible one of least energy, so it comes first unless rounding hides it; the exact check
+    decides either way, so this order costs time when wrong, never correctness."""
+    legs = len(heights)
+    masks = _subset_rows(legs)
+    rows = np.array([[1.0, float(x), float(y)] for x, y in footprints])
+    z = np.array([float(h) for h in heights])
+    s = float(spring_u)
+    gram = (masks @ (rows[:, :, None] * rows[:, None, :]).reshape(legs, 9)).reshape(-1, 3, 3)
+    rhs = masks @ (z[:, None] * rows)
+    rhs[:, 0] += s
+    plane = np.einsum("kij,kj->ki", np.linalg.pinv(gram), rhs)
+    forces = (plane @ rows.T - z) * masks
+    held = np.abs(forces @ rows - np.array([s, 0.0, 0.0])).max(axis=1)
+    scale = _GUESS_TOLERANCE * max(1.0, s, float(np.abs(z).max()))
+    feasible = (forces.min(axis=1) >= -scale) & (held <= scale)
+    energy = 0.5 * (forces * forces).sum(axis=1) + forces @ z
+    order = np.lexsort((energy, ~feasible))
+    return [int(k) + 1 for k in order]
+
+
+def _null_space(rows: list[list[Fraction]]) -> list[list[Fraction]]:
+    """A basis of the vectors `n` with `row · n = 0` for every row, exact (reduced row echelon
+    form; one basis vector per free column)."""
+    width = len(rows[0])
+    reduced = [list(row) for row in rows]
+    pivots: list[int] = []
+    for column in range(width):
+        r = len(pivots)
+        pivot = next((i for i in range(r, len(reduced)) if reduced[i][column] != 0), None)
+        if pivot is None:
+            continue
+        reduced[r], reduced[pivot] = reduced[pivot], reduced[r]
+        reduced[r] = [v / reduced[r][column] for v in reduced[r]]
+        for i, row in enumerate(reduced):
+            if i != r and row[column] != 0:
+                factor = row[column]
+                reduced[i] = [a - factor * b for a, b in zip(row, reduced[r], strict=True)]
+        pivots.append(column)
+    basis = []
+    for free in (c for c in range(width) if c not in pivots):
+        vector = [Fraction(0)] * width
+        vector[free] = Fraction(1)
+        for i, column in enumerate(pivots):
+            vector[column] = -reduced[i][free]
+        basis.append(vector)
+    return basis
+
+
+def _feasible(constraints: list[tuple[list[Fraction], Fraction]]) -> bool:
+    """Whether some `t` has `c · t <= h` for every `(c, h)`: Fourier-Motzkin elimination, exact
+    (a handful of constraints in at most two unknowns here)."""
+    while constraints and constraints[0][0]:
+        kept = [(c[:-1], h) for c, h in constraints if c[-1] == 0]
+        upper = [(c, h) for c, h in constraints if c[-1] > 0]
+        lower = [(c, h) for c, h in constraints if c[-1] < 0]
+        for cu, hu in upper:
+            for cl, hl in lower:
+                a, b = cu[-1], -cl[-1]
+                combined = [b * x + a * y for x, y in zip(cu[:-1], cl[:-1], strict=True)]
+                kept.append((combined, b * hu + a * hl))
+        constraints = kept
+    return all(h >= 0 for _, h in constraints)
+
+
+def _spring_check(
+    subset: int,
+    heights: tuple[Fraction, ...],
+    footprints: tuple[tuple[Fraction, Fraction], ...],
+    spring_u: Fraction,
+) -> tuple[Fraction, ...] | None:
+    """The spring forces if exactly the feet of `subset` (a bit mask) may touch: the ground plane
+    `(d, a, b)` with `sum pen_i (1, x_i, y_i) = (s, 0, 0)` over the subset, `pen_i = d + a x_i +
+    b y_i - z_i`. Accepted (the forces returned, 0 off the subset) when no force is negative
+    and some such plane leaves every other foot at `pen <= 0`; None otherwise. On a subset whose
+    footprints are collinear (a diagonal through the centre) the plane may still tip about their
+    line; the forces do not depend on it, and the other feet need only one tilt that clears them
+    (`_feasible`)."""
+    legs = len(heights)
+    members = [leg for leg in range(legs) if subset >> leg & 1]
+    rows = [[Fraction(1), *footprints[leg]] for leg in range(legs)]
+    gram = [
+        [sum(rows[leg][i] * rows[leg][j] for leg in members) for j in range(3)] for i in range(3)
+    ]
+    rhs = [sum(heights[leg] * rows[leg][i] for leg in members) for i in range(3)]
+    rhs[0] += spring_u
+    plane = _solve(gram, rhs)
+    if plane is None:
+        return None
+    pen = [
+        sum(r * p for r, p in zip(rows[leg], plane, strict=True)) - heights[leg]
+        for leg in range(legs)
+    ]
+    if any(pen[leg] < 0 for leg in members):
+        return None
+    others = [leg for leg in range(legs) if leg not in members]
+    tilts = _null_space([rows[leg] for leg in members])
+    constraints = [
+        ([sum(r * n for r, n in zip(rows[leg], tilt, strict=True)) for tilt in tilts], -pen[leg])
+        for leg in others
+    ]
+    if not _feasible(constraints):
+        return None
+    return tuple(pen[leg] if subset >> leg & 1 else Fraction(0) for leg in range(legs))
+
+
+# Stances `spring_forces` found no equilibrium for (the centre outside every support): the
+# `sprung` reading falls back to `moving` there; `judge --part sprung` reports how many.
+UNHELD: set[tuple[Any, ...]] = set()
+
+
+@cache
+def spring_forces(
+    heights: tuple[Fraction, ...],
+    footprints: tuple[tuple[Fraction, Fraction], ...],
+    spring_u: Fraction,
+) -> tuple[Fraction, ...] | None:
+    """Each foot's spring force (u of penetration) when the body is rigid and every foot an equal
+    linear spring of compliance `spring_u` (the `sprung` reading; docs/reality.md, "An
+    experiment: sprung feet"). The ground is the plane `P(x, y) = d + a x + b y` in body
+    coordinates (footprints in half body-units, the centre of mass at the origin, heights in u
+    as `supporting_planes` takes them) where the forces `max(0, P(x_i, y_i) - z_i)` hold the
+    body: they sum to `spring_u` and have no moment about the origin. On `n` level feet each
+    sinks `spring_u / n`; a foot that lets go once the rigid plane leaves it now carries while
+    the sunk ground still reaches it, its load falling with its height, which is the graded
+    transfer `judge --part tenths` measured.
+
+    The forces minimise the strictly convex `1/2 sum f_i^2 + sum z_i f_i` over `f >= 0` with
+    that equilibrium, so they are unique wherever the centre of mass lies inside the feet's
+    footprint; exact (rational arithmetic): each contact set is solved as a 3x3 linear system
+    and accepted when its forces are non-negative and every other foot is clear of the ground,
+    the sets tried in the order a floating-point guess gives (`_spring_order`), which only
+    saves time. None when no set holds the body (the centre outside every support). As
+    `spring_u` shrinks to 0 the loads become `elastic_loads` of the feet on the highest plane
+    (for a small enough `spring_u` exactly: on fixed feet the forces grow in proportion)."""
+    for subset in _spring_order(heights, footprints, spring_u):
+        forces = _spring_check(subset, heights, footprints, spring_u)
+        if forces is not None:
+            return forces
+    UNHELD.add((heights, footprints, spring_u))
+    return None
+
+
+@cache
+def spring_loads(
+    heights: tuple[Fraction, ...],
+    footprints: tuple[tuple[Fraction, Fraction], ...],
+    spring_u: Fraction,
+) -> dict[int, Fraction] | None:
+    """The share of the body's weight on each foot that carries any under `spring_forces`
+    (force over `spring_u`; feet with none are left out, as they do not count); None where no
+    contact set holds the body."""
+    forces = spring_forces(heights, footprints, spring_u)
+    if forces is None:
+        return None
+    return {leg: f / spring_u for leg, f in enumerate(forces) if f > 0}
+
+
+def _part_feet(
+    q: tuple[Axes, ...],
+    up: tuple[Fraction, ...],
+    new_up: tuple[Fraction, ...],
+    back: tuple[Fraction, ...],
+    new_back: tuple[Fraction, ...],
+    samples: int,
+    part: int,
+) -> tuple[tuple[Fraction, ...], tuple[Fraction, ...]]:
+    """Every foot where its wires have carried it at the middle of part `part` of a move: its
+    height (u above the grounded feet's plane) and its backward position (u)."""
+    middle = Fraction(2 * part + 1, 2 * samples)
+    heights = []
+    for leg, c in enumerate(q):
+        if c.lift_time == 0:
+            heights.append(new_up[leg])
+            continue
+        speed = c.vertical_rate / min(Fraction(1), c.lift_time)
+        heights.append(_toward(up[leg], new_up[leg], speed * middle))
+    backs = tuple(
+        _toward(back[leg], new_back[leg], q[leg].horizontal_rate * middle) for leg in range(len(q))
+    )
+    return tuple(heights), backs
+
+
 def _part_planes(
     q: tuple[Axes, ...],
     up: tuple[Fraction, ...],
@@ -339,26 +550,16 @@ def _part_planes(
     rule: str,
 ) -> tuple[tuple[frozenset[int], ...], tuple[tuple[Fraction, Fraction], ...] | None]:
     """The highest supporting planes of part `part` of a move: every foot where its wires have
-    carried it at the part's middle (its height, and for `moving` its place along the body, whose
-    footprints come back too)."""
-    middle = Fraction(2 * part + 1, 2 * samples)
-    heights = []
-    for leg, c in enumerate(q):
-        if c.lift_time == 0:
-            heights.append(new_up[leg])
-            continue
-        speed = c.vertical_rate / min(Fraction(1), c.lift_time)
-        heights.append(_toward(up[leg], new_up[leg], speed * middle))
+    carried it at the part's middle (its height, and for the moving readings its place along the
+    body, whose footprints come back too; `sprung` gets `moving`'s planes, its fallback)."""
+    heights, backs = _part_feet(q, up, new_up, back, new_back, samples, part)
     if rule not in ("shift", *MOVING_READINGS):
-        return supporting_planes(tuple(heights)), None
-    backs = tuple(
-        _toward(back[leg], new_back[leg], q[leg].horizontal_rate * middle) for leg in range(len(q))
-    )
+        return supporting_planes(heights), None
     if rule == "shift":
-        return supporting_planes(tuple(heights), backs), None
+        return supporting_planes(heights, backs), None
     footprints = moving_footprints(backs)
     compliance = COMPLIANCE_U if rule == "compliant" else Fraction(0)
-    planes = supporting_planes(tuple(heights), footprints=footprints, compliance=compliance)
+    planes = supporting_planes(heights, footprints=footprints, compliance=compliance)
     return planes, footprints
 
 
@@ -377,6 +578,22 @@ def carriers(planes: tuple[frozenset[int], ...], rule: str) -> list[frozenset[in
     raise ValueError(f"unknown reading of tied planes {rule!r}; expected one of {READINGS}")
 
 
+def _part_travel(
+    q: tuple[Axes, ...],
+    back: tuple[Fraction, ...],
+    new_back: tuple[Fraction, ...],
+    start: Fraction,
+    end: Fraction,
+    feet: Iterable[int],
+) -> dict[int, Fraction]:
+    """Each of `feet`'s backward travel (u) between the fractions `start` and `end` of a move."""
+    return {
+        leg: _toward(back[leg], new_back[leg], q[leg].horizontal_rate * end)
+        - _toward(back[leg], new_back[leg], q[leg].horizontal_rate * start)
+        for leg in feet
+    }
+
+
 @cache
 def _transit_move(
     q: tuple[Axes, ...],
@@ -386,29 +603,44 @@ def _transit_move(
     new_back: tuple[Fraction, ...],
     samples: int,
     rule: str = "inter",
+    spring_u: Fraction | None = None,
 ) -> tuple[Fraction, Fraction]:
     """One move under the transit-plane rule (see `transit_walk`): the body's travel, and its
     turning push (the carrying right feet's mean travel minus the carrying left feet's, summed
-    over the parts; a side with no carrying foot counts 0), under a reading of `READINGS`."""
+    over the parts; a side with no carrying foot counts 0), under a reading of `READINGS`.
+    `sprung` needs the measured spring compliance `spring_u` (u); where its springs find no
+    equilibrium, a part is read as `moving` reads it."""
+    if rule in SPRUNG_READINGS and (spring_u is None or spring_u <= 0):
+        raise ValueError(f"the {rule!r} reading needs a positive spring_u, got {spring_u!r}")
     total = Fraction(0)
     turn = Fraction(0)
     for part in range(samples):
         start, end = Fraction(part, samples), Fraction(part + 1, samples)
-        planes, footprints = _part_planes(q, up, new_up, back, new_back, samples, part, rule)
-        sets = carriers(planes, rule)
+        reading = rule
+        if rule in SPRUNG_READINGS:
+            assert spring_u is not None
+            heights, backs = _part_feet(q, up, new_up, back, new_back, samples, part)
+            shares = spring_loads(heights, moving_footprints(backs), spring_u)
+            if shares is not None:
+                # Version 5's travel and push, every foot weighted by its spring share.
+                travel = _part_travel(q, back, new_back, start, end, shares)
+                total += sum(shares[leg] * t for leg, t in travel.items())
+                turn += 2 * sum(
+                    shares[leg] * t * (1 if leg % 2 == 0 else -1) for leg, t in travel.items()
+                )
+                continue
+            reading = "moving"
+        planes, footprints = _part_planes(q, up, new_up, back, new_back, samples, part, reading)
+        sets = carriers(planes, reading)
         for feet in sets:
-            travel = {
-                leg: _toward(back[leg], new_back[leg], q[leg].horizontal_rate * end)
-                - _toward(back[leg], new_back[leg], q[leg].horizontal_rate * start)
-                for leg in feet
-            }
-            weighted = rule in ("elastic", *MOVING_READINGS) and feet
+            travel = _part_travel(q, back, new_back, start, end, feet)
+            weighted = reading in ("elastic", *MOVING_READINGS) and feet
             loads = elastic_loads(feet, len(q), footprints) if weighted else None
             if loads is not None:
                 total += sum(loads.get(leg, 0) * t for leg, t in travel.items()) / len(sets)
             elif travel:
                 total += sum(travel.values()) / len(travel) / len(sets)
-            if rule in MOVING_READINGS and loads is not None:
+            if reading in MOVING_READINGS and loads is not None:
                 # Version 5's push: the carrying feet's load-weighted yaw push, right minus left.
                 turn += 2 * sum(
                     loads.get(leg, 0) * t * (1 if leg % 2 == 0 else -1) for leg, t in travel.items()
@@ -481,12 +713,14 @@ def transit_moves(
     caps: Sequence[LegCapabilities],
     samples: int = SAMPLES_PER_MOVE,
     rule: str = "inter",
+    spring_u: Fraction | None = None,
 ) -> Iterator[tuple[Fraction, Fraction]]:
     """Each move of the walk under the *transit plane* rule (see `transit_trace`): the body's
-    travel and the turning push, exact."""
+    travel and the turning push, exact. `spring_u` (u) is the `sprung` reading's measured
+    compliance."""
     q = _axes(caps)
     for up, new_up, back, new_back in _states(words, q):
-        yield _transit_move(q, up, new_up, back, new_back, samples, rule)
+        yield _transit_move(q, up, new_up, back, new_back, samples, rule, spring_u)
 
 
 def transit_planes(
@@ -506,16 +740,18 @@ def transit_trace(
     caps: Sequence[LegCapabilities],
     samples: int = SAMPLES_PER_MOVE,
     rule: str = "inter",
+    spring_u: Fraction | None = None,
 ) -> TransitWalk:
     """The walk under the *transit plane* rule: each move is cut into `samples` equal parts; in
     each, every foot is where its wires have carried it at the part's middle (a lift or lowering
     travels at `vertical_rate / min(1, lift_time)` u per move until it is done, so a foot in
     transit is part way up), the body rests on the feet common to the highest supporting planes of
     those feet (`supporting_planes`), and it moves with their mean backward travel in that part (a
-    foot travels at its `horizontal_rate` until it arrives)."""
+    foot travels at its `horizontal_rate` until it arrives). `spring_u` (u) is the `sprung`
+    reading's measured compliance (`calibrate.measure_spring`)."""
     total = Fraction(0)
     turn = Fraction(0)
-    for travel, push in transit_moves(words, caps, samples, rule):
+    for travel, push in transit_moves(words, caps, samples, rule, spring_u):
         total += travel
         turn += push
     forward = float(total / len(words)) if words else 0.0
@@ -633,6 +869,8 @@ def tie_loads(repo: Path, log: Any = print) -> dict[str, Any]:
     for legs in (6, 8):
         robot = Robot(legs)
         caps = nominal_capabilities(legs)
+        # The `sprung` reading's compliance, measured on this robot's bench.
+        spring_u = quanta(measure_spring(legs).spring_u)
         gaits: list[tuple[str, Gait, dict[str, Any]]] = [
             ("section 1", gait, {}) for _, gait in section_one_gaits(repo, legs)
         ]
@@ -646,7 +884,9 @@ def tie_loads(repo: Path, log: Any = print) -> dict[str, Any]:
             row: dict[str, Any] = {"source": source, **extra}
             row["mm_s"] = distance / (MOVES * 0.1) * 1000
             for rule in READINGS:
-                row[rule] = float(sum(m for m, _ in transit_moves(words, caps, rule=rule))) / MOVES
+                spring = spring_u if rule in SPRUNG_READINGS else None
+                moves = transit_moves(words, caps, rule=rule, spring_u=spring)
+                row[rule] = float(sum(m for m, _ in moves)) / MOVES
             shares, tied_shares, walked = [], [], Fraction(0)
             for move_loads, move_planes, move_travel in zip(
                 loads, transit_planes(words, caps), part_travel(words, caps), strict=True

@@ -1049,6 +1049,124 @@ def _compliance_robot(job: tuple[Any, ...]) -> dict[str, Any]:
     return out
 
 
+def sprung_ranking(repo: Path, log: Log, jobs: int = 1) -> dict[str, Any]:
+    """The `sprung` reading against `moving` (version 5's reading), both in Python, as `--part
+    compliance` ranks `compliant`: on section 1's gaits (nominal capabilities) and on every
+    held-out robot's `points` of docs/reality/judge-transit.json (each robot calibrated anew),
+    over all gaits, the reading's own top tenth, and its turning push against the heading. Each
+    robot's spring compliance is measured on that robot (`calibrate.measure_spring`, the variant
+    and damage as walked), one bench reading, never chosen by the ranking; section 1's robots
+    are also measured on a tripod (six legs) or a four-foot stance (eight), to show how linear
+    the springs are. `summary` gathers the figures docs/reality.md tabulates."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    saved = json.loads((repo / "docs/reality/judge-transit.json").read_text())
+    jobs_in = [
+        (
+            legs,
+            "section 1",
+            [],
+            {},
+            False,
+            [_section_one_point(p, g) for p, g in section_one_gaits(repo, legs)],
+        )
+        for legs in (6, 8)
+    ]
+    jobs_in += [
+        (r["legs"], r["robot"], r["damage"], r["changes"], True, r["points"])
+        for r in saved["held_out"]
+    ]
+    rows = []
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        for row in pool.map(_sprung_robot, jobs_in):
+            log(f"{row['legs']} legs, {row['robot']}: s = {row['spring_u']} u, {row}")
+            rows.append(row)
+    return {"rows": rows, "summary": _sprung_summary(rows)}
+
+
+# The stances section 1's robots are also measured on (`sprung_ranking`): the feet lifted.
+SPRING_CHECK_LIFTED = {6: (1, 2, 5), 8: (1, 2, 5, 6)}
+
+
+def _sprung_robot(job: tuple[Any, ...]) -> dict[str, Any]:
+    from . import contacts
+    from .calibrate import measure_spring
+
+    legs, label, damage, changes, calibrated, points = job
+    use_variant(changes)
+    damages = parse_damages(damage, legs)
+    spring = measure_spring(legs, damages)
+    spring_u = contacts.quanta(spring.spring_u)
+    caps = calibrate(legs, damages) if calibrated else nominal_capabilities(legs)
+    out: dict[str, Any] = {
+        "legs": legs,
+        "robot": label,
+        "gaits": len(points),
+        "spring_u": float(spring_u),
+        "spring": spring.as_dict(),
+    }
+    if not calibrated:
+        out["spring_check"] = measure_spring(legs, damages, SPRING_CHECK_LIFTED[legs]).as_dict()
+    unheld = len(contacts.UNHELD)
+    for rule in ("moving", "sprung"):
+        rows = []
+        for point in points:
+            words = list(parse_json(json.dumps(point["gait"])).activations(MOVES))
+            walk = contacts.transit_trace(
+                words, caps, rule=rule, spring_u=spring_u if rule == "sprung" else None
+            )
+            rows.append(
+                {
+                    "model": walk.forward,
+                    "turn": walk.turn,
+                    "mm_s": point["mm_s"],
+                    "heading_deg": point["heading_deg"],
+                }
+            )
+        out[rule] = {
+            "all": _rho(rows, "model", "mm_s"),
+            "top": _rho(_top_tenth(rows), "model", "mm_s"),
+            "heading": _rho(rows, "turn", "heading_deg"),
+        }
+    # Part states (distinct, this robot's new ones) where the springs held nothing and `sprung`
+    # read the part as `moving` does.
+    out["sprung_unheld_parts"] = len(contacts.UNHELD) - unheld
+    use_variant({})
+    return out
+
+
+def _sprung_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The figures of docs/reality.md's sprung table: section 1 per body plan; held out, per
+    reading, how many robots meet the goals (>= 0.8 over all gaits, >= 0.6 in the top tenth)
+    and the medians; and on how many `sprung` ranks better or worse than `moving`."""
+    section = {str(r["legs"]): r for r in rows if r["robot"] == "section 1"}
+    held = [r for r in rows if r["robot"] != "section 1"]
+    out: dict[str, Any] = {
+        "in_sample": {
+            legs: {rule: r[rule] for rule in ("moving", "sprung")} for legs, r in section.items()
+        },
+        "held_out": {"robots": len(held)},
+        "spring_u": {f"{r['legs']} legs, {r['robot']}": r["spring_u"] for r in rows},
+    }
+    goals = {"all": 0.8, "top": 0.6, "heading": None}
+    for rule in ("moving", "sprung"):
+        figures: dict[str, Any] = {}
+        for key, goal in goals.items():
+            values = [r[rule][key] for r in held]
+            figures[f"{key}_median"] = float(np.median(values))
+            if goal is not None:
+                figures[f"{key}_meets"] = sum(v >= goal for v in values)
+        out["held_out"][rule] = figures
+    out["held_out"]["sprung_against_moving"] = {
+        key: {
+            "better": sum(r["sprung"][key] > r["moving"][key] for r in held),
+            "worse": sum(r["sprung"][key] < r["moving"][key] for r in held),
+        }
+        for key in goals
+    }
+    return out
+
+
 # `--part tenths`: how long the physics robot takes to move its weight onto the next feet, and
 # where in a move it turns, for version 6's single-seed winners on every physics variant.
 TENTH_PROFILE = 5
@@ -1126,6 +1244,7 @@ def main(argv: list[str] | None = None) -> int:
             "phases",
             "tenths",
             "compliance",
+            "sprung",
         ],
         required=True,
     )
@@ -1158,6 +1277,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.part == "compliance":
         value = compliance_ranking(repo, _to_stderr, args.jobs)
+        Path(args.out).write_text(json.dumps(value, indent=1))
+        return 0
+    if args.part == "sprung":
+        value = sprung_ranking(repo, _to_stderr, args.jobs)
         Path(args.out).write_text(json.dumps(value, indent=1))
         return 0
     if args.part == "tenths":

@@ -57,3 +57,42 @@ def test_cli_writes_the_file(tmp_path):
     assert '"flagged": [0]' in result.stdout
     text = out.read_text()
     assert "legs = 6" in text and "[leg.0]" in text and "max_down = 10.3" in text
+
+
+def test_the_spring_compliance_is_the_robots_summed_sink():
+    from gaitd_physics.calibrate import measure_spring
+
+    healthy = measure_spring(6)
+    # Standing still on all six feet, each pushed on and sunk, the contact's penetration most
+    # of each sink and the lift servo's give the rest; s is the summed sink (0.1 u).
+    assert healthy.carrying == 6 and healthy.speed < 1e-6
+    assert sum(healthy.shares) == pytest.approx(1.0)
+    assert all(
+        sink > penetration > 0
+        for sink, penetration in zip(healthy.sink_u, healthy.penetration_u, strict=True)
+    )
+    assert healthy.spring_u == pytest.approx(sum(healthy.sink_u), abs=0.05)
+    # A disabled leg's foot hangs in the air: it carries and sinks nothing.
+    disabled = measure_spring(6, parse_damages(["leg=0,lift=frozen"], 6))
+    assert disabled.carrying == 5 and disabled.sink_u[0] == 0 and disabled.shares[0] == 0
+    # On a tripod each foot sinks about twice as far, so the sum stays near s (linear springs):
+    # within a fifth.
+    tripod = measure_spring(6, lifted=(1, 2, 5))
+    assert tripod.carrying == 3
+    assert tripod.spring_u == pytest.approx(healthy.spring_u, rel=0.2)
+
+
+def test_the_spring_compliance_is_measured_on_each_variant():
+    from gaitd_physics.calibrate import measure_spring
+    from gaitd_physics.report import use_variant
+
+    # The physics variants are other robots: friction changes how far MuJoCo's contacts give
+    # under the weight (the friction pyramid's regularisation), so its bench reading changes.
+    try:
+        use_variant({"friction": 1.2})
+        grippy = measure_spring(6).spring_u
+        use_variant({"friction": 0.4})
+        slippy = measure_spring(6).spring_u
+    finally:
+        use_variant({})
+    assert slippy < measure_spring(6).spring_u < grippy

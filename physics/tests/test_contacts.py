@@ -229,3 +229,169 @@ def test_a_compliant_contact_keeps_a_foot_that_has_just_left_the_plane() -> None
     assert frozenset.intersection(*supporting_planes(risen, compliance=Fraction(1))) == rigid
     # No compliance is the rigid plane exactly.
     assert supporting_planes(just_risen, compliance=Fraction(0)) == supporting_planes(just_risen)
+
+
+def nominal_footprints(legs: int) -> tuple[tuple[Fraction, Fraction], ...]:
+    from gaitd_physics.contacts import foot
+
+    return tuple((Fraction(x), Fraction(y)) for x, y in (foot(leg, legs) for leg in range(legs)))
+
+
+def held(
+    shares: dict[int, Fraction], footprints: tuple[tuple[Fraction, Fraction], ...]
+) -> tuple[Fraction, Fraction, Fraction]:
+    """The shares' sum and their moments about the centre of mass (the origin)."""
+    return (
+        sum(shares.values(), Fraction(0)),
+        sum((w * footprints[leg][0] for leg, w in shares.items()), Fraction(0)),
+        sum((w * footprints[leg][1] for leg, w in shares.items()), Fraction(0)),
+    )
+
+
+def test_level_feet_on_springs_share_alike_and_sink_alike() -> None:
+    from gaitd_physics.contacts import spring_forces, spring_loads
+
+    s = Fraction(18, 5)
+    for legs in (6, 8):
+        level = (Fraction(0),) * legs
+        footprints = nominal_footprints(legs)
+        assert spring_loads(level, footprints, s) == dict.fromkeys(range(legs), Fraction(1, legs))
+        # Each of the n feet sinks s / n.
+        assert spring_forces(level, footprints, s) == (s / legs,) * legs
+
+
+def test_stiff_springs_carry_as_the_highest_plane_does() -> None:
+    import random
+
+    from gaitd_physics.contacts import elastic_loads, moving_footprints, spring_loads
+
+    # As s -> 0 the body rests on the highest plane and the springs' shares become the elastic
+    # shares of its feet; on fixed feet the forces grow in proportion to s, so for a small
+    # enough s the shares are those exactly. Hand cases (a tripod, the front pair tipped onto
+    # the rear feet, five feet, a diagonal through the centre), then random stances with the
+    # feet where their strokes have carried them.
+    tiny = Fraction(1, 10**6)
+    up, down = Fraction(10), Fraction(0)
+    cases = [
+        (tuple(down if leg in (0, 3, 4) else up for leg in range(6)), nominal_footprints(6)),
+        (tuple(down if leg in (0, 1) else up for leg in range(6)), nominal_footprints(6)),
+        ((down,) * 5 + (up,), nominal_footprints(6)),
+        (tuple(down if leg in (0, 5) else up for leg in range(6)), nominal_footprints(6)),
+    ]
+    rng = random.Random(14)
+    heights = [Fraction(0), Fraction(0), Fraction(1, 2), Fraction(1), Fraction(5), Fraction(10)]
+    backs = [Fraction(0), Fraction(5), Fraction(10), Fraction(25, 2), Fraction(20)]
+    for legs in (6, 8):
+        for _ in range(60):
+            stance = tuple(rng.choice(heights) for _ in range(legs))
+            cases.append((stance, moving_footprints([rng.choice(backs) for _ in range(legs)])))
+    compared = 0
+    for stance, footprints in cases:
+        legs = len(stance)
+        feet = frozenset.intersection(*supporting_planes(stance, footprints=footprints))
+        elastic = elastic_loads(feet, legs, footprints)
+        if elastic is None:
+            continue
+        sprung = spring_loads(stance, footprints, tiny)
+        assert sprung is not None
+        assert [sprung.get(leg, 0) for leg in range(legs)] == [
+            elastic.get(leg, 0) for leg in range(legs)
+        ], (stance, footprints)
+        compared += 1
+    assert compared >= 100
+    # With the measured compliance the tripod's lifted feet, 10 u up, stay clear of the sunk
+    # ground, so its shares are still the elastic ones.
+    tripod = cases[0][0]
+    assert spring_loads(tripod, nominal_footprints(6), Fraction(18, 5)) == elastic_loads(
+        frozenset({0, 3, 4}), 6
+    )
+
+
+def test_the_springs_hold_the_body_exactly() -> None:
+    import random
+
+    from gaitd_physics.contacts import moving_footprints, spring_forces, spring_loads
+
+    # Sum 1, no moment about the centre of mass, no share below 0, exactly, at the measured
+    # compliances of the physics variants (0.9, 3.6 and 9.1 u); each force is its share of s.
+    rng = random.Random(6)
+    heights = [Fraction(0), Fraction(1, 2), Fraction(1), Fraction(2), Fraction(10)]
+    for legs in (6, 8):
+        for _ in range(40):
+            stance = tuple(rng.choice(heights) for _ in range(legs))
+            backs = [rng.choice([Fraction(0), Fraction(10), Fraction(20)]) for _ in range(legs)]
+            footprints = moving_footprints(backs)
+            for s in (Fraction(9, 10), Fraction(18, 5), Fraction(91, 10)):
+                shares = spring_loads(stance, footprints, s)
+                assert shares is not None
+                assert held(shares, footprints) == (1, 0, 0)
+                assert all(w > 0 for w in shares.values())
+                forces = spring_forces(stance, footprints, s)
+                assert forces is not None and sum(forces) == s
+                assert all(forces[leg] == w * s for leg, w in shares.items())
+
+
+def test_a_foot_above_the_sunk_ground_carries_nothing() -> None:
+    from gaitd_physics.contacts import elastic_loads, spring_forces, spring_loads
+
+    # Six level feet, then leg 2 raised by h: its share falls with h, graded, and is 0 once h
+    # reaches the depth the other five sink the ground to under it; then the five carry their
+    # elastic shares (level feet on equal springs share as the least-energy balance does).
+    s = Fraction(18, 5)
+    footprints = nominal_footprints(6)
+    five = elastic_loads(frozenset({0, 1, 3, 4, 5}), 6)
+    assert five is not None
+    # The five's penetrations are affine in position (the ground is a plane), and leg 2 stands
+    # midway between legs 0 and 4: the sunk ground reaches that deep under it.
+    assert footprints[2] == tuple(
+        (a + b) / 2 for a, b in zip(footprints[0], footprints[4], strict=True)
+    )
+    clear = (five[0] + five[4]) / 2 * s
+    assert clear > 0
+    previous = Fraction(1)
+    for h in (Fraction(0), clear / 4, clear / 2, 3 * clear / 4):
+        stance = tuple(h if leg == 2 else Fraction(0) for leg in range(6))
+        shares = spring_loads(stance, footprints, s)
+        assert shares is not None and 0 < shares[2] < previous
+        previous = shares[2]
+    for h in (clear, clear + Fraction(1, 1000), Fraction(10)):
+        stance = tuple(h if leg == 2 else Fraction(0) for leg in range(6))
+        assert spring_loads(stance, footprints, s) == five
+        forces = spring_forces(stance, footprints, s)
+        assert forces is not None and forces[2] == 0
+
+
+def test_a_diagonal_through_the_centre_holds_the_sprung_body_alone() -> None:
+    from gaitd_physics.contacts import spring_loads
+
+    # Legs 0 and 5 down, the others 10 u up: the springs on the diagonal hold the weight with
+    # no moment, and the body may tip either way about it without reaching another foot.
+    stance = tuple(Fraction(0 if leg in (0, 5) else 10) for leg in range(6))
+    assert spring_loads(stance, nominal_footprints(6), Fraction(18, 5)) == {
+        0: Fraction(1, 2),
+        5: Fraction(1, 2),
+    }
+    # Lifted only half a unit, the feet beside the diagonal are reached by the sunk ground and
+    # share the weight.
+    low = tuple(Fraction(0 if leg in (0, 5) else Fraction(1, 2)) for leg in range(6))
+    shares = spring_loads(low, nominal_footprints(6), Fraction(18, 5))
+    assert shares is not None and len(shares) > 2
+    assert held(shares, nominal_footprints(6)) == (1, 0, 0)
+
+
+def test_the_sprung_walk_needs_its_compliance_and_tends_to_the_moving_walk() -> None:
+    import pytest
+
+    from gaitd_physics.contacts import transit_trace
+
+    legs = [DEFAULTS] * 6
+    tripod = [TRIPOD_A, TRIPOD_A, TRIPOD_B, TRIPOD_B] * 3
+    with pytest.raises(ValueError, match="spring_u"):
+        transit_trace(tripod, legs, rule="sprung")
+    moving = transit_trace(tripod, legs, rule="moving")
+    stiff = transit_trace(tripod, legs, rule="sprung", spring_u=Fraction(1, 10**6))
+    assert stiff == moving
+    # Measured springs keep the feet being left carrying early in a switch's move, so the body
+    # drags back a little more there than the rigid plane says.
+    sprung = transit_trace(tripod, legs, rule="sprung", spring_u=Fraction(18, 5))
+    assert sprung.forward < moving.forward
