@@ -1079,9 +1079,11 @@ fn scan_block<R: Rewards, const SINGLE_GAIN: bool>(
     }
 }
 
-/// `pass(0..n)`, the states split into contiguous ranges over `threads` threads (one thread for
-/// small graphs); each state's result depends on nothing shared, so the result does not depend on
-/// the thread count.
+/// `pass(0..n)`, the states cut into chunks of `states_per_check` that `threads` threads take in
+/// turn (one thread for small graphs); each state's result depends on nothing shared, so the
+/// result does not depend on the thread count. Chunks rather than one range a thread: the solver
+/// runs niced beside the learner, and a thread that shares its core gets less of it, so equal
+/// ranges would leave the other thread waiting at the end of every pass.
 fn split_states<T: Send, F: Fn(std::ops::Range<usize>) -> Vec<T> + Sync>(
     n: usize,
     threads: usize,
@@ -1089,44 +1091,58 @@ fn split_states<T: Send, F: Fn(std::ops::Range<usize>) -> Vec<T> + Sync>(
     stop: StopHook,
     pass: F,
 ) -> Option<Vec<T>> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     let states_per_check = states_per_check.max(1);
-    // Each worker asks the hook between blocks of states, so a stop never waits for a pass.
-    let run = |range: std::ops::Range<usize>| -> Option<Vec<T>> {
-        let mut out = Vec::with_capacity(range.len());
-        let mut from = range.start;
-        while from < range.end {
+    let chunks = n.div_ceil(states_per_check);
+    let chunk_range =
+        |chunk: usize| chunk * states_per_check..((chunk + 1) * states_per_check).min(n);
+    if threads <= 1 || n < 1024 {
+        // Between chunks the hook is asked, so a stop never waits for a pass.
+        let mut out = Vec::with_capacity(n);
+        for chunk in 0..chunks {
             if stop() {
                 return None;
             }
-            let to = (from + states_per_check).min(range.end);
-            out.extend(pass(from..to));
-            from = to;
+            out.extend(pass(chunk_range(chunk)));
         }
-        Some(out)
-    };
-    if threads <= 1 || n < 1024 {
-        return run(0..n);
+        return Some(out);
     }
-    let chunk = n.div_ceil(threads);
-    let run = &run;
+    let next_chunk = AtomicUsize::new(0);
+    let stopped = AtomicBool::new(false);
+    let worker = || -> Vec<(usize, Vec<T>)> {
+        let mut done = Vec::new();
+        while !stopped.load(Ordering::Relaxed) {
+            let chunk = next_chunk.fetch_add(1, Ordering::Relaxed);
+            if chunk >= chunks {
+                break;
+            }
+            if stop() {
+                stopped.store(true, Ordering::Relaxed);
+                break;
+            }
+            done.push((chunk, pass(chunk_range(chunk))));
+        }
+        done
+    };
+    let worker = &worker;
+    let mut parts: Vec<Option<Vec<T>>> = (0..chunks).map(|_| None).collect();
     std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..threads)
-            .map(|t| {
-                let range = (t * chunk).min(n)..((t + 1) * chunk).min(n);
-                scope.spawn(move || run(range))
-            })
-            .collect();
-        let parts: Vec<Option<Vec<T>>> = handles
-            .into_iter()
-            .map(|h| h.join().expect("a pass over the states panicked"))
-            .collect();
-        parts
-            .into_iter()
-            .try_fold(Vec::with_capacity(n), |mut all, part| {
-                all.extend(part?);
-                Some(all)
-            })
-    })
+        let handles: Vec<_> = (0..threads).map(|_| scope.spawn(worker)).collect();
+        for handle in handles {
+            for (chunk, out) in handle.join().expect("a pass over the states panicked") {
+                parts[chunk] = Some(out);
+            }
+        }
+    });
+    if stopped.load(Ordering::Relaxed) {
+        return None;
+    }
+    parts
+        .into_iter()
+        .try_fold(Vec::with_capacity(n), |mut all, part| {
+            all.extend(part?);
+            Some(all)
+        })
 }
 
 const UNSEEN: u32 = 0;
