@@ -273,23 +273,30 @@ MOVING_READINGS = ("moving", "compliant", "sprung")
 SPRUNG_READINGS = ("sprung",)
 
 
+def _row_reduce(rows: list[list[Fraction]], columns: int) -> tuple[list[list[Fraction]], list[int]]:
+    """`rows` in reduced row echelon form over their first `columns` columns (Gauss-Jordan,
+    exact), and the pivot column of each leading row."""
+    reduced = [list(row) for row in rows]
+    pivots: list[int] = []
+    for column in range(columns):
+        r = len(pivots)
+        pivot = next((i for i in range(r, len(reduced)) if reduced[i][column] != 0), None)
+        if pivot is None:
+            continue
+        reduced[r], reduced[pivot] = reduced[pivot], reduced[r]
+        reduced[r] = [v / reduced[r][column] for v in reduced[r]]
+        for i, row in enumerate(reduced):
+            if i != r and row[column] != 0:
+                factor = row[column]
+                reduced[i] = [a - factor * b for a, b in zip(row, reduced[r], strict=True)]
+        pivots.append(column)
+    return reduced, pivots
+
+
 def _solve(matrix: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | None:
     """One solution of a linear system (free variables 0), exact; None if it has none."""
     n = len(matrix[0])
-    rows = [[*row, value] for row, value in zip(matrix, rhs, strict=True)]
-    pivots: list[int] = []
-    for column in range(n):
-        r = len(pivots)
-        pivot = next((i for i in range(r, len(rows)) if rows[i][column] != 0), None)
-        if pivot is None:
-            continue
-        rows[r], rows[pivot] = rows[pivot], rows[r]
-        rows[r] = [v / rows[r][column] for v in rows[r]]
-        for i, row in enumerate(rows):
-            if i != r and row[column] != 0:
-                factor = row[column]
-                rows[i] = [a - factor * b for a, b in zip(row, rows[r], strict=True)]
-        pivots.append(column)
+    rows, pivots = _row_reduce([[*row, value] for row, value in zip(matrix, rhs, strict=True)], n)
     if any(all(v == 0 for v in row[:-1]) and row[-1] != 0 for row in rows):
         return None
     solution = [Fraction(0)] * n
@@ -381,20 +388,7 @@ def _null_space(rows: list[list[Fraction]]) -> list[list[Fraction]]:
     """A basis of the vectors `n` with `row · n = 0` for every row, exact (reduced row echelon
     form; one basis vector per free column)."""
     width = len(rows[0])
-    reduced = [list(row) for row in rows]
-    pivots: list[int] = []
-    for column in range(width):
-        r = len(pivots)
-        pivot = next((i for i in range(r, len(reduced)) if reduced[i][column] != 0), None)
-        if pivot is None:
-            continue
-        reduced[r], reduced[pivot] = reduced[pivot], reduced[r]
-        reduced[r] = [v / reduced[r][column] for v in reduced[r]]
-        for i, row in enumerate(reduced):
-            if i != r and row[column] != 0:
-                factor = row[column]
-                reduced[i] = [a - factor * b for a, b in zip(row, reduced[r], strict=True)]
-        pivots.append(column)
+    reduced, pivots = _row_reduce(rows, width)
     basis = []
     for free in (c for c in range(width) if c not in pivots):
         vector = [Fraction(0)] * width
