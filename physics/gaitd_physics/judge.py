@@ -1053,7 +1053,9 @@ def sprung_ranking(repo: Path, log: Log, jobs: int = 1) -> dict[str, Any]:
     """The `sprung` reading against `moving` (version 5's reading), both in Python, as `--part
     compliance` ranks `compliant`: on section 1's gaits (nominal capabilities) and on every
     held-out robot's `points` of docs/reality/judge-transit.json (each robot calibrated anew),
-    over all gaits, the reading's own top tenth, and its turning push against the heading. Each
+    over all gaits, the reading's own top tenth, and its turning push against the heading; and
+    both readings *straightened* (`moving_straight`, `sprung_straight`: the forward times version
+    6's factor of the walk's turn, `_sprung_figures`), with no new parameter. Each
     robot's spring compliance is measured on that robot (`calibrate.measure_spring`, the variant
     and damage as walked), one bench reading, never chosen by the ranking; section 1's robots
     are also measured on a tripod (six legs) or a four-foot stance (eight), to show how linear
@@ -1108,26 +1110,21 @@ def _sprung_robot(job: tuple[Any, ...]) -> dict[str, Any]:
     if not calibrated:
         out["spring_check"] = measure_spring(legs, damages, SPRING_CHECK_LIFTED[legs]).as_dict()
     unheld = len(contacts.UNHELD)
+    track_u = track_width_u(legs)
+    out["walks"] = {}
     for rule in ("moving", "sprung"):
-        rows = []
-        for point in points:
-            words = list(parse_json(json.dumps(point["gait"])).activations(MOVES))
-            walk = contacts.transit_trace(
-                words, caps, rule=rule, spring_u=spring_u if rule == "sprung" else None
+        walks = [
+            contacts.transit_trace(
+                list(parse_json(json.dumps(point["gait"])).activations(MOVES)),
+                caps,
+                rule=rule,
+                spring_u=spring_u if rule == "sprung" else None,
             )
-            rows.append(
-                {
-                    "model": walk.forward,
-                    "turn": walk.turn,
-                    "mm_s": point["mm_s"],
-                    "heading_deg": point["heading_deg"],
-                }
-            )
-        out[rule] = {
-            "all": _rho(rows, "model", "mm_s"),
-            "top": _rho(_top_tenth(rows), "model", "mm_s"),
-            "heading": _rho(rows, "turn", "heading_deg"),
-        }
+            for point in points
+        ]
+        # Each gait's (forward, turn), so the figures can be recomputed offline.
+        out["walks"][rule] = [[w.forward, w.turn] for w in walks]
+        out.update(_sprung_figures(rule, walks, points, track_u))
     # Part states (distinct, this robot's new ones) where the springs held nothing and `sprung`
     # read the part as `moving` does.
     out["sprung_unheld_parts"] = len(contacts.UNHELD) - unheld
@@ -1135,21 +1132,64 @@ def _sprung_robot(job: tuple[Any, ...]) -> dict[str, Any]:
     return out
 
 
+def _sprung_figures(
+    rule: str, walks: list[Any], points: list[dict[str, Any]], track_u: float
+) -> dict[str, dict[str, float]]:
+    """One reading's figures on one robot's gaits (`walks`, its `TransitWalk`s, beside the
+    physics `points`): the reading itself, and the reading *straightened* (`rule + "_straight"`:
+    its forward times version 6's factor, `TransitWalk.straight_forward` over the track
+    `track_u`, in exact `sin θ / θ`), each over all gaits, its own top tenth, and the turning
+    push against the heading (the push is not changed by the factor)."""
+    out = {}
+    for name, fitness in (
+        (rule, lambda w: w.forward),
+        (f"{rule}_straight", lambda w: w.straight_forward(MOVES, track_u)),
+    ):
+        rows = [
+            {
+                "model": fitness(walk),
+                "turn": walk.turn,
+                "mm_s": point["mm_s"],
+                "heading_deg": point["heading_deg"],
+            }
+            for walk, point in zip(walks, points, strict=True)
+        ]
+        out[name] = {
+            "all": _rho(rows, "model", "mm_s"),
+            "top": _rho(_top_tenth(rows), "model", "mm_s"),
+            "heading": _rho(rows, "turn", "heading_deg"),
+        }
+    return out
+
+
+# The readings `--part sprung` ranks, and the pairs it compares (first better or worse than second).
+SPRUNG_RULES = ("moving", "sprung", "moving_straight", "sprung_straight")
+SPRUNG_PAIRS = (
+    ("sprung", "moving"),
+    ("moving_straight", "moving"),
+    ("sprung_straight", "moving"),
+    ("sprung", "moving_straight"),
+    ("sprung_straight", "moving_straight"),
+    ("sprung_straight", "sprung"),
+)
+
+
 def _sprung_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The figures of docs/reality.md's sprung table: section 1 per body plan; held out, per
-    reading, how many robots meet the goals (>= 0.8 over all gaits, >= 0.6 in the top tenth)
-    and the medians; and on how many `sprung` ranks better or worse than `moving`."""
+    reading of `SPRUNG_RULES`, how many robots meet the goals (>= 0.8 over all gaits, >= 0.6 in
+    the top tenth) and the medians; and for each pair of `SPRUNG_PAIRS`, on how many robots the
+    first ranks better or worse than the second."""
     section = {str(r["legs"]): r for r in rows if r["robot"] == "section 1"}
     held = [r for r in rows if r["robot"] != "section 1"]
     out: dict[str, Any] = {
         "in_sample": {
-            legs: {rule: r[rule] for rule in ("moving", "sprung")} for legs, r in section.items()
+            legs: {rule: r[rule] for rule in SPRUNG_RULES} for legs, r in section.items()
         },
         "held_out": {"robots": len(held)},
         "spring_u": {f"{r['legs']} legs, {r['robot']}": r["spring_u"] for r in rows},
     }
     goals = {"all": 0.8, "top": 0.6, "heading": None}
-    for rule in ("moving", "sprung"):
+    for rule in SPRUNG_RULES:
         figures: dict[str, Any] = {}
         for key, goal in goals.items():
             values = [r[rule][key] for r in held]
@@ -1157,13 +1197,14 @@ def _sprung_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
             if goal is not None:
                 figures[f"{key}_meets"] = sum(v >= goal for v in values)
         out["held_out"][rule] = figures
-    out["held_out"]["sprung_against_moving"] = {
-        key: {
-            "better": sum(r["sprung"][key] > r["moving"][key] for r in held),
-            "worse": sum(r["sprung"][key] < r["moving"][key] for r in held),
+    for first, second in SPRUNG_PAIRS:
+        out["held_out"][f"{first}_against_{second}"] = {
+            key: {
+                "better": sum(r[first][key] > r[second][key] for r in held),
+                "worse": sum(r[first][key] < r[second][key] for r in held),
+            }
+            for key in goals
         }
-        for key in goals
-    }
     return out
 
 
