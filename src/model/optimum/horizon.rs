@@ -210,6 +210,9 @@ const MAX_BLOCK_MEMORY: usize = 1 << 23;
 /// Most blocks listed over all outer digit combinations (28 bytes each).
 const MAX_BLOCK_BASES: usize = 1 << 18;
 
+/// Most entries of a [`FirstLayer`] table (16 bytes each, 16 MiB); six legs need at most 317,000.
+const MAX_FIRST_LAYER: usize = 1 << 20;
+
 /// How many layers back a remembered scan may be used: older ones are scanned again.
 const BLOCK_MEMORY_LAYERS: usize = 64;
 
@@ -238,7 +241,7 @@ impl BlockMemory {
         let first_layer = graph
             .reward_table
             .as_ref()
-            .map(|(late, early)| FirstLayer::of(graph, &bases, RewardTable(late, early)));
+            .and_then(|(late, early)| FirstLayer::of(graph, &bases, RewardTable(late, early)));
         Some(BlockMemory {
             offsets,
             bases,
@@ -264,7 +267,9 @@ struct FirstLayer {
 }
 
 impl FirstLayer {
-    fn of(graph: &Graph, bases: &[super::Outcome], rewards: RewardTable) -> FirstLayer {
+    /// `None` when the table would exceed [`MAX_FIRST_LAYER`] entries (the first layer is then
+    /// scanned like the others).
+    fn of(graph: &Graph, bases: &[super::Outcome], rewards: RewardTable) -> Option<FirstLayer> {
         let mut index: std::collections::HashMap<(i32, i32), u32> =
             std::collections::HashMap::new();
         let mut representatives = Vec::new();
@@ -277,6 +282,9 @@ impl FirstLayer {
                 })
             })
             .collect();
+        if graph.inner_span.saturating_mul(representatives.len()) > MAX_FIRST_LAYER {
+            return None;
+        }
         let best = (0..graph.inner_span)
             .flat_map(|digits| {
                 let inner = graph.inner.of(digits);
@@ -291,11 +299,11 @@ impl FirstLayer {
                 })
             })
             .collect();
-        FirstLayer {
+        Some(FirstLayer {
             ids,
             keys: representatives.len(),
             best,
-        }
+        })
     }
 }
 
