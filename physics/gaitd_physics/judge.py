@@ -986,28 +986,36 @@ def compliance_ranking(repo: Path, log: Log, jobs: int = 1) -> dict[str, Any]:
 
     from .contacts import COMPLIANCE_U
 
+    rows = []
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        for row in pool.map(_compliance_robot, _reading_jobs(repo)):
+            log(f"{row['legs']} legs, {row['robot']}: {row}")
+            rows.append(row)
+    return {"compliance_u": float(COMPLIANCE_U), "rows": rows}
+
+
+def _reading_jobs(repo: Path) -> list[tuple[Any, ...]]:
+    """The robots a Python reading is ranked on (`--part compliance`, `--part sprung`): section
+    1's gaits on the nominal robot of each body plan, then every held-out robot's saved `points`
+    of docs/reality/judge-transit.json, to be calibrated anew. Each job is `(legs, label, damage,
+    changes, calibrated, points)`."""
     saved = json.loads((repo / "docs/reality/judge-transit.json").read_text())
-    jobs_in = [
+    jobs: list[tuple[Any, ...]] = [
         (
             legs,
             "section 1",
             [],
             {},
-            None,
+            False,
             [_section_one_point(p, g) for p, g in section_one_gaits(repo, legs)],
         )
         for legs in (6, 8)
     ]
-    jobs_in += [
+    jobs += [
         (r["legs"], r["robot"], r["damage"], r["changes"], True, r["points"])
         for r in saved["held_out"]
     ]
-    rows = []
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        for row in pool.map(_compliance_robot, jobs_in):
-            log(f"{row['legs']} legs, {row['robot']}: {row}")
-            rows.append(row)
-    return {"compliance_u": float(COMPLIANCE_U), "rows": rows}
+    return jobs
 
 
 def _section_one_point(point: dict[str, Any], gait: Gait) -> dict[str, Any]:
@@ -1062,25 +1070,9 @@ def sprung_ranking(repo: Path, log: Log, jobs: int = 1) -> dict[str, Any]:
     the springs are. `summary` gathers the figures docs/reality.md tabulates."""
     from concurrent.futures import ProcessPoolExecutor
 
-    saved = json.loads((repo / "docs/reality/judge-transit.json").read_text())
-    jobs_in = [
-        (
-            legs,
-            "section 1",
-            [],
-            {},
-            False,
-            [_section_one_point(p, g) for p, g in section_one_gaits(repo, legs)],
-        )
-        for legs in (6, 8)
-    ]
-    jobs_in += [
-        (r["legs"], r["robot"], r["damage"], r["changes"], True, r["points"])
-        for r in saved["held_out"]
-    ]
     rows = []
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        for row in pool.map(_sprung_robot, jobs_in):
+        for row in pool.map(_sprung_robot, _reading_jobs(repo)):
             log(f"{row['legs']} legs, {row['robot']}: s = {row['spring_u']} u, {row}")
             rows.append(row)
     return {"rows": rows, "summary": _sprung_summary(rows)}

@@ -318,6 +318,15 @@ struct StateBest {
     blocks: u16,
 }
 
+impl StateBest {
+    /// The move `base` joined with the inner entry `inner`, worth `value`, is the best so far.
+    fn offer(&mut self, value: i64, base: &super::Outcome, inner: &super::Outcome) {
+        self.value = value;
+        self.action = base.action | inner.action;
+        self.next = base.next + inner.next;
+    }
+}
+
 /// The best value and move of each state of `range` at the next layer.
 fn layer_with<R: Rewards>(
     graph: &Graph,
@@ -346,16 +355,14 @@ fn layer_with<R: Rewards>(
                     rewards.reward(base, e) + previous[(base.next + e.next) as usize]
                 };
                 let block_best = inner.iter().map(value).max().unwrap_or(i64::MIN);
-                best.scanned += 1;
                 if block_best > best.value {
                     let first = inner
                         .iter()
                         .find(|e| value(e) == block_best)
                         .expect("the block's maximum is one of its moves");
-                    best.value = block_best;
-                    best.action = base.action | first.action;
-                    best.next = base.next + first.next;
+                    best.offer(block_best, base, first);
                 }
+                best.scanned += 1;
                 block_best
             };
             let Some(skip) = skipping else {
@@ -388,13 +395,10 @@ fn layer_with<R: Rewards>(
                 let digits = state % graph.inner_span;
                 for (base, &id) in blocks.bases[from..to].iter().zip(&first.ids[from..to]) {
                     let (block_best, at) = first.best[digits * first.keys + id as usize];
-                    best.scanned += 1;
                     if block_best > best.value {
-                        let e = inner[at as usize];
-                        best.value = block_best;
-                        best.action = base.action | e.action;
-                        best.next = base.next + e.next;
+                        best.offer(block_best, base, &inner[at as usize]);
                     }
+                    best.scanned += 1;
                     block_bests.push(block_best);
                 }
             }
@@ -655,14 +659,20 @@ fn solve_horizon_with(
                 limit: MAX_HORIZON_CELLS,
             }));
         }
-        let growth = Growth::of(&values, graph.inner_span);
-        let skipping = memory.as_ref().map(|blocks| Skipping {
-            blocks,
-            values: &values,
-            best_next: &best_next,
-            growth: &growth,
-            layer: k,
-        });
+        // Only a solve that remembers blocks needs their growth bounds.
+        let growth = memory
+            .as_ref()
+            .map(|_| Growth::of(&values, graph.inner_span));
+        let skipping = memory
+            .as_ref()
+            .zip(growth.as_ref())
+            .map(|(blocks, growth)| Skipping {
+                blocks,
+                values: &values,
+                best_next: &best_next,
+                growth,
+                layer: k,
+            });
         let layer = layer(&graph, &values[k - 1], threads, stop, skipping.as_ref())
             .ok_or(OptimumError::Stopped)?;
         let mut layer_values = Vec::with_capacity(n);
