@@ -172,14 +172,14 @@ pub fn solve_horizon_given_long_run(
 }
 
 /// What a layer may use to skip blocks of moves that cannot win (docs/optimum.md, "Blocks that
-/// cannot win"): the memory of each block's last scan, every value function so far, the next state
-/// of each state's best move one layer back, and the growth bounds since each remembered layer.
+/// cannot win"): the memory of each block's last scan, every value function so far, the block of
+/// each state's best move one layer back, and the growth bounds since each remembered layer.
 struct Skipping<'a> {
     blocks: &'a BlockMemory,
     /// `value_0` to `value_{layer - 1}`.
     values: &'a [Vec<i64>],
-    /// The next state of each state's best move at `layer - 1`.
-    best_next: &'a [u32],
+    /// The block of each state's best move at `layer - 1`.
+    best_block: &'a [u16],
     growth: &'a Growth,
     layer: usize,
 }
@@ -307,23 +307,40 @@ impl FirstLayer {
     }
 }
 
-/// What a layer finds for one state: its best value, the best move's activation and next state,
-/// and how many of its blocks of moves were scanned, of how many.
+/// What a layer finds for one state: its best value, the best move's activation and block (its
+/// index among the state's blocks, in the odometer's order), and how many of its blocks of moves
+/// were scanned, of how many.
 #[derive(Copy, Clone)]
 struct StateBest {
     value: i64,
     action: u16,
-    next: u32,
+    block: u16,
     scanned: u16,
     blocks: u16,
 }
 
 impl StateBest {
-    /// The move `base` joined with the inner entry `inner`, worth `value`, is the best so far.
-    fn offer(&mut self, value: i64, base: &super::Outcome, inner: &super::Outcome) {
+    const NONE: StateBest = StateBest {
+        value: i64::MIN,
+        action: 0,
+        block: u16::MAX,
+        scanned: 0,
+        blocks: 0,
+    };
+
+    /// Whether a block enumerated at `block` whose best move is worth `value` holds the first best
+    /// move of those seen: it beats the best so far, or ties it and comes earlier.
+    fn beaten_by(&self, value: i64, block: usize) -> bool {
+        value > self.value
+            || (value == self.value && value != i64::MIN && block < self.block as usize)
+    }
+
+    /// The move `base` joined with the inner entry `inner`, in block `block`, worth `value`, is
+    /// the best so far.
+    fn offer(&mut self, value: i64, block: usize, base: &super::Outcome, inner: &super::Outcome) {
         self.value = value;
         self.action = base.action | inner.action;
-        self.next = base.next + inner.next;
+        self.block = block as u16;
     }
 }
 
@@ -338,39 +355,52 @@ fn layer_with<R: Rewards>(
     let mut block_bests: Vec<i64> = Vec::new();
     range
         .map(|state| {
-            let mut best = StateBest {
-                value: i64::MIN,
-                action: 0,
-                next: 0,
-                scanned: 0,
-                blocks: 0,
-            };
+            let mut best = StateBest::NONE;
             let inner = graph.inner.of(state % graph.inner_span);
-            let scan = |base: &super::Outcome, best: &mut StateBest| -> i64 {
-                // Most blocks hold nothing better than the best so far: a plain maximum (no
-                // index kept, so no dependency between iterations beyond it) finds out, and only
-                // a block that beats it is scanned again for its first best move, which keeps
-                // the earliest move enumerated on ties, as one scan would.
-                let value = |e: &super::Outcome| {
-                    rewards.reward(base, e) + previous[(base.next + e.next) as usize]
-                };
-                let block_best = inner.iter().map(value).max().unwrap_or(i64::MIN);
-                if block_best > best.value {
-                    let first = inner
-                        .iter()
-                        .find(|e| value(e) == block_best)
-                        .expect("the block's maximum is one of its moves");
-                    best.offer(block_best, base, first);
-                }
-                best.scanned += 1;
-                block_best
+            // A block's best move and the first move that scores it. Most blocks hold nothing
+            // better than the best so far: a plain maximum (no index kept, so no dependency
+            // between iterations beyond it) finds out, and only a block that wins is scanned
+            // again for its first best move, which keeps the earliest move enumerated on ties.
+            let value = |base: &super::Outcome, e: &super::Outcome| {
+                rewards.reward(base, e) + previous[(base.next + e.next) as usize]
+            };
+            let block_best = |base: &super::Outcome| {
+                inner
+                    .iter()
+                    .map(|e| value(base, e))
+                    .max()
+                    .unwrap_or(i64::MIN)
+            };
+            let first_best = |base: &super::Outcome, block_best: i64| {
+                inner
+                    .iter()
+                    .find(|e| value(base, e) == block_best)
+                    .expect("the block's maximum is one of its moves")
             };
             let Some(skip) = skipping else {
+                // Every block in the odometer's order: the first of the best is the first to
+                // beat the best so far, the definition the skipping scans must reproduce.
+                let mut block = 0;
                 graph.for_each_move_group(state, |base, _| {
-                    scan(&base, &mut best);
+                    let block_value = block_best(&base);
+                    if block_value > best.value {
+                        best.offer(block_value, block, &base, first_best(&base, block_value));
+                    }
+                    best.scanned += 1;
+                    block += 1;
                 });
                 best.blocks = best.scanned;
                 return best;
+            };
+            // Blocks out of the odometer's order: a block wins when it beats the best so far
+            // or ties it from an earlier place.
+            let scan = |block: usize, base: &super::Outcome, best: &mut StateBest| -> i64 {
+                let block_value = block_best(base);
+                if best.beaten_by(block_value, block) {
+                    best.offer(block_value, block, base, first_best(base, block_value));
+                }
+                best.scanned += 1;
+                block_value
             };
             let blocks = skip.blocks;
             let outer = state / graph.inner_span;
@@ -378,58 +408,68 @@ fn layer_with<R: Rewards>(
                 blocks.offsets[outer] as usize,
                 blocks.offsets[outer + 1] as usize,
             );
+            let bases = &blocks.bases[from..to];
             let memory = &blocks.entries[state * blocks.blocks_per_state..][..to - from];
-            // A move scoring at least this exists: the last layer's best move, played again.
-            // value_{L-1}(s) = score + value_{L-2}(next) for it, so now it scores that plus the
-            // growth of its next state's value.
-            // (Nothing is remembered at the first layer, and nothing skipped.)
-            let floor = match skip.layer - 1 {
-                0 => i64::MIN,
-                last => {
-                    let next = skip.best_next[state] as usize;
-                    skip.values[last][state] + skip.values[last][next] - skip.values[last - 1][next]
-                }
-            };
             block_bests.clear();
-            if let (1, Some(first)) = (skip.layer, &blocks.first_layer) {
-                let digits = state % graph.inner_span;
-                for (base, &id) in blocks.bases[from..to].iter().zip(&first.ids[from..to]) {
-                    let (block_best, at) = first.best[digits * first.keys + id as usize];
-                    if block_best > best.value {
-                        best.offer(block_best, base, &inner[at as usize]);
-                    }
-                    best.scanned += 1;
-                    block_bests.push(block_best);
-                }
-            }
-            // value_k(state) for the remembered layers k, each read once (a state's blocks were
-            // mostly last scanned at a few layers).
-            let mut then_values = [i64::MIN; BLOCK_MEMORY_LAYERS + 1];
-            for ((base, &group), entry) in blocks.bases[from..to]
-                .iter()
-                .zip(&blocks.groups[from..to])
-                .zip(memory)
-                .skip(block_bests.len())
-            {
-                let entry = entry.load(Ordering::Relaxed);
-                if entry != 0 {
-                    // The block's best when last scanned, plus the most any state it leads to
-                    // has grown in value since, is all it can score now: below a move that
-                    // exists, it can be neither best nor tied.
-                    let (then, gap) = ((entry >> 16) as usize, (entry & 0xffff) as i64);
-                    if then >= skip.growth.oldest {
-                        let slot = &mut then_values[then - skip.growth.oldest];
-                        if *slot == i64::MIN {
-                            *slot = skip.values[then][state];
+            match (skip.layer, &blocks.first_layer) {
+                (1, Some(first)) => {
+                    let digits = state % graph.inner_span;
+                    for (block, (base, &id)) in bases.iter().zip(&first.ids[from..to]).enumerate() {
+                        let (block_best, at) = first.best[digits * first.keys + id as usize];
+                        if best.beaten_by(block_best, block) {
+                            best.offer(block_best, block, base, &inner[at as usize]);
                         }
-                        let grown = skip.growth.since(then, group);
-                        if *slot - gap + grown < floor.max(best.value) {
-                            block_bests.push(i64::MIN);
+                        best.scanned += 1;
+                        block_bests.push(block_best);
+                    }
+                }
+                _ => {
+                    // Skipped blocks keep i64::MIN (and their memory).
+                    block_bests.resize(to - from, i64::MIN);
+                    // The block that held the last layer's best move first: that move exists
+                    // now too, so its block is worth at least the move played again, and most
+                    // often it holds the best again, so every later bound meets the best early.
+                    // (Nothing is remembered at the first layer, and nothing skipped.)
+                    let held = match skip.layer {
+                        1 => None,
+                        _ => Some(skip.best_block[state] as usize),
+                    };
+                    if let Some(held) = held {
+                        block_bests[held] = scan(held, &bases[held], &mut best);
+                    }
+                    // value_k(state) for the remembered layers k, each read once (a state's
+                    // blocks were mostly last scanned at a few layers).
+                    let mut then_values = [i64::MIN; BLOCK_MEMORY_LAYERS + 1];
+                    for (block, ((base, &group), entry)) in bases
+                        .iter()
+                        .zip(&blocks.groups[from..to])
+                        .zip(memory)
+                        .enumerate()
+                    {
+                        if Some(block) == held {
                             continue;
                         }
+                        let entry = entry.load(Ordering::Relaxed);
+                        if entry != 0 {
+                            // The block's best when last scanned, plus the most any state it
+                            // leads to has grown in value since, is all it can score now. A block
+                            // that cannot beat the best so far, nor tie it from an earlier place
+                            // in the order, holds neither the first best move nor a tie before it.
+                            let (then, gap) = ((entry >> 16) as usize, (entry & 0xffff) as i64);
+                            if then >= skip.growth.oldest {
+                                let slot = &mut then_values[then - skip.growth.oldest];
+                                if *slot == i64::MIN {
+                                    *slot = skip.values[then][state];
+                                }
+                                let bound = *slot - gap + skip.growth.since(then, group);
+                                if !best.beaten_by(bound, block) {
+                                    continue;
+                                }
+                            }
+                        }
+                        block_bests[block] = scan(block, base, &mut best);
                     }
                 }
-                block_bests.push(scan(base, &mut best));
             }
             for (entry, &block_best) in memory.iter().zip(&block_bests) {
                 if block_best != i64::MIN {
@@ -649,7 +689,7 @@ fn solve_horizon_with(
         .skip_blocks
         .then(|| BlockMemory::for_graph(&graph, moves))
         .flatten();
-    let mut best_next: Vec<u32> = Vec::new();
+    let mut best_block: Vec<u16> = Vec::new();
     let mut blocks = BlockCounts::default();
     for k in 1..=moves as usize {
         let kept = (k as u64 + 1) * n as u64;
@@ -669,7 +709,7 @@ fn solve_horizon_with(
             .map(|(blocks, growth)| Skipping {
                 blocks,
                 values: &values,
-                best_next: &best_next,
+                best_block: &best_block,
                 growth,
                 layer: k,
             });
@@ -677,11 +717,11 @@ fn solve_horizon_with(
             .ok_or(OptimumError::Stopped)?;
         let mut layer_values = Vec::with_capacity(n);
         let mut layer_choices = Vec::with_capacity(n);
-        best_next.clear();
+        best_block.clear();
         for best in layer {
             layer_values.push(best.value);
             layer_choices.push(best.action);
-            best_next.push(best.next);
+            best_block.push(best.block);
             blocks.scanned += best.scanned as u64;
             blocks.visited += best.blocks as u64;
         }
