@@ -219,7 +219,7 @@ impl Default for LearnerSettings {
             adaptation_kind: Adaptation::Immigrants,
             immigrant_fraction: Probability::try_from(0.25).expect("a probability"),
             publish_margin: 0.01,
-            idle_cpu_share: 0.02,
+            idle_cpu_share: 0.015,
             idle: IdlePolicy::WhenCertified,
         }
     }
@@ -418,7 +418,7 @@ mod tests {
         );
         assert_eq!(settings.learner.cpu_share, 0.5);
         assert_eq!(settings.link.guard, GuardLimits::uniform(30));
-        assert_eq!(settings.learner.idle_cpu_share, 0.02);
+        assert_eq!(settings.learner.idle_cpu_share, 0.015);
         assert_eq!(settings.learner.idle, IdlePolicy::WhenCertified);
         assert_eq!(settings.solver, SolverSettings::default());
         assert!(settings.solver.enabled);

@@ -27,7 +27,8 @@ impl Pacer {
         }
     }
 
-    /// Records one generation that took `took`; returns how long to sleep now, if at all.
+    /// Records one step that cost `took` (the learner charges its thread's CPU time since the
+    /// last step, so everything it does counts); returns how long to sleep now, if at all.
     pub fn after_step(&mut self, took: Duration) -> Option<Duration> {
         self.worked += took;
         self.steps += 1;

@@ -311,6 +311,10 @@ impl LearnerThread {
                 crate::solver_thread::lower_priority("learner");
                 let mut window_start = Instant::now();
                 let mut window_generations = 0u64;
+                // The pacer is charged with all of this thread's CPU time, not only the
+                // generations': commands, publications and progress cost CPU too, and the share
+                // is a promise about the thread.
+                let mut charged_until = thread_cpu_time();
                 if let Some(first) = worker.learner.publish_if_none(unix_now_ns()) {
                     publish(&worker.events, first);
                 }
@@ -342,7 +346,7 @@ impl LearnerThread {
                         }
                         break 'run;
                     };
-                    let took = started.elapsed();
+                    let generation_took = started.elapsed();
                     let settled = worker.anytime.settle(&worker.learner, &mut worker.pacer);
                     if let Some(gait) = publication {
                         refresh(&worker.progress, &worker.learner, &worker.anytime);
@@ -378,7 +382,14 @@ impl LearnerThread {
                         window_start = Instant::now();
                         window_generations = 0;
                     }
-                    if let Some(sleep) = worker.pacer.after_step(took) {
+                    let used = match (thread_cpu_time(), charged_until) {
+                        (Some(now), Some(before)) => {
+                            charged_until = Some(now);
+                            now.saturating_sub(before)
+                        }
+                        _ => generation_took,
+                    };
+                    if let Some(sleep) = worker.pacer.after_step(used) {
                         // Sleep on the inbox. A model change or a reload ends the sleep (the
                         // full budget returns at once); any other command is handled and the
                         // sleep goes on to its end, so the CPU share and the generation cap hold
@@ -602,4 +613,12 @@ impl Drop for LearnerThread {
             let _ = thread.join();
         }
     }
+}
+
+/// The calling thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`); `None` where the clock is missing,
+/// and the learner then charges its pacer with each generation's wall time alone.
+fn thread_cpu_time() -> Option<Duration> {
+    nix::time::clock_gettime(nix::time::ClockId::CLOCK_THREAD_CPUTIME_ID)
+        .ok()
+        .map(Duration::from)
 }
