@@ -685,7 +685,7 @@ fn solve_horizon_with(
     let mut repeat: Option<(usize, i64)> = None;
     let mut best_interim: Option<i64> = None;
     let mut best_bound: Option<SolveBound> = None;
-    let memory = shortcuts
+    let mut memory = shortcuts
         .skip_blocks
         .then(|| BlockMemory::for_graph(&graph, moves))
         .flatten();
@@ -724,6 +724,12 @@ fn solve_horizon_with(
             best_block.push(best.block);
             blocks.scanned += best.scanned as u64;
             blocks.visited += best.blocks as u64;
+        }
+        if k == 1 {
+            // Its table serves the first layer alone; the solve's memory peaks at the last.
+            if let Some(memory) = memory.as_mut() {
+                memory.first_layer = None;
+            }
         }
         values.push(layer_values);
         choices.push(layer_choices);
